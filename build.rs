@@ -1,0 +1,43 @@
+//! Generates the MuJoCo FFI bindings from Debian's headers and points the
+//! final binaries at the project's libtorch.
+
+use std::path::Path;
+
+const MUJOCO_HEADER: &str = "/usr/include/mujoco/mujoco.h";
+
+fn main() {
+    println!("cargo:rerun-if-changed=build.rs");
+    println!("cargo:rerun-if-changed={MUJOCO_HEADER}");
+
+    if !Path::new(MUJOCO_HEADER).exists() {
+        eprintln!(
+            "error: {MUJOCO_HEADER} not found: install MuJoCo with \
+             `apt-get install libmujoco-dev libclang-dev` (or run scripts/setup.sh)"
+        );
+        std::process::exit(1);
+    }
+    println!("cargo:rustc-link-lib=dylib=mujoco");
+
+    let bindings = bindgen::Builder::default()
+        .header(MUJOCO_HEADER)
+        .clang_arg("-I/usr/include")
+        .allowlist_function("mj.*")
+        .allowlist_type("mj.*")
+        .allowlist_var("mj.*")
+        .allowlist_var("mju_user_.*")
+        .derive_default(true)
+        .layout_tests(false)
+        .generate()
+        .unwrap_or_else(|e| {
+            eprintln!("error: bindgen failed on {MUJOCO_HEADER}: {e} (is libclang-dev installed?)");
+            std::process::exit(1);
+        });
+    let out = Path::new(&std::env::var("OUT_DIR").unwrap()).join("mujoco_bindings.rs");
+    bindings.write_to_file(&out).expect("write bindings");
+
+    // torch-sys links libtorch but sets no rpath on our binaries: without it
+    // they would load whatever libtorch the loader finds first.
+    if let Ok(lib) = std::env::var("DEP_TCH_LIBTORCH_LIB") {
+        println!("cargo:rustc-link-arg=-Wl,-rpath,{lib}");
+    }
+}

@@ -1,0 +1,520 @@
+//! The recovery task: the robot lies on its shell and must end up standing.
+//!
+//! Shaped like a Gymnasium environment: [`Env::reset`] → [`Observation`],
+//! [`Env::step`] → [`Step`]. One control step holds the action for
+//! `physics_hz / control_hz` MuJoCo steps. Nothing is allocated per step.
+
+use crate::robot::Robot;
+use crate::rng::Rng;
+use crate::sim::{Data, Model, SimError};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use std::fmt;
+
+/// Length of [`Observation::to_array`]: the paper's S plus the contact force.
+pub const OBS_DIM: usize = 7;
+
+/// The paper's state S = [x, ẋ, θ, θ̇, φ, φ̇] plus the shell–ground contact force f.
+/// See `docs/model.md` for what each is on this robot.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Observation {
+    /// Foot position: mean lateral offset of the feet from their hips, in the body frame (m).
+    pub x: f64,
+    /// Foot speed: rate of `x` over the last control step (m/s).
+    pub x_dot: f64,
+    /// Leg swing angle: mean hip angle (rad).
+    pub theta: f64,
+    /// Leg swing rate: mean hip angular velocity (rad/s).
+    pub theta_dot: f64,
+    /// Roll of the body about its long axis: 0 resting inverted, ±π upright (rad).
+    pub phi: f64,
+    /// Roll rate about the long axis, from the body gyro (rad/s).
+    pub phi_dot: f64,
+    /// Normal force between shell and ground (N).
+    pub contact_force: f64,
+}
+
+impl Observation {
+    /// The observation as the vector the networks see, in the order of the fields.
+    pub fn to_array(&self) -> [f64; OBS_DIM] {
+        [
+            self.x,
+            self.x_dot,
+            self.theta,
+            self.theta_dot,
+            self.phi,
+            self.phi_dot,
+            self.contact_force,
+        ]
+    }
+}
+
+/// The paper's "interference": a lateral force on the shell's centre of mass,
+/// along world +y (negative `force_n` pushes along −y), which rolls the body.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Push {
+    pub force_n: f64,
+    pub start_s: f64,
+    pub duration_s: f64,
+}
+
+impl Push {
+    /// SPEC's standard push: F newtons for 0.2 s from t = 1.0 s.
+    pub fn at(force_n: f64, start_s: f64) -> Push {
+        Push {
+            force_n,
+            start_s,
+            duration_s: 0.2,
+        }
+    }
+
+    /// The force of the standard push used by `eval --push` without a value and
+    /// by Table 2's push adjustment time (N).
+    pub const STANDARD_FORCE_N: f64 = 10.0;
+
+    /// SPEC's standard push.
+    pub fn standard() -> Push {
+        Push::at(Push::STANDARD_FORCE_N, 1.0)
+    }
+
+    /// True while the force acts at sim time `t`.
+    pub fn active(&self, t: f64) -> bool {
+        t >= self.start_s && t < self.start_s + self.duration_s
+    }
+}
+
+/// Size of the seeded perturbation of the `inverted` keyframe at reset
+/// (each a half-width of a uniform distribution).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ResetNoise {
+    /// Roll angle (rad).
+    pub roll: f64,
+    /// Roll rate (rad/s).
+    pub roll_rate: f64,
+    /// Each hip angle (rad).
+    pub leg: f64,
+}
+
+impl Default for ResetNoise {
+    fn default() -> Self {
+        ResetNoise {
+            roll: 0.05,
+            roll_rate: 0.05,
+            leg: 0.05,
+        }
+    }
+}
+
+/// The weights of the reward, one place for all of them.
+///
+/// Per control step: `r = −dt·(leg_angle·e² + angular_velocity·φ̇² + foot_position·x²)`
+/// where `e` is the angle of the legs from pointing straight down in the world
+/// (π when inverted, 0 standing): the paper's three penalties. On recovery the
+/// terminal step adds `recovery_bonus`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RewardWeights {
+    pub leg_angle: f64,
+    pub angular_velocity: f64,
+    pub foot_position: f64,
+    pub recovery_bonus: f64,
+}
+
+impl Default for RewardWeights {
+    fn default() -> Self {
+        RewardWeights {
+            leg_angle: 1.0,
+            angular_velocity: 0.05,
+            foot_position: 0.5,
+            recovery_bonus: 20.0,
+        }
+    }
+}
+
+/// SPEC's "recovered": upright, on its feet, standing tall, still — for a while.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RecoveryCriterion {
+    /// Largest angle between body up and world up (rad).
+    pub max_tilt: f64,
+    /// Fewest feet touching the ground.
+    pub min_feet: usize,
+    /// Body centre at least this fraction of its height in `standing`.
+    pub min_height_frac: f64,
+    /// Largest body angular speed (rad/s).
+    pub max_angular_speed: f64,
+    /// How long all of the above must hold (s).
+    pub hold_s: f64,
+}
+
+impl Default for RecoveryCriterion {
+    fn default() -> Self {
+        RecoveryCriterion {
+            max_tilt: 20f64.to_radians(),
+            min_feet: 3,
+            min_height_frac: 0.8,
+            max_angular_speed: 0.5,
+            hold_s: 0.5,
+        }
+    }
+}
+
+/// Everything that defines an episode besides the model and the seed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EnvConfig {
+    /// Control rate (Hz); the physics runs at the model's timestep.
+    pub control_hz: f64,
+    /// Episode limit in sim time (s).
+    pub time_limit_s: f64,
+    pub reset_noise: ResetNoise,
+    pub push: Option<Push>,
+    pub reward: RewardWeights,
+    pub recovery: RecoveryCriterion,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig {
+            control_hz: 50.0,
+            time_limit_s: 20.0,
+            reset_noise: ResetNoise::default(),
+            push: None,
+            reward: RewardWeights::default(),
+            recovery: RecoveryCriterion::default(),
+        }
+    }
+}
+
+/// Why `step` refused to run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EnvError {
+    /// The action was NaN or infinite; the state is unchanged.
+    NonFiniteAction(f64),
+    /// `step` after the episode ended, or before `reset`.
+    EpisodeOver,
+    Sim(SimError),
+}
+
+impl fmt::Display for EnvError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EnvError::NonFiniteAction(a) => write!(f, "action must be finite, got {a}"),
+            EnvError::EpisodeOver => write!(f, "step called on an episode that is over; call reset"),
+            EnvError::Sim(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for EnvError {}
+
+impl From<SimError> for EnvError {
+    fn from(e: SimError) -> Self {
+        EnvError::Sim(e)
+    }
+}
+
+/// What happened in one control step besides the observation and reward.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepInfo {
+    /// Sim time at the end of the step (s).
+    pub t: f64,
+    /// The push acted during this step.
+    pub pushing: bool,
+    /// Physics went unstable (MuJoCo warning or non-finite state) in this step.
+    pub unstable: bool,
+    /// When the recovered criterion started to hold continuously (s), if it holds now.
+    pub recovered_since: Option<f64>,
+    /// Feet touching the ground now.
+    pub feet_down: usize,
+}
+
+/// The result of one control step, as Gymnasium's `step` returns it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    pub obs: Observation,
+    pub reward: f64,
+    /// Recovered: the episode ended in the goal (do not bootstrap past it).
+    pub terminated: bool,
+    /// Time limit or unstable physics (bootstrap through a time limit only).
+    pub truncated: bool,
+    pub info: StepInfo,
+}
+
+/// The recovery environment. Owns one `Data`; many `Env`s may share a `Model`.
+pub struct Env<'m> {
+    model: &'m Model,
+    robot: &'m Robot,
+    data: Data<'m>,
+    cfg: EnvConfig,
+    substeps: usize,
+    obs: Observation,
+    recovered_since: Option<f64>,
+    over: bool,
+    warnings: u64,
+}
+
+impl<'m> Env<'m> {
+    /// An environment on `model`, whose parts `robot` names.
+    pub fn new(model: &'m Model, robot: &'m Robot, cfg: EnvConfig) -> Result<Env<'m>, SimError> {
+        let substeps = ((1.0 / cfg.control_hz) / model.timestep()).round().max(1.0) as usize;
+        Ok(Env {
+            model,
+            robot,
+            data: Data::new(model)?,
+            cfg,
+            substeps,
+            obs: Observation::default(),
+            recovered_since: None,
+            over: true,
+            warnings: 0,
+        })
+    }
+
+    pub fn config(&self) -> &EnvConfig {
+        &self.cfg
+    }
+
+    /// Changes the push for the next episodes (tolerance search, push studies).
+    pub fn set_push(&mut self, push: Option<Push>) {
+        self.cfg.push = push;
+    }
+
+    pub fn robot(&self) -> &'m Robot {
+        self.robot
+    }
+
+    pub fn model(&self) -> &'m Model {
+        self.model
+    }
+
+    /// The MuJoCo state, for loggers and tests (read-only).
+    pub fn data(&self) -> &Data<'m> {
+        &self.data
+    }
+
+    /// Control period (s).
+    pub fn dt(&self) -> f64 {
+        self.substeps as f64 * self.model.timestep()
+    }
+
+    /// The latest observation.
+    pub fn observation(&self) -> Observation {
+        self.obs
+    }
+
+    /// Starts an episode: `inverted` plus a perturbation drawn from `seed`.
+    pub fn reset(&mut self, seed: u64) -> Result<Observation, SimError> {
+        let r = self.robot;
+        let noise = self.cfg.reset_noise;
+        let mut rng = Rng::new(seed);
+        let roll = rng.range(-noise.roll, noise.roll);
+        let roll_rate = rng.range(-noise.roll_rate, noise.roll_rate);
+        self.data.reset_keyframe(r.key_inverted);
+        {
+            let q = self.data.qpos_mut();
+            // Roll about world x, rolling without slip on the arc: the centre
+            // moves by −R·roll along y.
+            let (c, s) = ((roll / 2.0).cos(), (roll / 2.0).sin());
+            let q0 = [q[r.root_qpos + 3], q[r.root_qpos + 4], q[r.root_qpos + 5], q[r.root_qpos + 6]];
+            // (c, s, 0, 0) ⊗ q0
+            q[r.root_qpos + 3] = c * q0[0] - s * q0[1];
+            q[r.root_qpos + 4] = c * q0[1] + s * q0[0];
+            q[r.root_qpos + 5] = c * q0[2] - s * q0[3];
+            q[r.root_qpos + 6] = c * q0[3] + s * q0[2];
+            q[r.root_qpos + 1] -= r.arc_radius * roll;
+            for &a in &r.hip_qpos {
+                q[a] = rng.range(-noise.leg, noise.leg);
+            }
+        }
+        {
+            // The free joint's angular velocity is in the body frame, whose x
+            // axis is world x when inverted.
+            let v = self.data.qvel_mut();
+            v[r.root_dof + 3] = roll_rate;
+            v[r.root_dof + 1] = -r.arc_radius * roll_rate;
+        }
+        self.data.ctrl_mut().fill(0.0);
+        self.data.xfrc_applied_mut().fill(0.0);
+        self.data.forward()?;
+        self.recovered_since = None;
+        self.over = false;
+        self.warnings = self.data.warning_count();
+        self.obs = self.measure();
+        Ok(self.obs)
+    }
+
+    /// Applies action `a` ∈ [−1, 1] (clipped) for one control period.
+    ///
+    /// `a` sets all four hip servo targets to `a·hip_target_max`; the servos'
+    /// torque is capped at 40 N × leg length (see `docs/model.md`). Knees hold straight.
+    pub fn step(&mut self, a: f64) -> Result<Step, EnvError> {
+        if !a.is_finite() {
+            return Err(EnvError::NonFiniteAction(a));
+        }
+        if self.over {
+            return Err(EnvError::EpisodeOver);
+        }
+        let r = self.robot;
+        let target = a.clamp(-1.0, 1.0) * r.hip_target_max;
+        {
+            let ctrl = self.data.ctrl_mut();
+            for &i in &r.hip_act {
+                ctrl[i] = target;
+            }
+            for &i in &r.knee_act {
+                ctrl[i] = 0.0;
+            }
+        }
+        let mut pushing = false;
+        let mut unstable = false;
+        for _ in 0..self.substeps {
+            let force = match self.cfg.push {
+                Some(p) if p.active(self.data.time()) => {
+                    pushing = true;
+                    p.force_n
+                }
+                _ => 0.0,
+            };
+            self.data.xfrc_applied_mut()[6 * r.shell + 1] = force;
+            self.data.step()?;
+            if self.data.warning_count() != self.warnings || !self.data.is_finite() {
+                unstable = true;
+                break;
+            }
+        }
+        let t = self.data.time();
+        if unstable {
+            // Keep the last good observation: no NaN leaves the environment.
+            self.over = true;
+            return Ok(Step {
+                obs: self.obs,
+                reward: 0.0,
+                terminated: false,
+                truncated: true,
+                info: StepInfo {
+                    t,
+                    pushing,
+                    unstable: true,
+                    recovered_since: None,
+                    feet_down: 0,
+                },
+            });
+        }
+        let prev_x = self.obs.x;
+        let mut obs = self.measure();
+        obs.x_dot = (obs.x - prev_x) / self.dt();
+        self.obs = obs;
+
+        let (upright, feet_down) = self.recovered_now();
+        // The criterion holds from the end of the first control step it holds at.
+        self.recovered_since = if upright {
+            self.recovered_since.or(Some(t))
+        } else {
+            None
+        };
+        let terminated = self
+            .recovered_since
+            .is_some_and(|since| t - since >= self.cfg.recovery.hold_s - 1e-9);
+        let truncated = !terminated && t >= self.cfg.time_limit_s - 1e-9;
+        self.over = terminated || truncated;
+        let reward = self.reward(&obs) + if terminated { self.cfg.reward.recovery_bonus } else { 0.0 };
+        Ok(Step {
+            obs,
+            reward,
+            terminated,
+            truncated,
+            info: StepInfo {
+                t,
+                pushing,
+                unstable: false,
+                recovered_since: self.recovered_since,
+                feet_down,
+            },
+        })
+    }
+
+    /// Per-step penalty of [`RewardWeights`].
+    fn reward(&self, obs: &Observation) -> f64 {
+        let w = &self.cfg.reward;
+        let e = leg_world_angle(obs.phi, obs.theta);
+        -self.dt() * (w.leg_angle * e * e + w.angular_velocity * obs.phi_dot.powi(2) + w.foot_position * obs.x.powi(2))
+    }
+
+    /// Whether the instantaneous recovered conditions hold, and the feet down.
+    fn recovered_now(&self) -> (bool, usize) {
+        let r = self.robot;
+        let c = &self.cfg.recovery;
+        let d = &self.data;
+        let sens = d.sensordata();
+        let feet = r.foot_touch.iter().filter(|&&a| sens[a] > 1e-3).count();
+        let mat = d.body_mat(r.shell);
+        let up_z = mat[8];
+        let height = d.body_pos(r.shell)[2];
+        let w = &sens[r.gyro..r.gyro + 3];
+        let speed = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        let ok = up_z >= c.max_tilt.cos()
+            && feet >= c.min_feet
+            && height >= c.min_height_frac * r.standing_centre_z
+            && speed < c.max_angular_speed;
+        (ok, feet)
+    }
+
+    /// Reads the observation from the current state (`x_dot` is filled by `step`).
+    fn measure(&self) -> Observation {
+        let r = self.robot;
+        let d = &self.data;
+        let q = d.qpos();
+        let v = d.qvel();
+        let mat = d.body_mat(r.shell);
+        // Body z axis (the dome's direction) in world: third column.
+        let (uy, uz) = (mat[5], mat[8]);
+        let phi = uy.atan2(-uz);
+        let sens = d.sensordata();
+        let phi_dot = sens[r.gyro];
+        let theta = r.hip_qpos.iter().map(|&a| q[a]).sum::<f64>() / 4.0;
+        let theta_dot = r.hip_dof.iter().map(|&a| v[a]).sum::<f64>() / 4.0;
+        // Foot offset from its hip along the body's y axis (second column).
+        let geom = d.geom_xpos();
+        let mut x = 0.0;
+        for (&foot, &thigh) in r.foot_geoms.iter().zip(&r.thighs) {
+            let hip = d.body_pos(thigh);
+            let f = &geom[3 * foot..3 * foot + 3];
+            x += (f[0] - hip[0]) * mat[1] + (f[1] - hip[1]) * mat[4] + (f[2] - hip[2]) * mat[7];
+        }
+        x /= 4.0;
+        let mut force = 0.0;
+        for i in 0..d.ncon() {
+            let c = d.contact(i);
+            let pair = (c.geom1, c.geom2);
+            if pair == (r.shell_geom, r.floor_geom) || pair == (r.floor_geom, r.shell_geom) {
+                force += c.normal_force;
+            }
+        }
+        Observation {
+            x,
+            x_dot: 0.0,
+            theta,
+            theta_dot,
+            phi,
+            phi_dot,
+            contact_force: force,
+        }
+    }
+}
+
+/// Angle of the legs from pointing straight down in the world (rad, in [0, π]):
+/// π when the robot lies inverted with straight legs, 0 when it stands.
+pub fn leg_world_angle(phi: f64, theta: f64) -> f64 {
+    // Legs point along −z of the body rotated by the hip angle; in the roll
+    // plane their world angle from "down" is π − |φ + θ| wrapped.
+    let a = wrap_pi(phi + theta);
+    PI - a.abs()
+}
+
+/// Wraps an angle into (−π, π].
+pub fn wrap_pi(a: f64) -> f64 {
+    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if w <= -PI {
+        w + 2.0 * PI
+    } else {
+        w
+    }
+}

@@ -1,0 +1,12 @@
+//! shellflip: a fallen shell-backed quadruped learns to flip back onto its feet.
+//!
+//! Data flow: `mjcf/robot.xml` → [`sim`] (MuJoCo) → [`robot`] + [`env`] (the
+//! recovery task) → [`control`] (PID, LQR, energy, DDPG) → [`rollout`] (traces)
+//! → [`metrics`] (Table 2) → [`log`] (MCAP) → [`compare`].
+
+pub mod control;
+pub mod env;
+pub mod rng;
+pub mod robot;
+pub mod rollout;
+pub mod sim;

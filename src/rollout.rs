@@ -1,0 +1,156 @@
+//! Runs a controller through one episode and records what happened.
+//!
+//! A [`Trace`] is the one record of an episode: [`crate::metrics`] computes
+//! Table 2 from it, [`crate::log`] writes it to MCAP and reads it back.
+
+use crate::control::Controller;
+use crate::env::{Env, EnvError, Observation};
+use serde::{Deserialize, Serialize};
+
+/// One control step: the observation the controller saw, what it did, what it got.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    /// Sim time of the observation (s).
+    pub t: f64,
+    pub obs: Observation,
+    /// Action in [−1, 1] (×40 N in the paper's units).
+    pub action: f64,
+    /// Reward received for this action.
+    pub reward: f64,
+}
+
+/// Something that happened at a point in sim time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Event {
+    PushStart { t: f64, force_n: f64 },
+    PushEnd { t: f64 },
+    /// The episode terminated recovered at `t`; the hold window began at `since`.
+    Recovered { t: f64, since: f64 },
+    /// The time limit ended the episode.
+    Truncated { t: f64 },
+    /// Physics went unstable and ended the episode.
+    Unstable { t: f64, detail: String },
+}
+
+impl Event {
+    pub fn t(&self) -> f64 {
+        match self {
+            Event::PushStart { t, .. }
+            | Event::PushEnd { t }
+            | Event::Recovered { t, .. }
+            | Event::Truncated { t }
+            | Event::Unstable { t, .. } => *t,
+        }
+    }
+}
+
+/// Everything recorded about one episode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trace {
+    /// Index of the episode in its batch.
+    pub episode: usize,
+    /// Seed its reset was drawn from.
+    pub seed: u64,
+    /// Roll angle at which the shell's edge touches the ground (rad), for `swing_periods`.
+    pub edge_angle: f64,
+    pub samples: Vec<Sample>,
+    pub events: Vec<Event>,
+}
+
+impl Trace {
+    /// Start of the recovered hold window, if the episode recovered.
+    pub fn recovered_since(&self) -> Option<f64> {
+        self.events.iter().find_map(|e| match e {
+            Event::Recovered { since, .. } => Some(*since),
+            _ => None,
+        })
+    }
+
+    /// The episode ended on unstable physics.
+    pub fn unstable(&self) -> bool {
+        self.events.iter().any(|e| matches!(e, Event::Unstable { .. }))
+    }
+}
+
+/// Runs `ctrl` on `env` for one episode from `seed`. Each step is also handed
+/// to `on_step` (with the environment, for loggers that draw the robot).
+pub fn run_episode_with(
+    env: &mut Env<'_>,
+    ctrl: &mut dyn Controller,
+    episode: usize,
+    seed: u64,
+    mut on_step: impl FnMut(&Env<'_>, &Sample),
+) -> Result<Trace, EnvError> {
+    ctrl.reset();
+    let mut obs = env.reset(seed)?;
+    let dt = env.dt();
+    let mut trace = Trace {
+        episode,
+        seed,
+        edge_angle: env.robot().edge_angle,
+        samples: Vec::with_capacity((env.config().time_limit_s / dt).ceil() as usize + 1),
+        events: Vec::new(),
+    };
+    let mut t = env.data().time();
+    let mut was_pushing = false;
+    loop {
+        let action = ctrl.act(&obs, dt);
+        let step = env.step(action)?;
+        let sample = Sample {
+            t,
+            obs,
+            action: action.clamp(-1.0, 1.0),
+            reward: step.reward,
+        };
+        on_step(env, &sample);
+        trace.samples.push(sample);
+        if step.info.pushing != was_pushing {
+            let push = env.config().push.expect("pushing without a push");
+            trace.events.push(if step.info.pushing {
+                Event::PushStart {
+                    t: push.start_s,
+                    force_n: push.force_n,
+                }
+            } else {
+                Event::PushEnd {
+                    t: push.start_s + push.duration_s,
+                }
+            });
+            was_pushing = step.info.pushing;
+        }
+        t = step.info.t;
+        obs = step.obs;
+        if step.info.unstable {
+            let detail = env
+                .data()
+                .warnings()
+                .iter()
+                .map(|(n, c)| format!("{n}×{c}"))
+                .collect::<Vec<_>>()
+                .join(",");
+            let detail = if detail.is_empty() { "non-finite state".to_string() } else { detail };
+            trace.events.push(Event::Unstable { t, detail });
+            return Ok(trace);
+        }
+        if step.terminated {
+            let since = step.info.recovered_since.unwrap_or(t);
+            trace.events.push(Event::Recovered { t, since });
+            return Ok(trace);
+        }
+        if step.truncated {
+            trace.events.push(Event::Truncated { t });
+            return Ok(trace);
+        }
+    }
+}
+
+/// [`run_episode_with`] without a per-step hook.
+pub fn run_episode(
+    env: &mut Env<'_>,
+    ctrl: &mut dyn Controller,
+    episode: usize,
+    seed: u64,
+) -> Result<Trace, EnvError> {
+    run_episode_with(env, ctrl, episode, seed, |_, _| {})
+}

@@ -1,0 +1,64 @@
+//! MuJoCo's global error and warning hooks, routed into Rust values.
+//!
+//! By default MuJoCo prints warnings to stdout and a log file, and `exit`s on
+//! errors. We install handlers once: warnings are kept (the last one per thread)
+//! instead of printed, and the per-`mjData` counters in `mjData.warning` still count, errors unwind (with
+//! `resume_unwind`, so no panic message is printed) to [`guard`], which turns
+//! them back into a [`SimError`].
+
+use super::error::SimError;
+use super::ffi;
+use std::cell::RefCell;
+use std::ffi::CStr;
+use std::os::raw::c_char;
+use std::sync::Once;
+
+thread_local! {
+    static LAST_WARNING: RefCell<Option<String>> = const { RefCell::new(None) };
+}
+
+/// Payload of the panic raised by the error handler.
+struct MujocoPanic(String);
+
+extern "C-unwind" fn on_error(msg: *const c_char) {
+    // SAFETY: MuJoCo passes a NUL-terminated message.
+    let text = unsafe { CStr::from_ptr(msg) }.to_string_lossy().into_owned();
+    std::panic::resume_unwind(Box::new(MujocoPanic(text)));
+}
+
+extern "C" fn on_warning(msg: *const c_char) {
+    // SAFETY: MuJoCo passes a NUL-terminated message.
+    let text = unsafe { CStr::from_ptr(msg) }.to_string_lossy().into_owned();
+    LAST_WARNING.with(|w| *w.borrow_mut() = Some(text));
+}
+
+/// Installs the handlers (idempotent, thread-safe).
+pub(crate) fn install() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // SAFETY: written once, before any other MuJoCo call of ours; the
+        // handler signature matches `void (*)(const char*)`, and the error
+        // handler is declared C-unwind so that its panic may cross MuJoCo.
+        unsafe {
+            ffi::mju_user_error = Some(std::mem::transmute::<
+                extern "C-unwind" fn(*const c_char),
+                unsafe extern "C" fn(*const c_char),
+            >(on_error));
+            ffi::mju_user_warning = Some(on_warning);
+        }
+    });
+}
+
+/// Runs `f`, turning a MuJoCo fatal error inside it into `Err`.
+pub(crate) fn guard<T>(f: impl FnOnce() -> T) -> Result<T, SimError> {
+    install();
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|payload| match payload.downcast::<MujocoPanic>() {
+        Ok(p) => SimError::Mujoco(p.0),
+        Err(other) => std::panic::resume_unwind(other),
+    })
+}
+
+/// The last warning MuJoCo printed on this thread, if any (for diagnostics).
+pub fn last_warning() -> Option<String> {
+    LAST_WARNING.with(|w| w.borrow().clone())
+}

@@ -1,0 +1,214 @@
+//! `Data`: the mutable simulation state of one rollout (`mjData`).
+
+use super::callbacks::guard;
+use super::error::SimError;
+use super::ffi;
+use super::model::Model;
+use std::ptr::NonNull;
+
+/// One contact between two geoms, with its force in the contact frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contact {
+    pub geom1: usize,
+    pub geom2: usize,
+    /// Normal force (N), the first component of `mj_contactForce`.
+    pub normal_force: f64,
+    /// Contact point in world coordinates.
+    pub pos: [f64; 3],
+}
+
+/// The state of one simulation. Borrows its [`Model`]; many `Data` may share one.
+pub struct Data<'m> {
+    model: &'m Model,
+    ptr: NonNull<ffi::mjData>,
+}
+
+// SAFETY: an mjData is owned by exactly one Data and only touched through &mut
+// self or &self, so moving it to another thread is sound.
+unsafe impl Send for Data<'_> {}
+
+impl Drop for Data<'_> {
+    fn drop(&mut self) {
+        // SAFETY: the pointer came from mj_makeData and is freed exactly once.
+        unsafe { ffi::mj_deleteData(self.ptr.as_ptr()) }
+    }
+}
+
+macro_rules! data_slices {
+    ($($(#[$doc:meta])* $get:ident, $get_mut:ident, $field:ident, $len:expr;)*) => {
+        $(
+            $(#[$doc])*
+            pub fn $get(&self) -> &[f64] {
+                let n = $len(self.model);
+                // SAFETY: MuJoCo allocates this array with n elements for the model.
+                unsafe { std::slice::from_raw_parts(self.raw().$field, n) }
+            }
+            $(#[$doc])*
+            pub fn $get_mut(&mut self) -> &mut [f64] {
+                let n = $len(self.model);
+                // SAFETY: as above; &mut self guarantees exclusive access.
+                unsafe { std::slice::from_raw_parts_mut(self.raw_mut().$field, n) }
+            }
+        )*
+    };
+}
+
+impl<'m> Data<'m> {
+    /// Allocates the state for `model`, at its default configuration.
+    pub fn new(model: &'m Model) -> Result<Data<'m>, SimError> {
+        // SAFETY: valid model; a NULL return or a MuJoCo error is reported.
+        let raw = guard(|| unsafe { ffi::mj_makeData(model.as_ptr()) })?;
+        let ptr = NonNull::new(raw)
+            .ok_or_else(|| SimError::Mujoco("mj_makeData returned NULL".into()))?;
+        Ok(Data { model, ptr })
+    }
+
+    /// The model this state belongs to.
+    pub fn model(&self) -> &'m Model {
+        self.model
+    }
+
+    fn raw(&self) -> &ffi::mjData {
+        // SAFETY: valid for the lifetime of self.
+        unsafe { self.ptr.as_ref() }
+    }
+
+    fn raw_mut(&mut self) -> &mut ffi::mjData {
+        // SAFETY: valid for the lifetime of self; &mut self is exclusive.
+        unsafe { self.ptr.as_mut() }
+    }
+
+    /// Resets to the model's default state (`mj_resetData`).
+    pub fn reset(&mut self) {
+        // SAFETY: valid model and data.
+        unsafe { ffi::mj_resetData(self.model.as_ptr(), self.ptr.as_ptr()) }
+    }
+
+    /// Resets to keyframe `key` (`mj_resetDataKeyframe`).
+    pub fn reset_keyframe(&mut self, key: usize) {
+        assert!(key < self.model.nkey(), "keyframe id out of range");
+        // SAFETY: valid model and data; key checked above.
+        unsafe { ffi::mj_resetDataKeyframe(self.model.as_ptr(), self.ptr.as_ptr(), key as i32) }
+    }
+
+    /// Advances the simulation by one time step (`mj_step`).
+    pub fn step(&mut self) -> Result<(), SimError> {
+        let (m, d) = (self.model.as_ptr(), self.ptr.as_ptr());
+        // SAFETY: valid model and data.
+        guard(|| unsafe { ffi::mj_step(m, d) })
+    }
+
+    /// Computes all derived quantities without advancing time (`mj_forward`).
+    pub fn forward(&mut self) -> Result<(), SimError> {
+        let (m, d) = (self.model.as_ptr(), self.ptr.as_ptr());
+        // SAFETY: valid model and data.
+        guard(|| unsafe { ffi::mj_forward(m, d) })
+    }
+
+    /// Simulation time in seconds.
+    pub fn time(&self) -> f64 {
+        self.raw().time
+    }
+
+    data_slices! {
+        /// Generalized positions (nq).
+        qpos, qpos_mut, qpos, |m: &Model| m.nq();
+        /// Generalized velocities (nv).
+        qvel, qvel_mut, qvel, |m: &Model| m.nv();
+        /// Actuator controls (nu).
+        ctrl, ctrl_mut, ctrl, |m: &Model| m.nu();
+        /// Actuator forces (nu), as computed by the last step.
+        actuator_force, actuator_force_mut, actuator_force, |m: &Model| m.nu();
+        /// Sensor readings (nsensordata).
+        sensordata, sensordata_mut, sensordata, |m: &Model| m.nsensordata();
+        /// External Cartesian force and torque on each body (nbody × 6: force, torque).
+        xfrc_applied, xfrc_applied_mut, xfrc_applied, |m: &Model| 6 * m.nbody();
+        /// Body positions in the world (nbody × 3).
+        xpos, xpos_mut, xpos, |m: &Model| 3 * m.nbody();
+        /// Body orientations as quaternions w,x,y,z (nbody × 4).
+        xquat, xquat_mut, xquat, |m: &Model| 4 * m.nbody();
+        /// Body orientations as row-major rotation matrices (nbody × 9).
+        xmat, xmat_mut, xmat, |m: &Model| 9 * m.nbody();
+        /// Geom positions in the world (ngeom × 3).
+        geom_xpos, geom_xpos_mut, geom_xpos, |m: &Model| 3 * m.ngeom();
+        /// Centre of mass of each body's subtree (nbody × 3).
+        subtree_com, subtree_com_mut, subtree_com, |m: &Model| 3 * m.nbody();
+    }
+
+    /// Position of body `body` in the world.
+    pub fn body_pos(&self, body: usize) -> [f64; 3] {
+        let p = &self.xpos()[3 * body..3 * body + 3];
+        [p[0], p[1], p[2]]
+    }
+
+    /// Rotation matrix (row-major) of body `body`.
+    pub fn body_mat(&self, body: usize) -> [f64; 9] {
+        let mut out = [0.0; 9];
+        out.copy_from_slice(&self.xmat()[9 * body..9 * body + 9]);
+        out
+    }
+
+    /// Number of active contacts.
+    pub fn ncon(&self) -> usize {
+        self.raw().ncon as usize
+    }
+
+    /// Contact `i` (< [`Data::ncon`]) with its normal force.
+    pub fn contact(&self, i: usize) -> Contact {
+        assert!(i < self.ncon(), "contact index out of range");
+        // SAFETY: i < ncon, so contact[i] is initialised.
+        let c = unsafe { &*self.raw().contact.add(i) };
+        let mut f = [0.0f64; 6];
+        // SAFETY: valid model/data, i < ncon, f has 6 elements.
+        unsafe {
+            ffi::mj_contactForce(self.model.as_ptr(), self.ptr.as_ptr(), i as i32, f.as_mut_ptr())
+        };
+        Contact {
+            geom1: c.geom1 as usize,
+            geom2: c.geom2 as usize,
+            normal_force: f[0],
+            pos: c.pos,
+        }
+    }
+
+    /// Total count of MuJoCo warnings raised on this state since the last reset
+    /// (bad qacc/qpos/qvel, full contact or constraint buffers, ...).
+    pub fn warning_count(&self) -> u64 {
+        self.raw().warning.iter().map(|w| w.number.max(0) as u64).sum()
+    }
+
+    /// Names and counts of the warnings raised since the last reset.
+    pub fn warnings(&self) -> Vec<(&'static str, u64)> {
+        const NAMES: [&str; 8] = [
+            "inertia", "contactfull", "cnstrfull", "vgeomfull", "badqpos", "badqvel", "badqacc",
+            "badctrl",
+        ];
+        self.raw()
+            .warning
+            .iter()
+            .zip(NAMES)
+            .filter(|(w, _)| w.number > 0)
+            .map(|(w, n)| (n, w.number as u64))
+            .collect()
+    }
+
+    /// True when every position, velocity and acceleration is finite.
+    pub fn is_finite(&self) -> bool {
+        let nv = self.model.nv();
+        // SAFETY: qacc has nv elements.
+        let qacc = unsafe { std::slice::from_raw_parts(self.raw().qacc, nv) };
+        self.qpos().iter().chain(self.qvel()).chain(qacc).all(|x| x.is_finite())
+    }
+
+    /// Copies the full state (time, qpos, qvel, act, ctrl, applied forces, warnings)
+    /// of `other`, which must belong to the same model.
+    pub fn copy_from(&mut self, other: &Data<'_>) {
+        assert!(std::ptr::eq(self.model, other.model), "copy_from across models");
+        // SAFETY: same model, so mj_copyData's sizes match.
+        unsafe { ffi::mj_copyData(self.ptr.as_ptr(), self.model.as_ptr(), other.ptr.as_ptr()) };
+    }
+
+    pub(super) fn as_mut_ptr(&mut self) -> *mut ffi::mjData {
+        self.ptr.as_ptr()
+    }
+}

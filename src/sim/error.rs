@@ -1,0 +1,26 @@
+//! The one error type of the simulator layer.
+
+use std::fmt;
+
+/// What went wrong below the safe wrapper: MuJoCo's own words where it has them.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SimError {
+    /// The MJCF could not be read or compiled; `message` is MuJoCo's (with its line number).
+    Load { path: String, message: String },
+    /// A body, joint, sensor, keyframe ... the caller needs is not in the model.
+    Missing { kind: &'static str, name: String },
+    /// MuJoCo raised a fatal error (`mju_error`) during a call.
+    Mujoco(String),
+}
+
+impl fmt::Display for SimError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SimError::Load { path, message } => write!(f, "cannot load {path}: {message}"),
+            SimError::Missing { kind, name } => write!(f, "model has no {kind} named '{name}'"),
+            SimError::Mujoco(msg) => write!(f, "MuJoCo error: {msg}"),
+        }
+    }
+}
+
+impl std::error::Error for SimError {}

@@ -1,0 +1,25 @@
+//! The simulator: a safe wrapper over MuJoCo's C API, and the only module with `unsafe`.
+//!
+//! Mirrors MuJoCo's split: [`Model`] is the compiled, constant world (shared by
+//! reference), [`Data`] the mutable state of one rollout (borrowed mutably).
+
+mod callbacks;
+mod data;
+mod error;
+mod ffi;
+mod linearize;
+mod model;
+
+pub use callbacks::last_warning;
+pub use data::{Contact, Data};
+pub use error::SimError;
+pub use linearize::{transition_fd, Linearization};
+pub use model::{GeomInfo, GeomKind, Model, ObjType};
+
+/// MuJoCo's version string, e.g. "2.2.2".
+pub fn mujoco_version() -> String {
+    // SAFETY: returns a static NUL-terminated string.
+    unsafe { std::ffi::CStr::from_ptr(ffi::mj_versionString()) }
+        .to_string_lossy()
+        .into_owned()
+}

@@ -1,0 +1,361 @@
+//! `Model`: the compiled, constant description of a MuJoCo world (`mjModel`).
+
+use super::callbacks::guard;
+use super::error::SimError;
+use super::ffi;
+use std::ffi::{CStr, CString};
+use std::os::raw::c_char;
+use std::path::Path;
+use std::ptr::NonNull;
+
+/// The kinds of named objects we look up (a subset of `mjtObj`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObjType {
+    Body,
+    Joint,
+    Geom,
+    Site,
+    Actuator,
+    Sensor,
+    Key,
+    Mesh,
+}
+
+impl ObjType {
+    fn raw(self) -> i32 {
+        (match self {
+            ObjType::Body => ffi::mjtObj__mjOBJ_BODY,
+            ObjType::Joint => ffi::mjtObj__mjOBJ_JOINT,
+            ObjType::Geom => ffi::mjtObj__mjOBJ_GEOM,
+            ObjType::Site => ffi::mjtObj__mjOBJ_SITE,
+            ObjType::Actuator => ffi::mjtObj__mjOBJ_ACTUATOR,
+            ObjType::Sensor => ffi::mjtObj__mjOBJ_SENSOR,
+            ObjType::Key => ffi::mjtObj__mjOBJ_KEY,
+            ObjType::Mesh => ffi::mjtObj__mjOBJ_MESH,
+        }) as i32
+    }
+
+    /// The word used in error messages.
+    pub fn noun(self) -> &'static str {
+        match self {
+            ObjType::Body => "body",
+            ObjType::Joint => "joint",
+            ObjType::Geom => "geom",
+            ObjType::Site => "site",
+            ObjType::Actuator => "actuator",
+            ObjType::Sensor => "sensor",
+            ObjType::Key => "keyframe",
+            ObjType::Mesh => "mesh",
+        }
+    }
+}
+
+/// A loaded model. Shared by reference between any number of [`super::Data`].
+pub struct Model {
+    ptr: NonNull<ffi::mjModel>,
+}
+
+// SAFETY: an mjModel is never mutated after loading through this wrapper, and
+// MuJoCo only reads it during simulation, so sharing it across threads is sound.
+unsafe impl Send for Model {}
+unsafe impl Sync for Model {}
+
+impl Drop for Model {
+    fn drop(&mut self) {
+        // SAFETY: the pointer came from mj_loadXML and is freed exactly once.
+        unsafe { ffi::mj_deleteModel(self.ptr.as_ptr()) }
+    }
+}
+
+/// Size of MuJoCo's error buffer for load errors.
+const ERR_LEN: usize = 1000;
+
+impl Model {
+    /// Loads and compiles an MJCF file.
+    pub fn from_xml_file(path: impl AsRef<Path>) -> Result<Model, SimError> {
+        let path = path.as_ref();
+        let shown = path.display().to_string();
+        if !path.is_file() {
+            return Err(SimError::Load {
+                path: shown,
+                message: "no such file".into(),
+            });
+        }
+        let cpath = CString::new(shown.clone()).map_err(|_| SimError::Load {
+            path: shown.clone(),
+            message: "path contains a NUL byte".into(),
+        })?;
+        // SAFETY: cpath is NUL-terminated; no VFS.
+        Self::load(&shown, |err| unsafe {
+            ffi::mj_loadXML(cpath.as_ptr(), std::ptr::null(), err, ERR_LEN as i32)
+        })
+    }
+
+    /// Compiles an MJCF document held in memory (through MuJoCo's virtual file system).
+    pub fn from_xml_str(xml: &str) -> Result<Model, SimError> {
+        const NAME: &str = "model.xml";
+        let layout = std::alloc::Layout::new::<ffi::mjVFS>();
+        // SAFETY: mjVFS is plain data (~2 MB, too large for the stack); it is
+        // zeroed, initialised by mj_defaultVFS, filled through MuJoCo's own
+        // API, and released by mj_deleteVFS before being deallocated.
+        unsafe {
+            let vfs = std::alloc::alloc_zeroed(layout) as *mut ffi::mjVFS;
+            if vfs.is_null() {
+                std::alloc::handle_alloc_error(layout);
+            }
+            ffi::mj_defaultVFS(vfs);
+            let cname = CString::new(NAME).unwrap();
+            let result = if ffi::mj_makeEmptyFileVFS(vfs, cname.as_ptr(), xml.len() as i32) != 0 {
+                Err(SimError::Load {
+                    path: "<string>".into(),
+                    message: "MuJoCo's virtual file system refused the document".into(),
+                })
+            } else {
+                let idx = ffi::mj_findFileVFS(vfs, cname.as_ptr());
+                let dst = (*vfs).filedata[idx as usize] as *mut u8;
+                std::ptr::copy_nonoverlapping(xml.as_ptr(), dst, xml.len());
+                Self::load("<string>", |err| {
+                    ffi::mj_loadXML(cname.as_ptr(), vfs, err, ERR_LEN as i32)
+                })
+            };
+            ffi::mj_deleteVFS(vfs);
+            std::alloc::dealloc(vfs as *mut u8, layout);
+            result
+        }
+    }
+
+    fn load(
+        shown: &str,
+        call: impl FnOnce(*mut c_char) -> *mut ffi::mjModel,
+    ) -> Result<Model, SimError> {
+        let mut err = [0 as c_char; ERR_LEN];
+        let raw = guard(|| call(err.as_mut_ptr())).map_err(|e| SimError::Load {
+            path: shown.into(),
+            message: e.to_string(),
+        })?;
+        match NonNull::new(raw) {
+            Some(ptr) => Ok(Model { ptr }),
+            None => {
+                // SAFETY: MuJoCo writes a NUL-terminated message into err.
+                let msg = unsafe { CStr::from_ptr(err.as_ptr()) }.to_string_lossy();
+                Err(SimError::Load {
+                    path: shown.into(),
+                    message: one_line(&msg),
+                })
+            }
+        }
+    }
+
+    /// The raw struct, for the other wrapper files of this module.
+    pub(super) fn raw(&self) -> &ffi::mjModel {
+        // SAFETY: the pointer is valid for the lifetime of self.
+        unsafe { self.ptr.as_ref() }
+    }
+
+    pub(super) fn as_ptr(&self) -> *const ffi::mjModel {
+        self.ptr.as_ptr()
+    }
+
+    /// Id of a named object, if it exists.
+    pub fn id(&self, kind: ObjType, name: &str) -> Option<usize> {
+        let cname = CString::new(name).ok()?;
+        // SAFETY: valid model and NUL-terminated name.
+        let id = unsafe { ffi::mj_name2id(self.as_ptr(), kind.raw(), cname.as_ptr()) };
+        (id >= 0).then_some(id as usize)
+    }
+
+    /// Id of a named object, or an error naming what is missing.
+    pub fn require(&self, kind: ObjType, name: &str) -> Result<usize, SimError> {
+        self.id(kind, name).ok_or_else(|| SimError::Missing {
+            kind: kind.noun(),
+            name: name.into(),
+        })
+    }
+
+    /// Name of object `id` of the given kind ("" if unnamed).
+    pub fn name(&self, kind: ObjType, id: usize) -> String {
+        // SAFETY: valid model; MuJoCo returns NULL or a NUL-terminated name.
+        unsafe {
+            let p = ffi::mj_id2name(self.as_ptr(), kind.raw(), id as i32);
+            if p.is_null() {
+                String::new()
+            } else {
+                CStr::from_ptr(p).to_string_lossy().into_owned()
+            }
+        }
+    }
+
+    pub fn nq(&self) -> usize {
+        self.raw().nq as usize
+    }
+    pub fn nv(&self) -> usize {
+        self.raw().nv as usize
+    }
+    pub fn nu(&self) -> usize {
+        self.raw().nu as usize
+    }
+    pub fn na(&self) -> usize {
+        self.raw().na as usize
+    }
+    pub fn nbody(&self) -> usize {
+        self.raw().nbody as usize
+    }
+    pub fn ngeom(&self) -> usize {
+        self.raw().ngeom as usize
+    }
+    pub fn nsensordata(&self) -> usize {
+        self.raw().nsensordata as usize
+    }
+    /// Physics time step in seconds.
+    pub fn timestep(&self) -> f64 {
+        self.raw().opt.timestep
+    }
+
+    /// Reads `n` consecutive values of a model array starting at element `start`.
+    fn slice<T>(&self, ptr: *const T, start: usize, n: usize) -> &[T] {
+        // SAFETY: callers pass a model array pointer with at least start+n elements.
+        unsafe { std::slice::from_raw_parts(ptr.add(start), n) }
+    }
+
+    /// Mass of each body (`body_mass`, nbody values; body 0 is the world).
+    pub fn body_mass(&self) -> &[f64] {
+        self.slice(self.raw().body_mass, 0, self.nbody())
+    }
+    /// Parent body id of `body`.
+    pub fn body_parent(&self, body: usize) -> usize {
+        self.slice(self.raw().body_parentid, body, 1)[0] as usize
+    }
+    /// qpos address of joint `joint`.
+    pub fn jnt_qposadr(&self, joint: usize) -> usize {
+        self.slice(self.raw().jnt_qposadr, joint, 1)[0] as usize
+    }
+    /// dof (qvel) address of joint `joint`.
+    pub fn jnt_dofadr(&self, joint: usize) -> usize {
+        self.slice(self.raw().jnt_dofadr, joint, 1)[0] as usize
+    }
+    /// Address and dimension of sensor `sensor` in `sensordata`.
+    pub fn sensor_span(&self, sensor: usize) -> (usize, usize) {
+        let adr = self.slice(self.raw().sensor_adr, sensor, 1)[0] as usize;
+        let dim = self.slice(self.raw().sensor_dim, sensor, 1)[0] as usize;
+        (adr, dim)
+    }
+    /// Control range `[lo, hi]` of actuator `act` (±inf when not limited).
+    pub fn actuator_ctrlrange(&self, act: usize) -> [f64; 2] {
+        let limited = self.slice(self.raw().actuator_ctrllimited, act, 1)[0] != 0;
+        if !limited {
+            return [f64::NEG_INFINITY, f64::INFINITY];
+        }
+        let r = self.slice(self.raw().actuator_ctrlrange, 2 * act, 2);
+        [r[0], r[1]]
+    }
+    /// Force range `[lo, hi]` of actuator `act` (±inf when not limited).
+    pub fn actuator_forcerange(&self, act: usize) -> [f64; 2] {
+        let limited = self.slice(self.raw().actuator_forcelimited, act, 1)[0] != 0;
+        if !limited {
+            return [f64::NEG_INFINITY, f64::INFINITY];
+        }
+        let r = self.slice(self.raw().actuator_forcerange, 2 * act, 2);
+        [r[0], r[1]]
+    }
+    /// Joint driven by actuator `act` (None for non-joint transmissions).
+    pub fn actuator_joint(&self, act: usize) -> Option<usize> {
+        let trn = self.slice(self.raw().actuator_trntype, act, 1)[0];
+        let id = self.slice(self.raw().actuator_trnid, 2 * act, 1)[0];
+        (trn == ffi::mjtTrn__mjTRN_JOINT as i32 && id >= 0).then_some(id as usize)
+    }
+    /// Joint range `[lo, hi]` of joint `joint` (±inf when not limited).
+    pub fn jnt_range(&self, joint: usize) -> [f64; 2] {
+        let limited = self.slice(self.raw().jnt_limited, joint, 1)[0] != 0;
+        if !limited {
+            return [f64::NEG_INFINITY, f64::INFINITY];
+        }
+        let r = self.slice(self.raw().jnt_range, 2 * joint, 2);
+        [r[0], r[1]]
+    }
+    /// Number of keyframes.
+    pub fn nkey(&self) -> usize {
+        self.raw().nkey as usize
+    }
+    /// `qpos` stored in keyframe `key`.
+    pub fn key_qpos(&self, key: usize) -> &[f64] {
+        self.slice(self.raw().key_qpos, key * self.nq(), self.nq())
+    }
+
+    /// Everything needed to draw geom `geom`.
+    pub fn geom(&self, geom: usize) -> GeomInfo {
+        let r = self.raw();
+        let size = self.slice(r.geom_size, 3 * geom, 3);
+        let pos = self.slice(r.geom_pos, 3 * geom, 3);
+        let quat = self.slice(r.geom_quat, 4 * geom, 4);
+        let rgba = self.slice(r.geom_rgba, 4 * geom, 4);
+        let gtype = self.slice(r.geom_type, geom, 1)[0];
+        let kind = match gtype as u32 {
+            ffi::mjtGeom__mjGEOM_PLANE => GeomKind::Plane,
+            ffi::mjtGeom__mjGEOM_SPHERE => GeomKind::Sphere,
+            ffi::mjtGeom__mjGEOM_CAPSULE => GeomKind::Capsule,
+            ffi::mjtGeom__mjGEOM_CYLINDER => GeomKind::Cylinder,
+            ffi::mjtGeom__mjGEOM_BOX => GeomKind::Box,
+            ffi::mjtGeom__mjGEOM_MESH => GeomKind::Mesh(self.slice(r.geom_dataid, geom, 1)[0] as usize),
+            _ => GeomKind::Other,
+        };
+        GeomInfo {
+            body: self.slice(r.geom_bodyid, geom, 1)[0] as usize,
+            kind,
+            size: [size[0], size[1], size[2]],
+            pos: [pos[0], pos[1], pos[2]],
+            quat: [quat[0], quat[1], quat[2], quat[3]],
+            rgba: [rgba[0], rgba[1], rgba[2], rgba[3]],
+        }
+    }
+
+    /// Vertices of mesh `mesh` (in the mesh's frame, as MuJoCo stores them).
+    pub fn mesh_vertices(&self, mesh: usize) -> Vec<[f32; 3]> {
+        let r = self.raw();
+        let adr = self.slice(r.mesh_vertadr, mesh, 1)[0] as usize;
+        let num = self.slice(r.mesh_vertnum, mesh, 1)[0] as usize;
+        self.slice(r.mesh_vert, 3 * adr, 3 * num)
+            .chunks_exact(3)
+            .map(|v| [v[0], v[1], v[2]])
+            .collect()
+    }
+
+    /// Triangles of mesh `mesh` (vertex indices into [`Model::mesh_vertices`]).
+    pub fn mesh_faces(&self, mesh: usize) -> Vec<[u32; 3]> {
+        let r = self.raw();
+        let adr = self.slice(r.mesh_faceadr, mesh, 1)[0] as usize;
+        let num = self.slice(r.mesh_facenum, mesh, 1)[0] as usize;
+        self.slice(r.mesh_face, 3 * adr, 3 * num)
+            .chunks_exact(3)
+            .map(|f| [f[0] as u32, f[1] as u32, f[2] as u32])
+            .collect()
+    }
+}
+
+/// The shape of a geom.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GeomKind {
+    Plane,
+    Sphere,
+    Capsule,
+    Cylinder,
+    Box,
+    /// A mesh geom, with its mesh id.
+    Mesh(usize),
+    Other,
+}
+
+/// A geom's shape and placement in its body's frame, MuJoCo's `geom_*` arrays.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GeomInfo {
+    pub body: usize,
+    pub kind: GeomKind,
+    pub size: [f64; 3],
+    pub pos: [f64; 3],
+    pub quat: [f64; 4],
+    pub rgba: [f32; 4],
+}
+
+/// MuJoCo's load messages span lines; the CLI prints one.
+fn one_line(msg: &str) -> String {
+    msg.split_whitespace().collect::<Vec<_>>().join(" ")
+}
