@@ -302,11 +302,21 @@ impl<'m> Env<'m> {
 
     /// Starts an episode: `inverted` plus a perturbation drawn from `seed`.
     pub fn reset(&mut self, seed: u64) -> Result<Observation, SimError> {
-        let r = self.robot;
         let noise = self.cfg.reset_noise;
         let mut rng = Rng::new(seed);
         let roll = rng.range(-noise.roll, noise.roll);
         let roll_rate = rng.range(-noise.roll_rate, noise.roll_rate);
+        let mut legs = [0.0; 4];
+        for l in &mut legs {
+            *l = rng.range(-noise.leg, noise.leg);
+        }
+        self.reset_to(roll, roll_rate, legs)
+    }
+
+    /// Starts an episode from `inverted` rolled by `roll` (rad) at `roll_rate`
+    /// (rad/s), with the hips at `legs` (rad).
+    pub fn reset_to(&mut self, roll: f64, roll_rate: f64, legs: [f64; 4]) -> Result<Observation, SimError> {
+        let r = self.robot;
         self.data.reset_keyframe(r.key_inverted);
         {
             let q = self.data.qpos_mut();
@@ -320,8 +330,8 @@ impl<'m> Env<'m> {
             q[r.root_qpos + 5] = c * q0[2] - s * q0[3];
             q[r.root_qpos + 6] = c * q0[3] + s * q0[2];
             q[r.root_qpos + 1] -= r.arc_radius * roll;
-            for &a in &r.hip_qpos {
-                q[a] = rng.range(-noise.leg, noise.leg);
+            for (&a, &l) in r.hip_qpos.iter().zip(&legs) {
+                q[a] = l;
             }
         }
         {

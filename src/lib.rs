@@ -4,9 +4,17 @@
 //! recovery task) → [`control`] (PID, LQR, energy, DDPG) → [`rollout`] (traces)
 //! → [`metrics`] (Table 2) → [`log`] (MCAP) → [`compare`].
 
+pub mod bench;
+pub mod compare;
 pub mod control;
 pub mod env;
+pub mod error;
+pub mod eval;
+pub mod export;
+pub mod inspect;
+pub mod metrics;
 pub mod rng;
 pub mod robot;
 pub mod rollout;
 pub mod sim;
+pub mod train;

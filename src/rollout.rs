@@ -4,7 +4,7 @@
 //! Table 2 from it, [`crate::log`] writes it to MCAP and reads it back.
 
 use crate::control::Controller;
-use crate::env::{Env, EnvError, Observation};
+use crate::env::{Env, EnvError, Observation, Push};
 use serde::{Deserialize, Serialize};
 
 /// One control step: the observation the controller saw, what it did, what it got.
@@ -54,8 +54,15 @@ pub struct Trace {
     pub seed: u64,
     /// Roll angle at which the shell's edge touches the ground (rad), for `swing_periods`.
     pub edge_angle: f64,
+    /// The push of this episode, if any.
+    pub push: Option<Push>,
     pub samples: Vec<Sample>,
     pub events: Vec<Event>,
+    /// World poses of every body at each sample, for drawing the robot: per
+    /// sample `nbody × 7` values (position xyz, quaternion wxyz), body 0 the
+    /// world. Empty unless the rollout was asked to record them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub poses: Vec<f64>,
 }
 
 impl Trace {
@@ -73,14 +80,14 @@ impl Trace {
     }
 }
 
-/// Runs `ctrl` on `env` for one episode from `seed`. Each step is also handed
-/// to `on_step` (with the environment, for loggers that draw the robot).
+/// Runs `ctrl` on `env` for one episode from `seed`; with `record_poses` the
+/// trace also holds every body's pose at each sample (for the 3D log).
 pub fn run_episode_with(
     env: &mut Env<'_>,
     ctrl: &mut dyn Controller,
     episode: usize,
     seed: u64,
-    mut on_step: impl FnMut(&Env<'_>, &Sample),
+    record_poses: bool,
 ) -> Result<Trace, EnvError> {
     ctrl.reset();
     let mut obs = env.reset(seed)?;
@@ -89,13 +96,18 @@ pub fn run_episode_with(
         episode,
         seed,
         edge_angle: env.robot().edge_angle,
+        push: env.config().push,
         samples: Vec::with_capacity((env.config().time_limit_s / dt).ceil() as usize + 1),
         events: Vec::new(),
+        poses: Vec::new(),
     };
     let mut t = env.data().time();
     let mut was_pushing = false;
     loop {
         let action = ctrl.act(&obs, dt);
+        if record_poses {
+            push_poses(env, &mut trace.poses);
+        }
         let step = env.step(action)?;
         let sample = Sample {
             t,
@@ -103,7 +115,6 @@ pub fn run_episode_with(
             action: action.clamp(-1.0, 1.0),
             reward: step.reward,
         };
-        on_step(env, &sample);
         trace.samples.push(sample);
         if step.info.pushing != was_pushing {
             let push = env.config().push.expect("pushing without a push");
@@ -145,12 +156,21 @@ pub fn run_episode_with(
     }
 }
 
-/// [`run_episode_with`] without a per-step hook.
+/// [`run_episode_with`] without recording poses.
 pub fn run_episode(
     env: &mut Env<'_>,
     ctrl: &mut dyn Controller,
     episode: usize,
     seed: u64,
 ) -> Result<Trace, EnvError> {
-    run_episode_with(env, ctrl, episode, seed, |_, _| {})
+    run_episode_with(env, ctrl, episode, seed, false)
+}
+
+/// Appends the world pose of every body (at the sample's time).
+fn push_poses(env: &Env<'_>, out: &mut Vec<f64>) {
+    let d = env.data();
+    for (p, q) in d.xpos().chunks_exact(3).zip(d.xquat().chunks_exact(4)) {
+        out.extend_from_slice(p);
+        out.extend_from_slice(q);
+    }
 }

@@ -35,7 +35,7 @@ impl Drop for Data<'_> {
 }
 
 macro_rules! data_slices {
-    ($($(#[$doc:meta])* $get:ident, $get_mut:ident, $field:ident, $len:expr;)*) => {
+    ($($(#[$doc:meta])* $get:ident $(/ $get_mut:ident)?, $field:ident, $len:expr;)*) => {
         $(
             $(#[$doc])*
             pub fn $get(&self) -> &[f64] {
@@ -43,12 +43,14 @@ macro_rules! data_slices {
                 // SAFETY: MuJoCo allocates this array with n elements for the model.
                 unsafe { std::slice::from_raw_parts(self.raw().$field, n) }
             }
-            $(#[$doc])*
+            $(
+            /// Mutable view of the same array.
             pub fn $get_mut(&mut self) -> &mut [f64] {
                 let n = $len(self.model);
                 // SAFETY: as above; &mut self guarantees exclusive access.
                 unsafe { std::slice::from_raw_parts_mut(self.raw_mut().$field, n) }
             }
+            )?
         )*
     };
 }
@@ -112,27 +114,31 @@ impl<'m> Data<'m> {
 
     data_slices! {
         /// Generalized positions (nq).
-        qpos, qpos_mut, qpos, |m: &Model| m.nq();
+        qpos / qpos_mut, qpos, |m: &Model| m.nq();
         /// Generalized velocities (nv).
-        qvel, qvel_mut, qvel, |m: &Model| m.nv();
+        qvel / qvel_mut, qvel, |m: &Model| m.nv();
         /// Actuator controls (nu).
-        ctrl, ctrl_mut, ctrl, |m: &Model| m.nu();
+        ctrl / ctrl_mut, ctrl, |m: &Model| m.nu();
         /// Actuator forces (nu), as computed by the last step.
-        actuator_force, actuator_force_mut, actuator_force, |m: &Model| m.nu();
+        actuator_force, actuator_force, |m: &Model| m.nu();
         /// Sensor readings (nsensordata).
-        sensordata, sensordata_mut, sensordata, |m: &Model| m.nsensordata();
+        sensordata, sensordata, |m: &Model| m.nsensordata();
         /// External Cartesian force and torque on each body (nbody × 6: force, torque).
-        xfrc_applied, xfrc_applied_mut, xfrc_applied, |m: &Model| 6 * m.nbody();
+        xfrc_applied / xfrc_applied_mut, xfrc_applied, |m: &Model| 6 * m.nbody();
         /// Body positions in the world (nbody × 3).
-        xpos, xpos_mut, xpos, |m: &Model| 3 * m.nbody();
+        xpos, xpos, |m: &Model| 3 * m.nbody();
         /// Body orientations as quaternions w,x,y,z (nbody × 4).
-        xquat, xquat_mut, xquat, |m: &Model| 4 * m.nbody();
+        xquat, xquat, |m: &Model| 4 * m.nbody();
         /// Body orientations as row-major rotation matrices (nbody × 9).
-        xmat, xmat_mut, xmat, |m: &Model| 9 * m.nbody();
+        xmat, xmat, |m: &Model| 9 * m.nbody();
+        /// Body centres of mass in the world (nbody × 3).
+        xipos, xipos, |m: &Model| 3 * m.nbody();
+        /// Body inertia frames, row-major (nbody × 9).
+        ximat, ximat, |m: &Model| 9 * m.nbody();
         /// Geom positions in the world (ngeom × 3).
-        geom_xpos, geom_xpos_mut, geom_xpos, |m: &Model| 3 * m.ngeom();
+        geom_xpos, geom_xpos, |m: &Model| 3 * m.ngeom();
         /// Centre of mass of each body's subtree (nbody × 3).
-        subtree_com, subtree_com_mut, subtree_com, |m: &Model| 3 * m.nbody();
+        subtree_com, subtree_com, |m: &Model| 3 * m.nbody();
     }
 
     /// Position of body `body` in the world.

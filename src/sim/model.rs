@@ -221,6 +221,10 @@ impl Model {
     pub fn body_mass(&self) -> &[f64] {
         self.slice(self.raw().body_mass, 0, self.nbody())
     }
+    /// Principal moments of inertia of each body (nbody × 3, in its inertia frame).
+    pub fn body_inertia(&self) -> &[f64] {
+        self.slice(self.raw().body_inertia, 0, 3 * self.nbody())
+    }
     /// Parent body id of `body`.
     pub fn body_parent(&self, body: usize) -> usize {
         self.slice(self.raw().body_parentid, body, 1)[0] as usize

@@ -1,0 +1,58 @@
+//! `shellflip bench`: speed ratios measured in one run.
+
+use crate::env::{Env, EnvConfig};
+use crate::error::Result;
+use crate::robot::Robot;
+use crate::sim::{Data, Model};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `shellflip bench`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The robot's MJCF file.
+    pub mjcf: PathBuf,
+    /// Physics steps per measurement.
+    #[arg(long, default_value_t = 200_000)]
+    pub steps: usize,
+}
+
+/// Raw `mj_step` loop vs `Env::step` at the same physics rate; returns
+/// (raw physics steps/s, env physics steps/s).
+pub fn env_vs_raw(model: &Model, robot: &Robot, steps: usize) -> Result<(f64, f64)> {
+    let mut data = Data::new(model)?;
+    data.reset_keyframe(robot.key_inverted);
+    let start = Instant::now();
+    for i in 0..steps {
+        let a = if (i / 500) % 2 == 0 { 0.3 } else { -0.3 };
+        for &act in &robot.hip_act {
+            data.ctrl_mut()[act] = a * robot.hip_target_max;
+        }
+        data.step()?;
+    }
+    let raw = steps as f64 / start.elapsed().as_secs_f64();
+
+    let cfg = EnvConfig {
+        time_limit_s: f64::INFINITY,
+        ..EnvConfig::default()
+    };
+    let mut env = Env::new(model, robot, cfg)?;
+    env.reset(0)?;
+    let substeps = (env.dt() / model.timestep()).round() as usize;
+    let start = Instant::now();
+    for i in 0..steps / substeps {
+        let a = if (i / 50) % 2 == 0 { 0.3 } else { -0.3 };
+        env.step(a)?;
+    }
+    let wrapped = (steps / substeps * substeps) as f64 / start.elapsed().as_secs_f64();
+    Ok((raw, wrapped))
+}
+
+/// Runs `shellflip bench`.
+pub fn run(args: Args) -> Result<()> {
+    let model = Model::from_xml_file(&args.mjcf)?;
+    let robot = Robot::new(&model)?;
+    let (raw, env) = env_vs_raw(&model, &robot, args.steps)?;
+    println!("physics: raw mj_step {raw:.0} steps/s, Env::step {env:.0} physics steps/s, ratio env/raw {:.3}", env / raw);
+    Ok(())
+}

@@ -1,0 +1,231 @@
+//! Table 2 of the paper, computed from traces alone.
+//!
+//! The same functions serve live `eval` runs and traces read back from MCAP
+//! (`compare`), so both always agree. Definitions: SPEC.md, and
+//! `docs/metrics.md` for the choices SPEC leaves open.
+
+use crate::rollout::Trace;
+use serde::{Deserialize, Serialize};
+
+/// Deadband on φ̇ (rad/s) for counting its sign changes: a change counts when
+/// φ̇ goes from above +this to below −this or back (hysteresis), so the
+/// chatter of the leg swing does not count as rocking.
+pub const RATE_DEADBAND: f64 = 0.05;
+
+/// Sim time from the start until the recovered hold window began (s), if recovered.
+pub fn adjustment_time_s(trace: &Trace) -> Option<f64> {
+    let start = trace.samples.first().map_or(0.0, |s| s.t);
+    trace.recovered_since().map(|since| since - start)
+}
+
+/// Full rocking periods before the flip: half the number of sign changes of
+/// φ̇ (with [`RATE_DEADBAND`]) before |φ| first exceeds the edge angle.
+/// `None` when |φ| never exceeds it (no flip).
+pub fn swing_periods(trace: &Trace) -> Option<f64> {
+    let mut changes = 0usize;
+    let mut sign = 0i8;
+    for s in &trace.samples {
+        if s.obs.phi.abs() > trace.edge_angle {
+            return Some(changes as f64 / 2.0);
+        }
+        let r = s.obs.phi_dot;
+        let now = if r > RATE_DEADBAND {
+            1
+        } else if r < -RATE_DEADBAND {
+            -1
+        } else {
+            0
+        };
+        if now != 0 {
+            if sign != 0 && now != sign {
+                changes += 1;
+            }
+            sign = now;
+        }
+    }
+    None
+}
+
+/// Median, mean and 90th percentile of a set of values.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Stats {
+    pub median: f64,
+    pub mean: f64,
+    pub p90: f64,
+}
+
+impl Stats {
+    /// `None` for an empty set. Percentiles interpolate linearly between order
+    /// statistics (numpy's default), so Python recomputes them exactly.
+    pub fn of(values: &[f64]) -> Option<Stats> {
+        if values.is_empty() {
+            return None;
+        }
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        Some(Stats {
+            median: percentile(&v, 50.0),
+            mean: v.iter().sum::<f64>() / v.len() as f64,
+            p90: percentile(&v, 90.0),
+        })
+    }
+}
+
+/// Linear-interpolation percentile of sorted, non-empty `v`.
+fn percentile(v: &[f64], q: f64) -> f64 {
+    let pos = q / 100.0 * (v.len() - 1) as f64;
+    let lo = pos.floor() as usize;
+    let hi = pos.ceil() as usize;
+    v[lo] + (v[hi] - v[lo]) * (pos - lo as f64)
+}
+
+/// One controller's row of Table 2.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Table2 {
+    pub controller: String,
+    /// Episodes without a push.
+    pub episodes: usize,
+    /// Fraction of the unpushed episodes that recovered.
+    pub success_rate: f64,
+    /// Episodes (pushed or not) that ended on unstable physics.
+    pub unstable_episodes: usize,
+    pub adjustment_time_s: Option<Stats>,
+    pub swing_periods: Option<Stats>,
+    /// Pushed minus unpushed adjustment time, over seeds where both recovered.
+    pub push_adjustment_time_s: Option<Stats>,
+    /// Fraction of the pushed episodes that recovered (null without pushed episodes).
+    pub push_success_rate: Option<f64>,
+    pub push_tolerance_n: Option<f64>,
+    pub push_tolerance_rel: Option<f64>,
+}
+
+/// Table 2 from a batch of traces: the unpushed ones give the times, pairs of
+/// pushed/unpushed traces with the same seed give the push adjustment time.
+pub fn table2(controller: &str, traces: &[Trace], push_tolerance_n: Option<f64>) -> Table2 {
+    let (pushed, plain): (Vec<&Trace>, Vec<&Trace>) = traces.iter().partition(|t| t.push.is_some());
+    let times: Vec<f64> = plain.iter().filter_map(|t| adjustment_time_s(t)).collect();
+    let periods: Vec<f64> = plain
+        .iter()
+        .filter(|t| t.recovered_since().is_some())
+        .filter_map(|t| swing_periods(t))
+        .collect();
+    let push_delta: Vec<f64> = pushed
+        .iter()
+        .filter_map(|p| {
+            let base = plain.iter().find(|t| t.seed == p.seed)?;
+            Some(adjustment_time_s(p)? - adjustment_time_s(base)?)
+        })
+        .collect();
+    let rate = |set: &[&Trace]| {
+        set.iter().filter(|t| t.recovered_since().is_some()).count() as f64 / set.len().max(1) as f64
+    };
+    Table2 {
+        controller: controller.to_string(),
+        episodes: plain.len(),
+        success_rate: rate(&plain),
+        unstable_episodes: traces.iter().filter(|t| t.unstable()).count(),
+        adjustment_time_s: Stats::of(&times),
+        swing_periods: Stats::of(&periods),
+        push_adjustment_time_s: Stats::of(&push_delta),
+        push_success_rate: (!pushed.is_empty()).then(|| rate(&pushed)),
+        push_tolerance_n,
+        push_tolerance_rel: None,
+    }
+}
+
+/// The paper's Table 2 (PID, LQR, DDPG), for reference columns.
+pub fn paper_table2() -> [(&'static str, f64, f64, f64, f64); 3] {
+    // (controller, adjustment time s, swing periods, push adjustment time s, tolerance rel)
+    [
+        ("pid", 10.0, 4.0, 0.5, 0.01),
+        ("lqr", 7.2, 4.0, 0.0, 0.01),
+        ("ddpg", 2.25, 2.0, 0.3, 1.0),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::{Observation, Push};
+    use crate::rollout::{Event, Sample};
+
+    fn trace(seed: u64, push: Option<Push>, phi: impl Fn(f64) -> f64, since: Option<f64>) -> Trace {
+        let dt = 0.02;
+        let samples = (0..1000)
+            .map(|i| {
+                let t = i as f64 * dt;
+                let rate = (phi(t + 1e-6) - phi(t - 1e-6)) / 2e-6;
+                Sample {
+                    t,
+                    obs: Observation {
+                        phi: phi(t),
+                        phi_dot: rate,
+                        ..Observation::default()
+                    },
+                    action: 0.0,
+                    reward: 0.0,
+                }
+            })
+            .collect();
+        Trace {
+            episode: 0,
+            seed,
+            edge_angle: 1.0,
+            push,
+            samples,
+            events: since
+                .map(|s| vec![Event::Recovered { t: s + 0.5, since: s }])
+                .unwrap_or_default(),
+        }
+    }
+
+    #[test]
+    fn growing_sine_counts_its_periods_before_the_edge() {
+        // Amplitude 0.1·t with period 2 s crosses |φ| = 1 between t = 10 and 11:
+        // turning points at t = 0.5, 1.5, ... < 10.5 → 10 sign changes → 5 periods.
+        let tr = trace(0, None, |t| 0.1 * t * (std::f64::consts::PI * t).sin(), Some(12.0));
+        let first_over = tr.samples.iter().find(|s| s.obs.phi.abs() > 1.0).unwrap().t;
+        let changes = tr.samples.iter().filter(|s| s.t < first_over).count();
+        assert!(changes > 0);
+        assert_eq!(swing_periods(&tr), Some(5.0));
+        assert_eq!(adjustment_time_s(&tr), Some(12.0));
+    }
+
+    #[test]
+    fn decaying_sine_never_flips_and_gives_null_times() {
+        let tr = trace(0, None, |t| 0.5 * (-0.1 * t).exp() * (std::f64::consts::PI * t).sin(), None);
+        assert_eq!(swing_periods(&tr), None);
+        assert_eq!(adjustment_time_s(&tr), None);
+        let row = table2("x", &[tr], None);
+        assert_eq!(row.success_rate, 0.0);
+        assert_eq!(row.adjustment_time_s, None);
+        assert_eq!(row.swing_periods, None);
+        let json = serde_json::to_value(&row).unwrap();
+        assert!(json["adjustment_time_s"].is_null());
+    }
+
+    #[test]
+    fn stats_and_push_pairs() {
+        let s = Stats::of(&[4.0, 1.0, 3.0, 2.0]).unwrap();
+        assert_eq!(s.median, 2.5);
+        assert_eq!(s.mean, 2.5);
+        assert!((s.p90 - 3.7).abs() < 1e-12);
+        assert_eq!(Stats::of(&[]), None);
+        let fast = |t: f64| 0.3 * t * (std::f64::consts::PI * t).sin();
+        let p = Some(Push::standard());
+        let traces = [
+            trace(1, None, fast, Some(6.0)),
+            trace(2, None, fast, Some(8.0)),
+            trace(1, p, fast, Some(6.5)),
+            trace(2, p, fast, None),
+        ];
+        let row = table2("x", &traces, Some(12.5));
+        assert_eq!(row.episodes, 2);
+        assert_eq!(row.success_rate, 1.0);
+        assert_eq!(row.push_success_rate, Some(0.5));
+        assert_eq!(row.adjustment_time_s.unwrap().median, 7.0);
+        let d = row.push_adjustment_time_s.unwrap();
+        assert!((d.median - 0.5).abs() < 1e-12);
+        assert_eq!(row.push_tolerance_n, Some(12.5));
+    }
+}
