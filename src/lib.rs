@@ -12,6 +12,7 @@ pub mod error;
 pub mod eval;
 pub mod export;
 pub mod inspect;
+pub mod log;
 pub mod metrics;
 pub mod rng;
 pub mod robot;
