@@ -25,6 +25,8 @@ fn main() {
         .allowlist_type("mj.*")
         .allowlist_var("mj.*")
         .allowlist_var("mju_user_.*")
+        // mju_error unwinds (see src/sim/callbacks.rs): every MuJoCo call may unwind.
+        .override_abi(bindgen::Abi::CUnwind, "mj.*")
         .derive_default(true)
         .layout_tests(false)
         .generate()

@@ -341,6 +341,18 @@ impl<'m> Env<'m> {
             v[r.root_dof + 3] = roll_rate;
             v[r.root_dof + 1] = -r.arc_radius * roll_rate;
         }
+        self.begin()
+    }
+
+    /// Starts an episode from keyframe `key` as it is (e.g. `standing`, for tests
+    /// of the recovered criterion).
+    pub fn reset_keyframe(&mut self, key: usize) -> Result<Observation, SimError> {
+        self.data.reset_keyframe(key);
+        self.begin()
+    }
+
+    /// Zeroes controls and forces and computes the first observation.
+    fn begin(&mut self) -> Result<Observation, SimError> {
         self.data.ctrl_mut().fill(0.0);
         self.data.xfrc_applied_mut().fill(0.0);
         self.data.forward()?;

@@ -26,7 +26,7 @@ extern "C-unwind" fn on_error(msg: *const c_char) {
     std::panic::resume_unwind(Box::new(MujocoPanic(text)));
 }
 
-extern "C" fn on_warning(msg: *const c_char) {
+extern "C-unwind" fn on_warning(msg: *const c_char) {
     // SAFETY: MuJoCo passes a NUL-terminated message.
     let text = unsafe { CStr::from_ptr(msg) }.to_string_lossy().into_owned();
     LAST_WARNING.with(|w| *w.borrow_mut() = Some(text));
@@ -37,13 +37,10 @@ pub(crate) fn install() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // SAFETY: written once, before any other MuJoCo call of ours; the
-        // handler signature matches `void (*)(const char*)`, and the error
-        // handler is declared C-unwind so that its panic may cross MuJoCo.
+        // handlers match `void (*)(const char*)`. build.rs declares every
+        // MuJoCo function C-unwind, so the error handler's unwind may cross them.
         unsafe {
-            ffi::mju_user_error = Some(std::mem::transmute::<
-                extern "C-unwind" fn(*const c_char),
-                unsafe extern "C" fn(*const c_char),
-            >(on_error));
+            ffi::mju_user_error = Some(on_error);
             ffi::mju_user_warning = Some(on_warning);
         }
     });

@@ -105,7 +105,8 @@ impl Model {
             }
             ffi::mj_defaultVFS(vfs);
             let cname = CString::new(NAME).unwrap();
-            let result = if ffi::mj_makeEmptyFileVFS(vfs, cname.as_ptr(), xml.len() as i32) != 0 {
+            // MuJoCo's parser reads the buffer as a C string: add the NUL.
+            let result = if ffi::mj_makeEmptyFileVFS(vfs, cname.as_ptr(), xml.len() as i32 + 1) != 0 {
                 Err(SimError::Load {
                     path: "<string>".into(),
                     message: "MuJoCo's virtual file system refused the document".into(),
@@ -114,6 +115,7 @@ impl Model {
                 let idx = ffi::mj_findFileVFS(vfs, cname.as_ptr());
                 let dst = (*vfs).filedata[idx as usize] as *mut u8;
                 std::ptr::copy_nonoverlapping(xml.as_ptr(), dst, xml.len());
+                *dst.add(xml.len()) = 0;
                 Self::load("<string>", |err| {
                     ffi::mj_loadXML(cname.as_ptr(), vfs, err, ERR_LEN as i32)
                 })

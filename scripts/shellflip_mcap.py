@@ -1,0 +1,282 @@
+"""Reads shellflip's MCAP logs back into episodes, for the offline scripts.
+
+One sequential pass over the file (no index needed), so a log cut off mid-way
+(a crashed or interrupted run) still yields every episode that completed
+before the cut. The layout read here is SPEC.md's "MCAP layout":
+
+- metadata ``shellflip`` (controller, seed, model_sha256, program_version,
+  mujoco_version, edge_angle, parameters as JSON) and, in eval files, a final
+  ``shellflip.summary`` (push_tolerance_n);
+- ``/{controller}/state``: one JSON message per 50 Hz control step;
+- ``/{controller}/event``: episode_start (seed, push), push_start, push_end and
+  exactly one terminal event per episode: recovered (since), truncated or unstable;
+- ``/train/episode`` in training files;
+- the attachment ``robot.xml``.
+
+Every problem a user can cause (wrong file, not a shellflip log, nothing
+complete in it) is a :class:`LogError` whose message is one line; scripts
+turn it into ``error: …`` and exit status 2 through :func:`run_cli`.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import zstandard
+from mcap.exceptions import InvalidMagic, McapError
+from mcap.records import Attachment, Channel, Message, Metadata
+from mcap.stream_reader import StreamReader
+
+#: Fields of a ``/{c}/state`` message, in the order of the observation vector
+#: the networks see (``x`` … ``contact_force``), then what the controller did and got.
+STATE_FIELDS = (
+    "t", "x", "x_dot", "theta", "theta_dot", "phi", "phi_dot", "contact_force", "action", "reward",
+)
+#: The observation part of a state, in ``Observation::to_array`` order.
+OBS_FIELDS = ("x", "x_dot", "theta", "theta_dot", "phi", "phi_dot", "contact_force")
+#: Event kinds that end an episode.
+TERMINAL_KINDS = ("recovered", "truncated", "unstable")
+#: Keys the ``shellflip`` metadata record must have for the scripts to work.
+REQUIRED_METADATA = ("controller", "edge_angle")
+
+
+class LogError(Exception):
+    """A problem with the user's input, reported as one line (``error: …``, exit 2)."""
+
+
+@dataclass
+class Episode:
+    """One episode of a log: its per-step arrays, its events and how it ended."""
+
+    #: Episode number in its batch (the ``episode`` field of its messages).
+    index: int
+    #: Seed its reset was drawn from.
+    seed: int
+    #: The push of this episode (``force_n``, ``start_s``, ``duration_s``) or None.
+    push: dict | None
+    #: Per control step, one array per name in :data:`STATE_FIELDS`.
+    states: dict[str, np.ndarray]
+    #: The episode's events in time order, as logged.
+    events: list[dict]
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sim time of each control step within the episode (s)."""
+        return self.states["t"]
+
+    @property
+    def end(self) -> str:
+        """How the episode ended: recovered, truncated or unstable."""
+        return next(e["kind"] for e in self.events if e["kind"] in TERMINAL_KINDS)
+
+    @property
+    def recovered_since(self) -> float | None:
+        """Start of the recovered hold window (s), if the episode recovered."""
+        return next((e["since"] for e in self.events if e["kind"] == "recovered"), None)
+
+    @property
+    def unstable(self) -> bool:
+        """The episode ended on unstable physics."""
+        return any(e["kind"] == "unstable" for e in self.events)
+
+    def observations(self) -> np.ndarray:
+        """The observations as an (n, 7) array in the networks' order (:data:`OBS_FIELDS`)."""
+        return np.column_stack([self.states[k] for k in OBS_FIELDS])
+
+
+@dataclass
+class Run:
+    """Everything the scripts use from one MCAP file."""
+
+    path: Path
+    #: Controller name, also the topic prefix.
+    controller: str
+    #: The ``shellflip`` metadata record as written (strings).
+    metadata: dict[str, str]
+    #: Roll angle at which the shell's edge touches the ground (rad).
+    edge_angle: float
+    #: The run's parameters (the metadata's ``parameters`` JSON), {} if absent.
+    parameters: dict
+    #: Complete episodes in episode order.
+    episodes: list[Episode]
+    #: From ``shellflip.summary``; None when not searched or the summary is missing.
+    push_tolerance_n: float | None
+    #: The file ended before its footer (cut off); only complete episodes were kept.
+    truncated: bool
+    #: Episodes that started but did not end in the readable part of the file.
+    incomplete_episodes: int
+    #: ``/train/episode`` messages of a training log, in order.
+    train_episodes: list[dict] = field(default_factory=list)
+    #: The MJCF attached as ``robot.xml``, if present.
+    robot_xml: bytes | None = None
+
+    @property
+    def plain(self) -> list[Episode]:
+        """The episodes without a push."""
+        return [e for e in self.episodes if e.push is None]
+
+    @property
+    def pushed(self) -> list[Episode]:
+        """The episodes with a push."""
+        return [e for e in self.episodes if e.push is not None]
+
+    def label(self) -> str:
+        """A short name for tables and legends: the controller and the file's stem."""
+        return f"{self.controller} ({self.path.stem})"
+
+
+# Errors a cut-off or damaged file raises while being streamed.
+# (lz4's frame decoder raises RuntimeError.)
+_READ_ERRORS = (McapError, struct.error, zstandard.ZstdError, EOFError, ValueError, RuntimeError)
+
+
+class _EpisodeBuilder:
+    """Collects one episode's messages while the file is streamed."""
+
+    def __init__(self, index: int):
+        self.index = index
+        self.start: dict | None = None
+        self.rows: list[tuple[int, dict]] = []
+        self.events: list[tuple[int, dict]] = []
+
+    def complete(self) -> bool:
+        return (
+            self.start is not None
+            and bool(self.rows)
+            and any(e["kind"] in TERMINAL_KINDS for _, e in self.events)
+        )
+
+    def build(self) -> Episode:
+        rows = [r for _, r in sorted(self.rows, key=lambda p: p[0])]
+        states = {k: np.array([r[k] for r in rows], dtype=float) for k in STATE_FIELDS}
+        events = [e for _, e in sorted(self.events, key=lambda p: p[0])]
+        return Episode(
+            index=self.index,
+            seed=int(self.start["seed"]),
+            push=self.start.get("push"),
+            states=states,
+            events=events,
+        )
+
+
+def read_run(path: str | Path) -> Run:
+    """Reads one shellflip MCAP file; raises :class:`LogError` (one line) if it cannot."""
+    path = Path(path)
+    if not path.is_file():
+        raise LogError(f"{path}: no such file")
+    metadata: dict[str, str] | None = None
+    summary: dict[str, str] = {}
+    robot_xml = None
+    topics: dict[int, str] = {}
+    messages: list[tuple[str, int, bytes]] = []
+    cut = False
+    with path.open("rb") as f:
+        try:
+            for record in StreamReader(f, record_size_limit=1 << 31).records:
+                if isinstance(record, Channel):
+                    topics[record.id] = record.topic
+                elif isinstance(record, Message):
+                    messages.append((topics.get(record.channel_id, ""), record.log_time, record.data))
+                elif isinstance(record, Metadata):
+                    if record.name == "shellflip":
+                        metadata = dict(record.metadata)
+                    elif record.name == "shellflip.summary":
+                        summary = dict(record.metadata)
+                elif isinstance(record, Attachment) and record.name == "robot.xml":
+                    robot_xml = record.data
+        except InvalidMagic:
+            raise LogError(f"{path}: not an MCAP file") from None
+        except _READ_ERRORS:
+            if metadata is None and not messages:
+                raise LogError(f"{path}: not an MCAP file (or damaged before any record)") from None
+            cut = True
+    if metadata is None:
+        raise LogError(f"{path}: no 'shellflip' metadata record (not a shellflip log?)")
+    missing = [k for k in REQUIRED_METADATA if k not in metadata]
+    if missing:
+        raise LogError(f"{path}: 'shellflip' metadata lacks {', '.join(missing)}")
+    controller = metadata["controller"]
+    try:
+        edge_angle = float(metadata["edge_angle"])
+        parameters = json.loads(metadata["parameters"]) if "parameters" in metadata else {}
+        tolerance = summary.get("push_tolerance_n", "null")
+        push_tolerance_n = None if tolerance == "null" else float(tolerance)
+    except ValueError as e:
+        raise LogError(f"{path}: malformed 'shellflip' metadata ({e})") from None
+
+    state_topic, event_topic = f"/{controller}/state", f"/{controller}/event"
+    builders: dict[int, list[_EpisodeBuilder]] = {}
+    train_episodes = []
+
+    def current(index: int) -> _EpisodeBuilder:
+        return builders.setdefault(index, [_EpisodeBuilder(index)])[-1]
+
+    try:
+        for order, (topic, _log_time, data) in enumerate(messages):
+            if topic == state_topic:
+                row = json.loads(data)
+                current(int(row["episode"])).rows.append((order, row))
+            elif topic == event_topic:
+                event = json.loads(data)
+                b = current(int(event["episode"]))
+                if event["kind"] == "episode_start":
+                    if b.start is not None:
+                        # The same episode number again (training logs): a new episode.
+                        b = _EpisodeBuilder(b.index)
+                        builders[b.index].append(b)
+                    b.start = event
+                b.events.append((order, event))
+            elif topic == "/train/episode":
+                train_episodes.append(json.loads(data))
+    except (ValueError, KeyError, TypeError) as e:
+        raise LogError(f"{path}: malformed message on {topic} ({e!r})") from None
+
+    all_builders = [b for index in sorted(builders) for b in builders[index]]
+    episodes = [b.build() for b in all_builders if b.complete()]
+    incomplete = len(all_builders) - len(episodes)
+    if not episodes and not train_episodes:
+        why = "the file is cut off before the first episode ended" if cut else "it has no episodes"
+        raise LogError(f"{path}: no complete episode on {state_topic} ({why})")
+    return Run(
+        path=path,
+        controller=controller,
+        metadata=metadata,
+        edge_angle=edge_angle,
+        parameters=parameters,
+        episodes=episodes,
+        push_tolerance_n=push_tolerance_n,
+        truncated=cut,
+        incomplete_episodes=incomplete,
+        train_episodes=train_episodes,
+        robot_xml=robot_xml,
+    )
+
+
+def read_runs(paths: list[str | Path]) -> list[Run]:
+    """Reads several files, warning on stderr about any cut-off file."""
+    runs = [read_run(p) for p in paths]
+    for run in runs:
+        if run.truncated or run.incomplete_episodes:
+            print(
+                f"warning: {run.path}: {'cut off; ' if run.truncated else ''}"
+                f"{run.incomplete_episodes} incomplete episode(s) skipped, "
+                f"{len(run.episodes)} complete",
+                file=sys.stderr,
+            )
+    return runs
+
+
+def run_cli(main: Callable[[], int | None]) -> None:
+    """Runs a script's ``main``: a :class:`LogError` becomes ``error: …`` on stderr and exit 2."""
+    try:
+        code = main()
+    except LogError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+    sys.exit(code or 0)

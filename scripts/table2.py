@@ -1,0 +1,182 @@
+#!/usr/bin/env python3
+"""Table 2 of the paper recomputed from shellflip MCAP logs, independently of the Rust code.
+
+The metrics follow SPEC.md ("Table 2 metrics") and ``src/metrics.rs`` exactly,
+so ``table2.py --json`` prints what ``shellflip compare --json`` prints:
+
+- adjustment time: sim time from an episode's first step to the start of its
+  recovered hold window (unpushed episodes that recovered);
+- swing periods: half the sign changes of φ̇ (deadband ±0.05 rad/s, with
+  hysteresis) before |φ| first exceeds the edge angle (unpushed episodes that
+  recovered and crossed the edge);
+- push adjustment time: pushed minus unpushed adjustment time, over the seeds
+  where both recovered;
+- success rates, unstable episodes, the push tolerance from the log's summary,
+  and the tolerance relative to the DDPG run's among the files given;
+- each time as median / mean / 90th percentile (linear interpolation, numpy's default).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+
+from shellflip_mcap import Episode, Run, read_runs, run_cli
+
+#: Deadband on φ̇ (rad/s) for counting its sign changes (``metrics::RATE_DEADBAND``).
+RATE_DEADBAND = 0.05
+
+#: The paper's Table 2: adjustment time (s), swing periods, push adjustment time (s),
+#: push tolerance relative to DDPG's.
+PAPER = {
+    "pid": (10.0, 4.0, 0.5, 0.01),
+    "lqr": (7.2, 4.0, 0.0, 0.01),
+    "ddpg": (2.25, 2.0, 0.3, 1.0),
+}
+
+
+def adjustment_time_s(ep: Episode) -> float | None:
+    """Sim time from the episode's first step until its recovered hold window began (s)."""
+    since = ep.recovered_since
+    return None if since is None else since - float(ep.t[0])
+
+
+def swing_periods(ep: Episode, edge_angle: float) -> float | None:
+    """Full rocking periods before the flip; None when |φ| never exceeds ``edge_angle``."""
+    phi, rate = ep.states["phi"], ep.states["phi_dot"]
+    over = np.flatnonzero(np.abs(phi) > edge_angle)
+    if over.size == 0:
+        return None
+    before = rate[: over[0]]
+    signs = np.where(before > RATE_DEADBAND, 1, np.where(before < -RATE_DEADBAND, -1, 0))
+    signs = signs[signs != 0]  # inside the deadband the last sign holds (hysteresis)
+    return int(np.count_nonzero(signs[1:] != signs[:-1])) / 2.0
+
+
+def stats(values: list[float]) -> dict | None:
+    """Median, mean and 90th percentile, or None for no values.
+
+    Written as ``Stats::of`` computes them (sequential sum over the sorted
+    values, ``lo + (hi − lo)·frac`` interpolation) so the floats are identical;
+    the percentiles are numpy's default linear method.
+    """
+    if not values:
+        return None
+    v = sorted(values)
+
+    def percentile(q: float) -> float:
+        pos = q / 100.0 * (len(v) - 1)
+        lo, hi = math.floor(pos), math.ceil(pos)
+        return v[lo] + (v[hi] - v[lo]) * (pos - lo)
+
+    total = 0.0
+    for x in v:
+        total += x
+    return {"median": percentile(50.0), "mean": total / len(v), "p90": percentile(90.0)}
+
+
+def table2_row(run: Run) -> dict:
+    """One run's row of Table 2, with the keys and order of ``shellflip eval --json``."""
+    plain, pushed = run.plain, run.pushed
+    times = [a for a in map(adjustment_time_s, plain) if a is not None]
+    periods = [
+        p
+        for p in (swing_periods(e, run.edge_angle) for e in plain if e.recovered_since is not None)
+        if p is not None
+    ]
+    deltas = []
+    for p in pushed:
+        base = next((e for e in plain if e.seed == p.seed), None)
+        if base is None:
+            continue
+        a, b = adjustment_time_s(p), adjustment_time_s(base)
+        if a is not None and b is not None:
+            deltas.append(a - b)
+
+    def rate(episodes: list[Episode]) -> float:
+        return sum(e.recovered_since is not None for e in episodes) / max(len(episodes), 1)
+
+    return {
+        "controller": run.controller,
+        "episodes": len(plain),
+        "success_rate": rate(plain),
+        "unstable_episodes": sum(e.unstable for e in run.episodes),
+        "adjustment_time_s": stats(times),
+        "swing_periods": stats(periods),
+        "push_adjustment_time_s": stats(deltas),
+        "push_success_rate": rate(pushed) if pushed else None,
+        "push_tolerance_n": run.push_tolerance_n,
+        "push_tolerance_rel": None,
+    }
+
+
+def table2(runs: list[Run]) -> dict:
+    """All runs' rows, ``{"runs": [row, …]}`` like ``shellflip compare --json``.
+
+    ``push_tolerance_rel`` is each tolerance over the first DDPG run's (when
+    that run has a positive tolerance); null otherwise.
+    """
+    rows = [table2_row(r) for r in runs]
+    ddpg = next((r["push_tolerance_n"] for r in rows if r["controller"] == "ddpg"), None)
+    if ddpg:
+        for r in rows:
+            if r["push_tolerance_n"] is not None:
+                r["push_tolerance_rel"] = r["push_tolerance_n"] / ddpg
+    return {"runs": rows}
+
+
+def format_table(runs: list[Run], rows: list[dict]) -> str:
+    """Table 2 as text: one column per run, then the paper's PID, LQR and DDPG columns."""
+
+    def stat(s: dict | None, unit: str) -> str:
+        return "—" if s is None else f"{s['median']:.2f}{unit} ({s['mean']:.2f}/{s['p90']:.2f})"
+
+    def num(v: float | None, fmt: str) -> str:
+        return "—" if v is None else format(v, fmt)
+
+    lines = [
+        ("", [r.label() for r in runs], [f"paper {c}" for c in PAPER]),
+        ("episodes (unpushed)", [str(r["episodes"]) for r in rows], [""] * 3),
+        ("success rate", [f"{100 * r['success_rate']:.0f} %" for r in rows], [""] * 3),
+        ("unstable episodes", [str(r["unstable_episodes"]) for r in rows], [""] * 3),
+        ("adjustment time", [stat(r["adjustment_time_s"], " s") for r in rows],
+         [f"{p[0]:g} s" for p in PAPER.values()]),
+        ("swing periods", [stat(r["swing_periods"], "") for r in rows],
+         [f"{p[1]:g}" for p in PAPER.values()]),
+        ("push adjustment time", [stat(r["push_adjustment_time_s"], " s") for r in rows],
+         [f"{p[2]:g} s" for p in PAPER.values()]),
+        ("success rate, pushed",
+         [num(None if r["push_success_rate"] is None else 100 * r["push_success_rate"], ".0f")
+          + ("" if r["push_success_rate"] is None else " %") for r in rows], [""] * 3),
+        ("push tolerance", [num(r["push_tolerance_n"], ".1f") + ("" if r["push_tolerance_n"] is None else " N")
+                            for r in rows], [""] * 3),
+        ("push tolerance / DDPG's", [num(r["push_tolerance_rel"], ".2f") for r in rows],
+         [f"{p[3]:g}" for p in PAPER.values()]),
+    ]
+    cells = [[name, *ours, *paper] for name, ours, paper in lines]
+    widths = [max(len(row[i]) for row in cells) for i in range(len(cells[0]))]
+    out = ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in cells]
+    out.insert(1, "-" * len(out[0]))
+    out.append("times: median (mean/p90); — = nothing to measure")
+    return "\n".join(out)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", metavar="RUN.mcap", help="eval logs written by shellflip eval --log")
+    parser.add_argument("--json", action="store_true", help="print {\"runs\": [row, …]} like shellflip compare --json")
+    args = parser.parse_args()
+    runs = read_runs(args.runs)
+    result = table2(runs)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(format_table(runs, result["runs"]))
+    return 0
+
+
+if __name__ == "__main__":
+    run_cli(main)

@@ -1,0 +1,270 @@
+//! The robot, the simulator wrapper and the environment, with headless MuJoCo:
+//! the properties SPEC.md requires of the model, and the environment's contract.
+
+use shellflip::control::swing::{Swing, SwingGains};
+use shellflip::control::Controller;
+use shellflip::env::{Env, EnvConfig, EnvError, Observation};
+use shellflip::inspect::measure_period;
+use shellflip::metrics::swing_periods;
+use shellflip::robot::Robot;
+use shellflip::rollout::run_episode;
+use shellflip::sim::{transition_fd, Data, Model, SimError};
+use std::process::Command;
+
+const MJCF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/robot.xml");
+
+fn load() -> (Model, Robot) {
+    let model = Model::from_xml_file(MJCF).expect("robot.xml loads");
+    let robot = Robot::new(&model).expect("robot parts resolve");
+    (model, robot)
+}
+
+/// Runs `policy(t)` open loop from the default inverted start for `seconds`;
+/// returns the largest |φ| seen and whether the episode ended recovered.
+fn open_loop(model: &Model, robot: &Robot, seconds: f64, policy: impl Fn(f64) -> f64) -> (f64, bool) {
+    let cfg = EnvConfig {
+        time_limit_s: seconds,
+        ..EnvConfig::default()
+    };
+    let mut env = Env::new(model, robot, cfg).unwrap();
+    env.reset_to(0.0, 0.0, [0.0; 4]).unwrap();
+    let mut max_phi: f64 = 0.0;
+    let mut t = 0.0;
+    loop {
+        let step = env.step(policy(t)).unwrap();
+        t = step.info.t;
+        max_phi = max_phi.max(step.obs.phi.abs());
+        assert!(!step.info.unstable, "unstable physics at t = {t}");
+        if step.terminated || step.truncated {
+            return (max_phi, step.terminated);
+        }
+    }
+}
+
+#[test]
+fn mass_height_and_length_match_the_paper() {
+    let (model, robot) = load();
+    let mass = Robot::total_mass(&model);
+    assert!((mass - 5.0).abs() <= 0.05, "mass {mass}");
+    assert!((robot.standing_height - 0.95).abs() <= 0.02, "height {}", robot.standing_height);
+    assert!((robot.body_length - 1.0).abs() <= 0.02, "length {}", robot.body_length);
+    // Legs shorter than the half-chord, so the push-up after landing works.
+    let half_chord = robot.arc_radius * robot.edge_angle.sin();
+    assert!(robot.leg_length < half_chord, "legs {} vs half-chord {half_chord}", robot.leg_length);
+}
+
+#[test]
+fn inverted_rest_is_stable_with_zero_action() {
+    let (model, robot) = load();
+    let (max_phi, recovered) = open_loop(&model, &robot, 10.0, |_| 0.0);
+    assert!(!recovered);
+    assert!(max_phi < 0.05, "zero action rolled it to {max_phi} rad");
+    // A small release rocks and decays back: still far below the edge.
+    let mut env = Env::new(&model, &robot, EnvConfig { time_limit_s: 10.0, ..EnvConfig::default() }).unwrap();
+    env.reset_to(0.3, 0.0, [0.0; 4]).unwrap();
+    let mut worst: f64 = 0.0;
+    loop {
+        let s = env.step(0.0).unwrap();
+        worst = worst.max(s.obs.phi.abs());
+        if s.truncated {
+            break;
+        }
+    }
+    assert!(worst < robot.edge_angle, "{worst}");
+}
+
+#[test]
+fn a_single_maximal_push_does_not_flip_it() {
+    let (model, robot) = load();
+    let period = measure_period(&model, &robot, 5f64.to_radians()).unwrap();
+    let half = period / 2.0;
+    for sign in [1.0, -1.0] {
+        // Full action for one half rocking period, then zero.
+        let (max_phi, recovered) = open_loop(&model, &robot, 20.0, |t| if t < half { sign } else { 0.0 });
+        assert!(!recovered && max_phi < robot.edge_angle, "half-period push {sign}: {max_phi}");
+        // Any constant full action.
+        let (max_phi, recovered) = open_loop(&model, &robot, 20.0, |_| sign);
+        assert!(!recovered && max_phi < robot.edge_angle, "constant {sign}: {max_phi}");
+        assert!(max_phi < 0.8, "constant full action reached {max_phi} rad");
+    }
+}
+
+#[test]
+fn the_scripted_swing_flips_it_by_resonance_and_it_stands() {
+    let (model, robot) = load();
+    let period = measure_period(&model, &robot, 5f64.to_radians()).unwrap();
+    let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    let mut swing = Swing::new(SwingGains::default());
+    for seed in 0..5 {
+        let trace = run_episode(&mut env, &mut swing, 0, seed).unwrap();
+        let flip = trace
+            .samples
+            .iter()
+            .find(|s| s.obs.phi.abs() > robot.edge_angle)
+            .expect("the swing flips the robot")
+            .t;
+        assert!(flip >= 2.0 * period, "seed {seed}: flipped at {flip} s, before 2 periods of {period} s");
+        assert!(swing_periods(&trace).unwrap() >= 2.0, "seed {seed}");
+        assert!(trace.recovered_since().is_some(), "seed {seed}: flipped but did not end recovered");
+        assert!(!trace.unstable());
+    }
+}
+
+#[test]
+fn standing_stays_recovered_with_zero_action() {
+    let (model, robot) = load();
+    let mut cfg = EnvConfig::default();
+    cfg.recovery.hold_s = 100.0; // keep the episode going: we watch the criterion
+    let mut env = Env::new(&model, &robot, cfg).unwrap();
+    env.reset_keyframe(robot.key_standing).unwrap();
+    let mut held_from = None;
+    for _ in 0..250 {
+        let s = env.step(0.0).unwrap();
+        match (held_from, s.info.recovered_since) {
+            (None, Some(since)) => held_from = Some(since),
+            (Some(a), Some(b)) => assert_eq!(a, b, "criterion broke and restarted"),
+            (Some(_), None) => panic!("standing lost the recovered criterion at t = {}", s.info.t),
+            (None, None) => assert!(s.info.t < 0.5, "not recovered after settling"),
+        }
+    }
+    assert!(held_from.is_some_and(|t| t < 0.5));
+}
+
+#[test]
+fn same_seed_same_trajectory_bitwise() {
+    let (model, robot) = load();
+    let run = |seed| {
+        let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+        let mut out: Vec<Observation> = vec![env.reset(seed).unwrap()];
+        for i in 0..300 {
+            let a = ((i as f64) * 0.05).sin();
+            out.push(env.step(a).unwrap().obs);
+        }
+        out
+    };
+    let a = run(42);
+    let b = run(42);
+    let bits = |v: &[Observation]| -> Vec<u64> { v.iter().flat_map(|o| o.to_array()).map(f64::to_bits).collect() };
+    assert_eq!(bits(&a), bits(&b));
+    assert_ne!(bits(&a), bits(&run(43)), "different seeds give different starts");
+}
+
+#[test]
+fn non_finite_actions_are_errors_and_change_nothing() {
+    let (model, robot) = load();
+    let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    env.reset(1).unwrap();
+    env.step(0.5).unwrap();
+    let before: Vec<f64> = env.data().qpos().iter().chain(env.data().qvel()).copied().collect();
+    let t = env.data().time();
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        assert!(matches!(env.step(bad), Err(EnvError::NonFiniteAction(_))));
+    }
+    let after: Vec<f64> = env.data().qpos().iter().chain(env.data().qvel()).copied().collect();
+    assert_eq!(before, after);
+    assert_eq!(t, env.data().time());
+    assert!(env.step(0.0).is_ok(), "the episode goes on after a refused action");
+}
+
+#[test]
+fn blown_up_physics_truncates_cleanly() {
+    // A hip servo of absurd stiffness and no torque cap at a coarse step: the
+    // explicit integration diverges within a few steps.
+    let xml = std::fs::read_to_string(MJCF)
+        .unwrap()
+        .replace(r#"<option timestep="0.002"/>"#, r#"<option timestep="0.02"/>"#)
+        .replace(r#"forcelimited="true" forcerange="-18 18""#, r#"forcelimited="false""#)
+        .replace(r#"gainprm="60" biasprm="0 -60 -1""#, r#"gainprm="1e7" biasprm="0 -1e7 0""#);
+    let model = Model::from_xml_str(&xml).unwrap();
+    let robot = Robot::new(&model).unwrap();
+    let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    let mut ctrl = Swing::new(SwingGains::default());
+    let trace = run_episode(&mut env, &mut ctrl, 0, 0).unwrap();
+    assert!(trace.unstable(), "expected the episode to end unstable: {:?}", trace.events);
+    assert!(trace.samples.len() < 100);
+    for s in &trace.samples {
+        assert!(s.obs.to_array().iter().all(|x| x.is_finite()));
+    }
+    assert!(env.step(0.0).is_err(), "an ended episode refuses further steps");
+    ctrl.reset();
+}
+
+#[test]
+fn linearization_has_the_state_space_shape() {
+    let (model, robot) = load();
+    let mut data = Data::new(&model).unwrap();
+    data.reset_keyframe(robot.key_inverted);
+    data.forward().unwrap();
+    let lin = transition_fd(&mut data, 1e-6, true).unwrap();
+    let n = 2 * model.nv();
+    assert_eq!((lin.a.nrows(), lin.a.ncols()), (n, n));
+    assert_eq!((lin.b.nrows(), lin.b.ncols()), (n, model.nu()));
+    assert!(lin.a.iter().chain(lin.b.iter()).all(|x| x.is_finite()));
+    // A hip target moves the hip velocity in one step.
+    let hip_dof = robot.hip_dof[0];
+    assert!(lin.b[(model.nv() + hip_dof, robot.hip_act[0])].abs() > 1e-6);
+}
+
+#[test]
+fn model_errors_name_the_problem() {
+    match Model::from_xml_str("<mujoco><worldbody><body><geom type='sphere'/></body></worldbody>") {
+        Err(SimError::Load { message, .. }) => assert!(message.contains("Line number"), "{message}"),
+        other => panic!("malformed XML loaded: {:?}", other.is_ok()),
+    }
+    let no_gyro = std::fs::read_to_string(MJCF).unwrap().replace(r#"<gyro name="body_gyro" site="imu"/>"#, "");
+    let model = Model::from_xml_str(&no_gyro).unwrap();
+    let err = Robot::new(&model).unwrap_err();
+    assert_eq!(err.to_string(), "model has no sensor named 'body_gyro'");
+}
+
+fn inspect(path: &std::path::Path) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_shellflip")).arg("inspect").arg(path).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn inspect_reports_the_model_and_refuses_bad_files() {
+    let (code, stdout, _) = inspect(MJCF.as_ref());
+    assert_eq!(code, 0);
+    for key in ["total mass", "standing height", "body length", "edge angle", "rocking period", "hip_fl"] {
+        assert!(stdout.contains(key), "missing {key} in\n{stdout}");
+    }
+    let dir = std::env::temp_dir().join(format!("shellflip-foundation-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let malformed = dir.join("malformed.xml");
+    std::fs::write(&malformed, "<mujoco>\n  <worldbody>\n    <body>\n</mujoco>\n").unwrap();
+    let no_hip = dir.join("nohip.xml");
+    std::fs::write(&no_hip, std::fs::read_to_string(MJCF).unwrap().replace("hip_fr", "hip_xx")).unwrap();
+    let cases = [
+        (dir.join("missing.xml"), "no such file"),
+        (malformed, "Line number=3"),
+        (no_hip, "no joint named 'hip_fr'"),
+    ];
+    for (path, needle) in cases {
+        let (code, stdout, stderr) = inspect(&path);
+        assert_eq!(code, 2, "{}: {stderr}", path.display());
+        assert!(stdout.is_empty());
+        assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
+        assert!(stderr.starts_with("error: ") && stderr.contains(needle), "{stderr}");
+        assert!(!stderr.contains("panicked"));
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_mujoco_fatal_error_becomes_an_error_value() {
+    // A stack too small for the standing robot's contacts (but enough to
+    // compile): mj_step calls mju_error, which must not exit the process.
+    let xml = std::fs::read_to_string(MJCF)
+        .unwrap()
+        .replace(r#"<option timestep="0.002"/>"#, r#"<option timestep="0.002"/><size nstack="800"/>"#);
+    let model = Model::from_xml_str(&xml).unwrap();
+    let mut data = Data::new(&model).unwrap();
+    data.reset_keyframe(1);
+    let err = (0..100).find_map(|_| data.step().err()).expect("a stack overflow error");
+    assert!(matches!(&err, SimError::Mujoco(m) if m.to_lowercase().contains("stack")), "{err}");
+}
