@@ -1,0 +1,174 @@
+#!/usr/bin/env python3
+"""Offline policy evaluation of an exported DDPG actor from shellflip MCAP logs.
+
+Fitted Q Evaluation (``fqe.py``) of the actor in ``--policy FILE.npz`` (from
+``shellflip export``) on the transitions logged in the given runs (any
+controller's unpushed, stable episodes), reported as the estimated discounted
+value from the logged start states with a bootstrap confidence interval over
+episodes. When a run holds DDPG rollouts, the policy's actual Monte-Carlo
+discounted return over them is printed too, with the estimate's error, and the
+largest difference between the numpy actor's actions and the logged ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from fqe import FqeConfig, discounted_return, fqe
+from shellflip_mcap import Run, LogError, read_runs, run_cli
+
+
+#: How each input feature named in the npz's ``features`` array is computed
+#: from an observation (columns in ``Observation::to_array`` order).
+FEATURES = {
+    "x": lambda o: o[:, 0],
+    "x_dot": lambda o: o[:, 1],
+    "theta": lambda o: o[:, 2],
+    "theta_dot": lambda o: o[:, 3],
+    "phi": lambda o: o[:, 4],
+    "sin_phi": lambda o: np.sin(o[:, 4]),
+    "cos_phi": lambda o: np.cos(o[:, 4]),
+    "phi_dot": lambda o: o[:, 5],
+    "contact_force": lambda o: o[:, 6],
+}
+
+
+class Actor:
+    """The DDPG actor as a numpy function (``docs/ddpg.md``): input features,
+    batch norm with the running statistics, ReLU hidden layers, tanh output."""
+
+    def __init__(self, features: list[str], norm: dict[str, np.ndarray], layers: list[tuple[np.ndarray, np.ndarray]]):
+        self.features = features
+        self.norm = norm
+        self.layers = layers
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """Actions (n,) in [−1, 1] for observations (n, 7) in ``Observation::to_array`` order."""
+        obs = np.asarray(obs, dtype=np.float64)
+        h = np.column_stack([FEATURES[f](obs) for f in self.features])
+        n = self.norm
+        h = (h - n["running_mean"]) / np.sqrt(n["running_var"] + n["eps"]) * n["weight"] + n["bias"]
+        for i, (w, b) in enumerate(self.layers):
+            h = h @ w.T + b
+            if i < len(self.layers) - 1:
+                h = np.maximum(h, 0.0)
+        return np.tanh(h[:, 0])
+
+
+def _actor_from_arrays(arrays: dict[str, np.ndarray]) -> Actor:
+    """Maps the arrays of ``shellflip export`` onto :class:`Actor`.
+
+    Names (``src/export.rs``, ``docs/ddpg.md``): ``bn.weight``, ``bn.bias``,
+    ``bn.running_mean``, ``bn.running_var``, ``bn.eps``, then ``l0.weight``,
+    ``l0.bias``, ``l1.…`` (the last is the output layer), and ``features``:
+    the input feature names as UTF-8 bytes joined by commas.
+    """
+    try:
+        features = bytes(arrays["features"].astype(np.uint8)).decode().split(",")
+        norm = {k: arrays[f"bn.{k}"].astype(np.float64).reshape(-1)
+                for k in ("weight", "bias", "running_mean", "running_var")}
+        norm["eps"] = float(arrays["bn.eps"].reshape(-1)[0])
+        n_layers = sum(1 for k in arrays if k.startswith("l") and k.endswith(".weight"))
+        layers = [(arrays[f"l{i}.weight"].astype(np.float64), arrays[f"l{i}.bias"].astype(np.float64))
+                  for i in range(n_layers)]
+    except KeyError as e:
+        raise LogError(f"policy npz lacks array {e} (see docs/ddpg.md)") from None
+    unknown = [f for f in features if f not in FEATURES]
+    if unknown:
+        raise LogError(f"policy npz uses unknown input feature(s) {', '.join(unknown)}")
+    if not layers or layers[0][0].shape[1] != len(features) or layers[-1][0].shape[0] != 1:
+        raise LogError("policy npz layers do not fit its features and one action output")
+    return Actor(features, norm, layers)
+
+
+def load_actor(path: str | Path) -> Actor:
+    """Reads an actor exported by ``shellflip export DIR --npz FILE``."""
+    path = Path(path)
+    if not path.is_file():
+        raise LogError(f"{path}: no such policy file")
+    try:
+        with np.load(path) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except (ValueError, OSError, zipfile.BadZipFile) as e:
+        raise LogError(f"{path}: not an npz file ({e})") from None
+    return _actor_from_arrays(arrays)
+
+
+def mc_returns(runs: list[Run], gamma: float) -> np.ndarray:
+    """Discounted returns of the unpushed, stable DDPG episodes in ``runs``."""
+    return np.array([
+        discounted_return(e, gamma)
+        for r in runs if r.controller == "ddpg"
+        for e in r.plain if not e.unstable
+    ])
+
+
+def action_mismatch(runs: list[Run], actor: Actor) -> float | None:
+    """Largest |numpy actor − logged action| over every DDPG step in ``runs``, None without any."""
+    diffs = [
+        np.max(np.abs(actor(e.observations()) - e.states["action"]))
+        for r in runs if r.controller == "ddpg" for e in r.episodes
+    ]
+    return float(max(diffs)) if diffs else None
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", metavar="RUN.mcap", help="logs whose transitions FQE learns from")
+    parser.add_argument("--policy", required=True, metavar="FILE.npz", help="actor from shellflip export")
+    d = FqeConfig()
+    parser.add_argument("--gamma", type=float, default=d.gamma, help=f"discount factor (default {d.gamma}, the gamma DDPG trains with)")
+    parser.add_argument("--rff", type=int, default=d.rff, help=f"random Fourier features (default {d.rff})")
+    parser.add_argument("--ridge", type=float, default=d.ridge, help=f"ridge penalty per transition (default {d.ridge})")
+    parser.add_argument("--bootstrap", type=int, default=d.bootstrap, help=f"bootstrap resamples (default {d.bootstrap})")
+    parser.add_argument("--seed", type=int, default=d.seed, help="seed of the features and the bootstrap")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args()
+    if not 0.0 < args.gamma < 1.0:
+        raise LogError(f"--gamma must be in (0, 1), got {args.gamma}")
+    if args.rff < 0 or args.bootstrap < 2 or args.ridge <= 0:
+        raise LogError("--rff must be ≥ 0, --bootstrap ≥ 2 and --ridge > 0")
+    actor = load_actor(args.policy)
+    runs = read_runs(args.runs)
+    cfg = FqeConfig(gamma=args.gamma, rff=args.rff, ridge=args.ridge, bootstrap=args.bootstrap, seed=args.seed)
+    episodes = [e for r in runs for e in r.plain]
+    est = fqe(episodes, actor, cfg)
+    mc = mc_returns(runs, args.gamma)
+    out = {
+        "gamma": args.gamma,
+        "fqe_value": est.value,
+        "fqe_ci": [est.ci_low, est.ci_high],
+        "ci_level": cfg.level,
+        "episodes": est.episodes,
+        "transitions": est.transitions,
+        "iterations": est.iterations,
+        "mc_value": float(mc.mean()) if mc.size else None,
+        "mc_sem": float(mc.std(ddof=1) / np.sqrt(mc.size)) if mc.size > 1 else None,
+        "mc_episodes": int(mc.size),
+        "error": est.value - float(mc.mean()) if mc.size else None,
+        "max_action_diff": action_mismatch(runs, actor),
+    }
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    sources = ", ".join(sorted({r.controller for r in runs}))
+    print(f"FQE (γ = {args.gamma}) from {est.episodes} episodes / {est.transitions} transitions of {sources}, "
+          f"{est.iterations} iterations")
+    print(f"  estimated value   {est.value:.4f}   {100 * cfg.level:.0f} % CI [{est.ci_low:.4f}, {est.ci_high:.4f}]")
+    if mc.size:
+        sem = f" ± {out['mc_sem']:.4f} (s.e.)" if out["mc_sem"] is not None else ""
+        print(f"  Monte-Carlo value {out['mc_value']:.4f}{sem} over {mc.size} logged DDPG episodes")
+        print(f"  error             {out['error']:+.4f}")
+        print(f"  numpy actor vs logged DDPG actions: max |Δa| = {out['max_action_diff']:.2e}")
+    else:
+        print("  (no DDPG rollouts among the runs: no Monte-Carlo value to compare)")
+    return 0
+
+
+if __name__ == "__main__":
+    run_cli(main)
