@@ -16,9 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-import numpy as np
+from shellflip_mcap import Episode, LogError  # first: it sets numpy's thread count
 
-from shellflip_mcap import Episode, LogError
+import numpy as np  # noqa: E402
 
 #: A deterministic policy: observations (n, 7) → actions (n,).
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -41,7 +41,7 @@ class FqeConfig:
     #: Convergence: the change of every weight, relative to the largest weight.
     tol: float = 1e-9
     #: Bootstrap resamples of the episodes for the confidence interval.
-    bootstrap: int = 200
+    bootstrap: int = 100
     #: Two-sided confidence level of the interval.
     level: float = 0.95
     #: Seed of the random features and the bootstrap.

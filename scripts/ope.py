@@ -17,10 +17,11 @@ import json
 import zipfile
 from pathlib import Path
 
-import numpy as np
+from shellflip_mcap import LogError, Run, read_runs, run_cli  # first: it sets numpy's thread count
 
-from fqe import FqeConfig, discounted_return, fqe
-from shellflip_mcap import Run, LogError, read_runs, run_cli
+import numpy as np  # noqa: E402
+
+from fqe import FqeConfig, discounted_return, fqe  # noqa: E402
 
 
 #: How each input feature named in the npz's ``features`` array is computed

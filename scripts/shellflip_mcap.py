@@ -21,13 +21,18 @@ turn it into ``error: …`` and exit status 2 through :func:`run_cli`.
 from __future__ import annotations
 
 import json
+import os
 import struct
 import sys
+
+# The scripts' linear algebra is many small matrices (FQE's bootstrap); OpenBLAS
+# threads make that tens of times slower on a busy machine. Set before numpy loads.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-import numpy as np
+import numpy as np  # noqa: E402
 import zstandard
 from mcap.exceptions import InvalidMagic, McapError
 from mcap.records import Attachment, Channel, Message, Metadata
@@ -142,26 +147,24 @@ class _EpisodeBuilder:
     def __init__(self, index: int):
         self.index = index
         self.start: dict | None = None
-        self.rows: list[tuple[int, dict]] = []
-        self.events: list[tuple[int, dict]] = []
+        self.rows: list[dict] = []
+        self.events: list[dict] = []
 
     def complete(self) -> bool:
         return (
             self.start is not None
             and bool(self.rows)
-            and any(e["kind"] in TERMINAL_KINDS for _, e in self.events)
+            and any(e["kind"] in TERMINAL_KINDS for e in self.events)
         )
 
     def build(self) -> Episode:
-        rows = [r for _, r in sorted(self.rows, key=lambda p: p[0])]
-        states = {k: np.array([r[k] for r in rows], dtype=float) for k in STATE_FIELDS}
-        events = [e for _, e in sorted(self.events, key=lambda p: p[0])]
+        states = {k: np.array([r[k] for r in self.rows], dtype=float) for k in STATE_FIELDS}
         return Episode(
             index=self.index,
             seed=int(self.start["seed"]),
             push=self.start.get("push"),
             states=states,
-            events=events,
+            events=self.events,
         )
 
 
@@ -174,7 +177,7 @@ def read_run(path: str | Path) -> Run:
     summary: dict[str, str] = {}
     robot_xml = None
     topics: dict[int, str] = {}
-    messages: list[tuple[str, int, bytes]] = []
+    messages: list[tuple[str, bytes]] = []
     cut = False
     with path.open("rb") as f:
         try:
@@ -182,7 +185,7 @@ def read_run(path: str | Path) -> Run:
                 if isinstance(record, Channel):
                     topics[record.id] = record.topic
                 elif isinstance(record, Message):
-                    messages.append((topics.get(record.channel_id, ""), record.log_time, record.data))
+                    messages.append((topics.get(record.channel_id, ""), record.data))
                 elif isinstance(record, Metadata):
                     if record.name == "shellflip":
                         metadata = dict(record.metadata)
@@ -218,10 +221,10 @@ def read_run(path: str | Path) -> Run:
         return builders.setdefault(index, [_EpisodeBuilder(index)])[-1]
 
     try:
-        for order, (topic, _log_time, data) in enumerate(messages):
+        for topic, data in messages:
             if topic == state_topic:
                 row = json.loads(data)
-                current(int(row["episode"])).rows.append((order, row))
+                current(int(row["episode"])).rows.append(row)
             elif topic == event_topic:
                 event = json.loads(data)
                 b = current(int(event["episode"]))
@@ -231,7 +234,7 @@ def read_run(path: str | Path) -> Run:
                         b = _EpisodeBuilder(b.index)
                         builders[b.index].append(b)
                     b.start = event
-                b.events.append((order, event))
+                b.events.append(event)
             elif topic == "/train/episode":
                 train_episodes.append(json.loads(data))
     except (ValueError, KeyError, TypeError) as e:

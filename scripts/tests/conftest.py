@@ -11,6 +11,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / "scripts"
 sys.path.insert(0, str(SCRIPTS))
+import shellflip_mcap  # noqa: E402,F401  (first: it sets numpy's thread count)
 
 
 @pytest.fixture(scope="session")

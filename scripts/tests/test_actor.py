@@ -1,0 +1,52 @@
+"""ope.py's numpy actor against the Rust actor: a tiny trained policy, exported,
+evaluated with logging; the numpy forward pass must give the logged actions."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+from conftest import ROOT, run, script
+
+import ope
+from shellflip_mcap import read_run
+
+
+@pytest.fixture(scope="session")
+def ddpg_files(shellflip, tmp_path_factory):
+    """(actor.npz, eval log) of a DDPG policy trained for a few hundred steps."""
+    help_text = subprocess.run([str(shellflip), "export", "--help"], capture_output=True, text=True).stdout
+    if "--npz" not in help_text:
+        pytest.skip("`shellflip export` is not built yet")
+    tmp = tmp_path_factory.mktemp("ddpg")
+    mjcf = ROOT / "mjcf" / "robot.xml"
+    # A large actor learning rate so the few updates move the actions well away from 0.
+    run([shellflip, "train", mjcf, "--out", tmp / "run", "--seed", 1, "--steps", 600, "--warmup-steps", 200,
+         "--batch-size", 32, "--actor-lr", 0.01, "--eval-every", 100000, "--eval-episodes", 1])
+    run([shellflip, "export", tmp / "run", "--npz", tmp / "actor.npz"])
+    run([shellflip, "eval", mjcf, "--controller", "ddpg", "--policy", tmp / "run", "--episodes", 2,
+         "--log", tmp / "ddpg.mcap"])
+    return tmp / "actor.npz", tmp / "ddpg.mcap"
+
+
+def test_numpy_actor_matches_rust(ddpg_files):
+    npz, log = ddpg_files
+    actor = ope.load_actor(npz)
+    r = read_run(log)
+    assert r.controller == "ddpg" and r.episodes
+    obs = np.vstack([e.observations() for e in r.episodes])
+    logged = np.concatenate([e.states["action"] for e in r.episodes])
+    ours = actor(obs)
+    assert np.max(np.abs(ours - logged)) < 1e-5
+    assert np.ptp(logged) > 1e-3, "the test policy's actions barely vary: the check would be weak"
+    assert ope.action_mismatch([r], actor) < 1e-5
+
+
+def test_ope_reports_monte_carlo_on_ddpg_rollouts(ddpg_files):
+    npz, log = ddpg_files
+    res = json.loads(script("ope.py", log, "--policy", npz, "--bootstrap", "20", "--json").stdout)
+    assert res["mc_episodes"] == 2 and res["mc_value"] is not None
+    assert res["fqe_ci"][0] <= res["fqe_value"] <= res["fqe_ci"][1]
+    assert res["max_action_diff"] < 1e-5
