@@ -1,12 +1,194 @@
-//! Placeholder until its issue lands.
+//! `shellflip compare`: Table 2 side by side for logged runs, from the MCAP files alone.
+//!
+//! Each file's traces are rebuilt by [`crate::log::read_run`] and go through
+//! the same [`crate::metrics::table2`] as `eval`, so a row printed here equals
+//! the row `eval --json` printed for that run.
 
 use crate::error::{Error, Result};
+use crate::log::{read_run, Run};
+use crate::metrics::{paper_table2, table2, Stats, Table2};
+use std::path::PathBuf;
 
 /// Arguments of `shellflip compare`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// MCAP files written by `eval --log` (or `train`), one column each.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Print one JSON object `{"runs": [row, …]}`, each row as `eval --json` prints it.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Table 2 rows of the runs, in order; `push_tolerance_rel` relative to the
+/// first DDPG run's tolerance when there is one (1 for that run itself).
+pub fn rows(runs: &[Run]) -> Vec<Table2> {
+    let mut rows: Vec<Table2> = runs
+        .iter()
+        .map(|r| table2(&r.controller, &r.traces, r.push_tolerance_n.flatten()))
+        .collect();
+    let first_ddpg = rows.iter().position(|r| r.controller == "ddpg");
+    if let Some(i) = first_ddpg {
+        let ddpg = rows[i].push_tolerance_n;
+        for (j, row) in rows.iter_mut().enumerate() {
+            row.push_tolerance_rel = match (row.push_tolerance_n, ddpg) {
+                // The reference itself, as `eval --controller ddpg` reports it.
+                (Some(_), _) if j == i => Some(1.0),
+                (Some(f), Some(d)) if d > 0.0 => Some(f / d),
+                _ => None,
+            };
+        }
+    }
+    rows
+}
+
+/// The paper's figures for `controller`: (adjustment time, swing periods, push adjustment, tolerance rel).
+fn paper(controller: &str) -> Option<[f64; 4]> {
+    paper_table2()
+        .into_iter()
+        .find(|p| p.0 == controller)
+        .map(|(_, a, s, p, r)| [a, s, p, r])
+}
+
+/// Prints the rows as a table: one column per run, with the paper's figure and
+/// the difference under each metric the paper reports.
+fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) {
+    let name = |p: &PathBuf| {
+        p.file_name().map_or_else(
+            || p.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        )
+    };
+    let width = files
+        .iter()
+        .map(|f| name(f).len())
+        .chain(rows.iter().map(|r| r.controller.len()))
+        .max()
+        .unwrap_or(0)
+        .max(12)
+        + 2;
+    let line = |label: &str, cells: Vec<String>| {
+        let mut s = format!("{label:<28}");
+        for c in cells {
+            s.push_str(&format!("{c:>width$}"));
+        }
+        println!("{}", s.trim_end());
+    };
+    let num = |v: Option<f64>, prec: usize| {
+        v.map_or_else(|| "n/a".to_string(), |v| format!("{v:.prec$}"))
+    };
+    let median = |s: &Option<Stats>| s.map(|s| s.median);
+    let with_paper = |label: &str, values: Vec<Option<f64>>, which: usize, prec: usize| {
+        line(label, values.iter().map(|v| num(*v, prec)).collect());
+        let refs: Vec<Option<f64>> = rows
+            .iter()
+            .map(|r| paper(&r.controller).map(|p| p[which]))
+            .collect();
+        line(
+            "  paper",
+            refs.iter()
+                .map(|p| p.map_or_else(|| "-".into(), |p| format!("{p:.prec$}")))
+                .collect(),
+        );
+        line(
+            "  difference",
+            values
+                .iter()
+                .zip(&refs)
+                .map(|(v, p)| match (v, p) {
+                    (Some(v), Some(p)) => format!("{:+.prec$}", v - p),
+                    _ => "-".into(),
+                })
+                .collect(),
+        );
+    };
+    line("", rows.iter().map(|r| r.controller.clone()).collect());
+    line("file", files.iter().map(name).collect());
+    line(
+        "episodes (unstable)",
+        rows.iter()
+            .map(|r| format!("{} ({})", r.episodes, r.unstable_episodes))
+            .collect(),
+    );
+    line(
+        "complete file",
+        runs.iter()
+            .map(|r| if r.complete { "yes" } else { "cut short" }.to_string())
+            .collect(),
+    );
+    line(
+        "success rate (%)",
+        rows.iter()
+            .map(|r| format!("{:.1}", 100.0 * r.success_rate))
+            .collect(),
+    );
+    with_paper(
+        "adjustment time, median (s)",
+        rows.iter().map(|r| median(&r.adjustment_time_s)).collect(),
+        0,
+        2,
+    );
+    line(
+        "  mean / p90 (s)",
+        rows.iter()
+            .map(|r| {
+                r.adjustment_time_s
+                    .map_or_else(|| "n/a".into(), |s| format!("{:.2} / {:.2}", s.mean, s.p90))
+            })
+            .collect(),
+    );
+    with_paper(
+        "swing periods, median",
+        rows.iter().map(|r| median(&r.swing_periods)).collect(),
+        1,
+        1,
+    );
+    with_paper(
+        "push adjustment, median (s)",
+        rows.iter()
+            .map(|r| median(&r.push_adjustment_time_s))
+            .collect(),
+        2,
+        2,
+    );
+    line(
+        "success rate, pushed (%)",
+        rows.iter()
+            .map(|r| num(r.push_success_rate.map(|v| 100.0 * v), 1))
+            .collect(),
+    );
+    line(
+        "push tolerance (N)",
+        rows.iter().map(|r| num(r.push_tolerance_n, 1)).collect(),
+    );
+    with_paper(
+        "push tolerance (rel. DDPG)",
+        rows.iter().map(|r| r.push_tolerance_rel).collect(),
+        3,
+        2,
+    );
+}
 
 /// Runs `shellflip compare`.
-pub fn run(_args: Args) -> Result<()> {
-    Err(Error::new("'compare' is not built yet"))
+pub fn run(args: Args) -> Result<()> {
+    if args.files.is_empty() {
+        return Err(Error::new("give at least one MCAP file"));
+    }
+    let runs = args
+        .files
+        .iter()
+        .map(|f| read_run(f))
+        .collect::<Result<Vec<_>>>()?;
+    let rows = rows(&runs);
+    if args.json {
+        // Each row serialized exactly as `eval --json` prints it (field order included).
+        let rows = rows
+            .iter()
+            .map(serde_json::to_string)
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        println!("{{\"runs\":[{}]}}", rows.join(","));
+    } else {
+        print_table(&args.files, &runs, &rows);
+    }
+    Ok(())
 }

@@ -179,6 +179,9 @@ pub struct Args {
     /// Print one JSON object with SPEC's keys instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Write every episode (state, events, 3D) to this MCAP file, for Foxglove and `compare`.
+    #[arg(long)]
+    pub log: Option<std::path::PathBuf>,
 }
 
 /// Parses `F` or `F@T` (newtons, seconds) into a standard-length push.
@@ -232,7 +235,7 @@ pub fn run(args: Args) -> Result<()> {
         robot: &robot,
         cfg: EnvConfig::default(),
         threads: args.threads.unwrap_or_else(default_threads),
-        record_poses: false,
+        record_poses: args.log.is_some(),
     };
     let plan = EvalPlan {
         episodes: args.episodes,
@@ -240,9 +243,23 @@ pub fn run(args: Args) -> Result<()> {
         push: args.push,
         tolerance: args.tolerance,
     };
-    let (mut row, _traces) = evaluate(&batch, &args.controller, factory.as_ref(), &plan)?;
+    let (mut row, traces) = evaluate(&batch, &args.controller, factory.as_ref(), &plan)?;
     if args.controller == "ddpg" {
         row.push_tolerance_rel = row.push_tolerance_n.map(|_| 1.0);
+    }
+    if let Some(path) = &args.log {
+        let info = crate::log::RunInfo {
+            controller: args.controller.clone(),
+            seed: args.seed,
+            mjcf_text: std::fs::read_to_string(&args.mjcf)?,
+            parameters: serde_json::json!({
+                "controller": args.controller,
+                "policy": args.policy,
+                "env": batch.cfg,
+                "plan": {"episodes": plan.episodes, "seed": plan.seed, "push": plan.push, "tolerance": plan.tolerance},
+            }),
+        };
+        crate::log::write_eval(path, &info, &model, &traces, &row)?;
     }
     if args.json {
         println!("{}", serde_json::to_string(&row)?);

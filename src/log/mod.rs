@@ -1,12 +1,26 @@
 //! MCAP logs of rollouts and training runs, readable by Foxglove and by `compare`.
 //!
-//! (The API below is fixed; its implementation is being written.)
+//! The layout (topics, schemas, log times) is described in `docs/foxglove.md`:
+//! [`writer`] writes it, [`reader`] reads it back into traces, [`scene`] draws
+//! the robot for Foxglove's 3D panel, [`schemas`] holds the JSON Schemas.
 
-use crate::error::{Error, Result};
+mod bench;
+mod messages;
+pub mod reader;
+pub mod scene;
+pub mod schemas;
+pub mod writer;
+
+pub use bench::{bench_logging, LoggingBench};
+pub use reader::{read_run, Run};
+
+use crate::error::Result;
 use crate::metrics::Table2;
+use crate::robot::Robot;
 use crate::rollout::Trace;
 use crate::sim::Model;
 use std::path::Path;
+use writer::LogWriter;
 
 /// What a log records about the run that produced it (the `shellflip` metadata record).
 #[derive(Debug, Clone, PartialEq)]
@@ -41,28 +55,60 @@ pub struct TrainEpisode {
 
 /// Writes an `eval` batch (every trace, 3D included when the traces hold poses)
 /// to `path`, atomically (temporary name, renamed when complete).
-pub fn write_eval(_path: &Path, _info: &RunInfo, _model: &Model, _traces: &[Trace], _row: &Table2) -> Result<()> {
-    Err(Error::new("MCAP logging is not built yet"))
+pub fn write_eval(
+    path: &Path,
+    info: &RunInfo,
+    model: &Model,
+    traces: &[Trace],
+    row: &Table2,
+) -> Result<()> {
+    let edge_angle = match traces.first() {
+        Some(t) => t.edge_angle,
+        None => Robot::new(model)?.edge_angle,
+    };
+    let mut w = LogWriter::create(path, info, model, edge_angle, false)?;
+    for t in traces {
+        w.trace(t)?;
+    }
+    w.summary(row.push_tolerance_n)?;
+    w.finish()
 }
 
+/// Training episodes between two forced chunk ends, so a killed run loses at most these.
+const TRAIN_FLUSH_EVERY: usize = 50;
+
 /// A training log being written: `/train/episode` per episode plus evaluation rollouts.
-pub struct TrainLog {}
+pub struct TrainLog {
+    writer: LogWriter,
+    episodes: usize,
+}
 
 impl TrainLog {
     /// Starts `path` (written under a temporary name until [`TrainLog::finish`]).
-    pub fn create(_path: &Path, _info: &RunInfo, _model: &Model) -> Result<TrainLog> {
-        Err(Error::new("MCAP logging is not built yet"))
+    pub fn create(path: &Path, info: &RunInfo, model: &Model) -> Result<TrainLog> {
+        let edge_angle = Robot::new(model)?.edge_angle;
+        Ok(TrainLog {
+            writer: LogWriter::create(path, info, model, edge_angle, true)?,
+            episodes: 0,
+        })
     }
-    /// Appends one training episode.
-    pub fn episode(&mut self, _e: &TrainEpisode) -> Result<()> {
-        Err(Error::new("MCAP logging is not built yet"))
+    /// Appends one training episode (log time: episode index × 20 s).
+    pub fn episode(&mut self, e: &TrainEpisode) -> Result<()> {
+        self.writer
+            .train_episode(e.episode as f64 * writer::SLOT_S, e)?;
+        self.episodes += 1;
+        if self.episodes % TRAIN_FLUSH_EVERY == 0 {
+            self.writer.flush()?;
+        }
+        Ok(())
     }
-    /// Appends one evaluation rollout of the current policy.
-    pub fn rollout(&mut self, _trace: &Trace) -> Result<()> {
-        Err(Error::new("MCAP logging is not built yet"))
+    /// Appends one evaluation rollout of the current policy (in the next 20 s slot).
+    pub fn rollout(&mut self, trace: &Trace) -> Result<()> {
+        self.writer.trace(trace)?;
+        self.writer.flush()
     }
     /// Completes the file and moves it to its final name.
     pub fn finish(self) -> Result<()> {
-        Err(Error::new("MCAP logging is not built yet"))
+        self.writer.finish()
     }
 }

@@ -1,0 +1,223 @@
+//! The JSON messages of the log, as serde types shared by the writer and the reader.
+
+use crate::env::{Observation, Push};
+use crate::rollout::{Event, Sample};
+use serde::ser::{SerializeStruct, Serializer};
+use serde::{Deserialize, Deserializer, Serialize};
+
+/// A number that may have been written as `null` (non-finite): read back as NaN.
+fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// One `/{c}/state` message: a [`Sample`] and its episode.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StateMsg {
+    pub t: f64,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub x: f64,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub x_dot: f64,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub theta: f64,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub theta_dot: f64,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub phi: f64,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub phi_dot: f64,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub contact_force: f64,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub action: f64,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub reward: f64,
+    pub episode: usize,
+}
+
+impl StateMsg {
+    pub fn new(s: &Sample, episode: usize) -> StateMsg {
+        let o = &s.obs;
+        StateMsg {
+            t: s.t,
+            x: o.x,
+            x_dot: o.x_dot,
+            theta: o.theta,
+            theta_dot: o.theta_dot,
+            phi: o.phi,
+            phi_dot: o.phi_dot,
+            contact_force: o.contact_force,
+            action: s.action,
+            reward: s.reward,
+            episode,
+        }
+    }
+
+    pub fn sample(&self) -> Sample {
+        Sample {
+            t: self.t,
+            obs: Observation {
+                x: self.x,
+                x_dot: self.x_dot,
+                theta: self.theta,
+                theta_dot: self.theta_dot,
+                phi: self.phi,
+                phi_dot: self.phi_dot,
+                contact_force: self.contact_force,
+            },
+            action: self.action,
+            reward: self.reward,
+        }
+    }
+}
+
+/// What a `/{c}/event` message says happened.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum EventKind {
+    EpisodeStart { seed: u64, push: Option<Push> },
+    PushStart { force_n: f64 },
+    PushEnd,
+    Recovered { since: f64 },
+    Truncated,
+    Unstable { detail: String },
+}
+
+/// One `/{c}/event` message.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EventMsg {
+    pub t: f64,
+    pub episode: usize,
+    #[serde(flatten)]
+    pub kind: EventKind,
+}
+
+impl EventMsg {
+    /// The message for a trace's event.
+    pub fn new(e: &Event, episode: usize) -> EventMsg {
+        let kind = match e {
+            Event::PushStart { force_n, .. } => EventKind::PushStart { force_n: *force_n },
+            Event::PushEnd { .. } => EventKind::PushEnd,
+            Event::Recovered { since, .. } => EventKind::Recovered { since: *since },
+            Event::Truncated { .. } => EventKind::Truncated,
+            Event::Unstable { detail, .. } => EventKind::Unstable {
+                detail: detail.clone(),
+            },
+        };
+        EventMsg {
+            t: e.t(),
+            episode,
+            kind,
+        }
+    }
+
+    /// The trace event this message stands for (None for `episode_start`).
+    pub fn event(&self) -> Option<Event> {
+        let t = self.t;
+        Some(match &self.kind {
+            EventKind::EpisodeStart { .. } => return None,
+            EventKind::PushStart { force_n } => Event::PushStart {
+                t,
+                force_n: *force_n,
+            },
+            EventKind::PushEnd => Event::PushEnd { t },
+            EventKind::Recovered { since } => Event::Recovered { t, since: *since },
+            EventKind::Truncated => Event::Truncated { t },
+            EventKind::Unstable { detail } => Event::Unstable {
+                t,
+                detail: detail.clone(),
+            },
+        })
+    }
+
+    /// The event ends its episode.
+    pub fn terminal(&self) -> bool {
+        matches!(
+            self.kind,
+            EventKind::Recovered { .. } | EventKind::Truncated | EventKind::Unstable { .. }
+        )
+    }
+}
+
+/// Foxglove's `time`: seconds and nanoseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Time {
+    pub sec: u64,
+    pub nsec: u32,
+}
+
+impl Time {
+    pub fn from_ns(ns: u64) -> Time {
+        Time {
+            sec: ns / 1_000_000_000,
+            nsec: (ns % 1_000_000_000) as u32,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct Vector3 {
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+#[derive(Serialize)]
+struct Quaternion {
+    x: f64,
+    y: f64,
+    z: f64,
+    w: f64,
+}
+
+#[derive(Serialize)]
+struct FrameTransform<'a> {
+    timestamp: Time,
+    parent_frame_id: &'a str,
+    child_frame_id: &'a str,
+    translation: Vector3,
+    rotation: Quaternion,
+}
+
+/// A `foxglove.FrameTransforms` message for one sample, serialized straight
+/// from the trace's poses (no intermediate allocation).
+pub struct TfView<'a> {
+    pub timestamp: Time,
+    pub parent: &'a str,
+    /// Frame names of bodies 1.. (body 0, the world, is the parent).
+    pub frames: &'a [String],
+    /// The sample's poses: `nbody × 7` (position xyz, quaternion wxyz), body 0 first.
+    pub poses: &'a [f64],
+}
+
+impl Serialize for TfView<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        struct List<'b>(&'b TfView<'b>);
+        impl Serialize for List<'_> {
+            fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                let v = self.0;
+                s.collect_seq(v.frames.iter().zip(v.poses.chunks_exact(7).skip(1)).map(
+                    |(name, p)| FrameTransform {
+                        timestamp: v.timestamp,
+                        parent_frame_id: v.parent,
+                        child_frame_id: name,
+                        translation: Vector3 {
+                            x: p[0],
+                            y: p[1],
+                            z: p[2],
+                        },
+                        rotation: Quaternion {
+                            x: p[4],
+                            y: p[5],
+                            z: p[6],
+                            w: p[3],
+                        },
+                    },
+                ))
+            }
+        }
+        let mut st = s.serialize_struct("FrameTransforms", 1)?;
+        st.serialize_field("transforms", &List(self))?;
+        st.end()
+    }
+}

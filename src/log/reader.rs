@@ -1,0 +1,208 @@
+//! Reads a shellflip MCAP file back into traces, with no simulator.
+//!
+//! One pass over the records in file order (no index needed), so a file cut
+//! short — a `.partial` left by a killed run, or any prefix of a file — still
+//! gives every episode that ended before the cut: reading stops at the first
+//! broken record.
+
+use super::messages::{EventKind, EventMsg, StateMsg};
+use super::writer::{METADATA, SUMMARY};
+use crate::error::{Error, Result};
+use crate::rollout::Trace;
+use mcap::read::{ChunkFlattener, Options};
+use mcap::records::Record;
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+/// A run read back from its log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Run {
+    /// The `shellflip` metadata record.
+    pub metadata: BTreeMap<String, String>,
+    pub controller: String,
+    /// Every complete episode, in file order (poses are not read back).
+    pub traces: Vec<Trace>,
+    /// `push_tolerance_n` of the `shellflip.summary` record: `None` when the
+    /// record is missing (not an eval file, or cut short), `Some(None)` when
+    /// no search was run.
+    pub push_tolerance_n: Option<Option<f64>>,
+    /// The file ended properly (end magic read); false for a file cut short.
+    pub complete: bool,
+}
+
+/// What the reader knows while going through the records.
+struct State {
+    metadata: Option<BTreeMap<String, String>>,
+    summary: Option<Option<f64>>,
+    edge_angle: f64,
+    /// Channel id → true for state, false for event, of the run's controller.
+    channels: HashMap<u16, bool>,
+    /// Topics of the run's controller, once the metadata is read.
+    topics: Option<(String, String)>,
+    /// Channels seen before the metadata (kept so their messages can be classified).
+    pending: Vec<(u16, String)>,
+    current: Option<Trace>,
+    traces: Vec<Trace>,
+}
+
+impl State {
+    fn classify(&mut self, id: u16, topic: &str) {
+        if let Some((state, event)) = &self.topics {
+            if topic == state {
+                self.channels.insert(id, true);
+            } else if topic == event {
+                self.channels.insert(id, false);
+            }
+        } else {
+            self.pending.push((id, topic.to_string()));
+        }
+    }
+
+    fn on_metadata(&mut self, name: &str, map: BTreeMap<String, String>) -> Result<()> {
+        if name == SUMMARY {
+            let v = map
+                .get("push_tolerance_n")
+                .map(String::as_str)
+                .unwrap_or("null");
+            self.summary = Some(if v == "null" {
+                None
+            } else {
+                Some(
+                    v.parse()
+                        .map_err(|_| Error::new(format!("bad push_tolerance_n '{v}'")))?,
+                )
+            });
+            return Ok(());
+        }
+        if name != METADATA || self.metadata.is_some() {
+            return Ok(());
+        }
+        let c = map
+            .get("controller")
+            .ok_or_else(|| Error::new("the shellflip metadata has no controller"))?
+            .clone();
+        let edge = map
+            .get("edge_angle")
+            .ok_or_else(|| Error::new("the shellflip metadata has no edge_angle"))?;
+        self.edge_angle = edge.parse().map_err(|_| {
+            Error::new(format!("bad edge_angle '{edge}' in the shellflip metadata"))
+        })?;
+        self.topics = Some((format!("/{c}/state"), format!("/{c}/event")));
+        self.metadata = Some(map);
+        for (id, topic) in std::mem::take(&mut self.pending) {
+            self.classify(id, &topic);
+        }
+        Ok(())
+    }
+
+    fn on_message(&mut self, channel: u16, data: &[u8]) -> Result<()> {
+        let Some(&is_state) = self.channels.get(&channel) else {
+            return Ok(());
+        };
+        if is_state {
+            let m: StateMsg = serde_json::from_slice(data)
+                .map_err(|e| Error::new(format!("bad state message: {e}")))?;
+            match &mut self.current {
+                Some(tr) if tr.episode == m.episode => tr.samples.push(m.sample()),
+                _ => {
+                    return Err(Error::new(format!(
+                        "state of episode {} outside its episode",
+                        m.episode
+                    )))
+                }
+            }
+            return Ok(());
+        }
+        let m: EventMsg = serde_json::from_slice(data)
+            .map_err(|e| Error::new(format!("bad event message: {e}")))?;
+        if let EventKind::EpisodeStart { seed, push } = m.kind {
+            if self.current.is_some() {
+                return Err(Error::new(format!(
+                    "episode {} starts before the last one ended",
+                    m.episode
+                )));
+            }
+            self.current = Some(Trace {
+                episode: m.episode,
+                seed,
+                edge_angle: self.edge_angle,
+                push,
+                samples: Vec::new(),
+                events: Vec::new(),
+                poses: Vec::new(),
+            });
+            return Ok(());
+        }
+        let terminal = m.terminal();
+        match (&mut self.current, m.event()) {
+            (Some(tr), Some(e)) if tr.episode == m.episode => tr.events.push(e),
+            _ => {
+                return Err(Error::new(format!(
+                    "event of episode {} outside its episode",
+                    m.episode
+                )))
+            }
+        }
+        if terminal {
+            self.traces.extend(self.current.take());
+        }
+        Ok(())
+    }
+}
+
+/// Reads `path`; refuses (one-line error) a file that is not MCAP, has no
+/// `shellflip` metadata, or holds no complete episode.
+pub fn read_run(path: &Path) -> Result<Run> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| Error::new(format!("cannot read {}: {e}", path.display())))?;
+    read_bytes(&bytes).map_err(|e| e.context(path.display()))
+}
+
+/// [`read_run`] on the bytes of a file.
+pub fn read_bytes(bytes: &[u8]) -> Result<Run> {
+    if bytes.len() < mcap::MAGIC.len() || !bytes.starts_with(mcap::MAGIC) {
+        return Err(Error::new("not an MCAP file"));
+    }
+    let records = ChunkFlattener::new_with_options(bytes, Options::IgnoreEndMagic.into())?;
+    let mut st = State {
+        metadata: None,
+        summary: None,
+        edge_angle: f64::NAN,
+        channels: HashMap::new(),
+        topics: None,
+        pending: Vec::new(),
+        current: None,
+        traces: Vec::new(),
+    };
+    let mut complete = false;
+    for record in records {
+        let Ok(record) = record else {
+            break; // cut short: keep what was read
+        };
+        match record {
+            Record::Metadata(m) => st.on_metadata(&m.name, m.metadata)?,
+            Record::Channel(c) => st.classify(c.id, &c.topic),
+            Record::Message { header, data } => st.on_message(header.channel_id, &data)?,
+            Record::Footer(_) => complete = true,
+            _ => {}
+        }
+    }
+    let complete = complete && bytes.ends_with(mcap::MAGIC) && bytes.len() > 2 * mcap::MAGIC.len();
+    let metadata = st
+        .metadata
+        .ok_or_else(|| Error::new("no shellflip metadata: not a shellflip log"))?;
+    if st.traces.is_empty() {
+        return Err(Error::new(if complete {
+            "the log holds no episode"
+        } else {
+            "the log is cut short before its first complete episode"
+        }));
+    }
+    Ok(Run {
+        controller: metadata.get("controller").cloned().unwrap_or_default(),
+        metadata,
+        traces: st.traces,
+        push_tolerance_n: st.summary,
+        complete,
+    })
+}

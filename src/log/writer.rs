@@ -1,0 +1,281 @@
+//! Writes shellflip's MCAP layout (`docs/foxglove.md`): metadata, the MJCF
+//! attachment, and per rollout its state, events and 3D transforms.
+//!
+//! The file is written under `<name>.partial` and renamed by [`LogWriter::finish`];
+//! chunks are zstd-compressed, so a killed run leaves a `.partial` file readable
+//! up to its last complete chunk. Nothing depends on the clock or the host, so
+//! the same inputs give the same bytes.
+
+use super::messages::{EventKind, EventMsg, StateMsg, TfView, Time};
+use super::{scene, schemas, RunInfo};
+use crate::error::{Context, Error, Result};
+use crate::rollout::Trace;
+use crate::sim::Model;
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, WriteOptions, Writer};
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+/// Each rollout occupies a slot of this much log time (or a multiple, if
+/// longer), so episode `k` of every file starts at `k × 20 s`.
+pub const SLOT_S: f64 = 20.0;
+/// Topic of the training curve.
+pub const TRAIN_TOPIC: &str = "/train/episode";
+/// Name of the metadata record describing the run.
+pub const METADATA: &str = "shellflip";
+/// Name of the metadata record closing an eval file.
+pub const SUMMARY: &str = "shellflip.summary";
+/// Name of the MJCF attachment.
+pub const ATTACHMENT: &str = "robot.xml";
+
+const SLOT_NS: u64 = 20_000_000_000;
+
+/// Nanoseconds of log time for `t` seconds.
+fn ns(t: f64) -> u64 {
+    (t.max(0.0) * 1e9).round() as u64
+}
+
+/// Channel ids of one controller's topics.
+struct Channels {
+    state: u16,
+    event: u16,
+    tf: u16,
+    scene: u16,
+}
+
+/// An MCAP file being written.
+pub struct LogWriter {
+    mcap: Writer<BufWriter<File>>,
+    partial: PathBuf,
+    path: PathBuf,
+    channels: Channels,
+    train: Option<u16>,
+    /// Frame names of bodies 1.. for `/{c}/tf`.
+    frames: Vec<String>,
+    nbody: usize,
+    /// Reused message buffer.
+    buf: Vec<u8>,
+    sequence: u32,
+    /// Log time at which the next rollout starts.
+    next_slot_ns: u64,
+}
+
+/// `path` with `.partial` appended.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut name = path.as_os_str().to_os_string();
+    name.push(".partial");
+    PathBuf::from(name)
+}
+
+impl LogWriter {
+    /// Starts `path` (as `path.partial`): header, metadata, attachment, the
+    /// channels of `info.controller` (and `/train/episode` with `train`), and the scene.
+    pub fn create(
+        path: &Path,
+        info: &RunInfo,
+        model: &Model,
+        edge_angle: f64,
+        train: bool,
+    ) -> Result<LogWriter> {
+        let partial = partial_path(path);
+        let file =
+            File::create(&partial).context(format!("cannot create {}", partial.display()))?;
+        let options = WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0)
+            .profile("");
+        let mut mcap = options.create(BufWriter::new(file))?;
+        mcap.write_metadata(&Metadata {
+            name: METADATA.into(),
+            metadata: metadata(info, edge_angle)?,
+        })?;
+        mcap.attach(&Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: ATTACHMENT.into(),
+            media_type: "application/xml".into(),
+            data: Cow::Borrowed(info.mjcf_text.as_bytes()),
+        })?;
+        let c = &info.controller;
+        let mut channel = |topic: String, schema: &str| -> Result<u16> {
+            let text =
+                schemas::text(schema).ok_or_else(|| Error::new(format!("no schema {schema}")))?;
+            let id = mcap.add_schema(schema, "jsonschema", text.as_bytes())?;
+            Ok(mcap.add_channel(id, &topic, "json", &BTreeMap::new())?)
+        };
+        let channels = Channels {
+            state: channel(format!("/{c}/state"), schemas::STATE)?,
+            event: channel(format!("/{c}/event"), schemas::EVENT)?,
+            tf: channel(format!("/{c}/tf"), schemas::FRAME_TRANSFORMS)?,
+            scene: channel(format!("/{c}/scene"), schemas::SCENE_UPDATE)?,
+        };
+        let train = if train {
+            Some(channel(TRAIN_TOPIC.into(), schemas::TRAIN_EPISODE)?)
+        } else {
+            None
+        };
+        let mut w = LogWriter {
+            mcap,
+            partial,
+            path: path.to_path_buf(),
+            channels,
+            train,
+            frames: (1..model.nbody())
+                .map(|b| scene::frame(model, c, b))
+                .collect(),
+            nbody: model.nbody(),
+            buf: Vec::with_capacity(4096),
+            sequence: 0,
+            next_slot_ns: 0,
+        };
+        let scene = scene::scene_update(model, c);
+        w.message(w.channels.scene, 0, &scene)?;
+        Ok(w)
+    }
+
+    /// Serializes `msg` into the reused buffer and writes it at `log_ns`.
+    fn message(&mut self, channel: u16, log_ns: u64, msg: &impl Serialize) -> Result<()> {
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, msg)?;
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: self.sequence,
+            log_time: log_ns,
+            publish_time: log_ns,
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        Ok(self.mcap.write_to_known_channel(&header, &self.buf)?)
+    }
+
+    /// Appends one rollout in the next free slot of log time.
+    pub fn trace(&mut self, trace: &Trace) -> Result<()> {
+        let per_sample = self.nbody * 7;
+        let poses = !trace.poses.is_empty();
+        if poses && trace.poses.len() != trace.samples.len() * per_sample {
+            return Err(Error::new(format!(
+                "episode {}: {} pose values for {} samples of {} bodies",
+                trace.episode,
+                trace.poses.len(),
+                trace.samples.len(),
+                self.nbody
+            )));
+        }
+        let base = self.next_slot_ns;
+        let ep = trace.episode;
+        let start_t = trace.samples.first().map_or(0.0, |s| s.t);
+        let start = EventMsg {
+            t: start_t,
+            episode: ep,
+            kind: EventKind::EpisodeStart {
+                seed: trace.seed,
+                push: trace.push,
+            },
+        };
+        self.message(self.channels.event, base + ns(start_t), &start)?;
+        let mut events = trace.events.iter().peekable();
+        let mut end_t = start_t;
+        for (i, s) in trace.samples.iter().enumerate() {
+            while let Some(e) = events.next_if(|e| e.t() <= s.t) {
+                self.message(self.channels.event, base + ns(e.t()), &EventMsg::new(e, ep))?;
+            }
+            let at = base + ns(s.t);
+            self.message(self.channels.state, at, &StateMsg::new(s, ep))?;
+            if poses {
+                // Split borrows: the frames and poses are read while the buffer is written.
+                let tf = TfView {
+                    timestamp: Time::from_ns(at),
+                    parent: scene::WORLD,
+                    frames: &self.frames,
+                    poses: &trace.poses[i * per_sample..(i + 1) * per_sample],
+                };
+                self.buf.clear();
+                serde_json::to_writer(&mut self.buf, &tf)?;
+                let header = MessageHeader {
+                    channel_id: self.channels.tf,
+                    sequence: self.sequence,
+                    log_time: at,
+                    publish_time: at,
+                };
+                self.sequence = self.sequence.wrapping_add(1);
+                self.mcap.write_to_known_channel(&header, &self.buf)?;
+            }
+            end_t = s.t;
+        }
+        for e in events {
+            self.message(self.channels.event, base + ns(e.t()), &EventMsg::new(e, ep))?;
+            end_t = end_t.max(e.t());
+        }
+        let used = ns(end_t).max(1);
+        self.next_slot_ns = base + used.div_ceil(SLOT_NS) * SLOT_NS;
+        Ok(())
+    }
+
+    /// Appends one `/train/episode` message at `log_s` seconds of log time.
+    pub fn train_episode(&mut self, log_s: f64, e: &impl Serialize) -> Result<()> {
+        let channel = self
+            .train
+            .ok_or_else(|| Error::new("this log has no /train/episode channel"))?;
+        self.message(channel, ns(log_s), e)
+    }
+
+    /// Ends the current chunk and flushes it to the file, so a kill after this
+    /// loses nothing written so far.
+    pub fn flush(&mut self) -> Result<()> {
+        Ok(self.mcap.flush()?)
+    }
+
+    /// Writes the `shellflip.summary` metadata record.
+    pub fn summary(&mut self, push_tolerance_n: Option<f64>) -> Result<()> {
+        let value = push_tolerance_n.map_or_else(|| "null".to_string(), |f| format!("{f}"));
+        let metadata = BTreeMap::from([("push_tolerance_n".to_string(), value)]);
+        self.mcap.write_metadata(&Metadata {
+            name: SUMMARY.into(),
+            metadata,
+        })?;
+        Ok(())
+    }
+
+    /// Writes the summary section, closes the file and renames it to its final name.
+    pub fn finish(mut self) -> Result<()> {
+        self.mcap.finish()?;
+        let file = self.mcap.into_inner().into_inner().map_err(|e| {
+            Error::new(format!(
+                "cannot write {}: {}",
+                self.partial.display(),
+                e.error()
+            ))
+        })?;
+        file.sync_all()?;
+        std::fs::rename(&self.partial, &self.path).context(format!(
+            "cannot rename {} to {}",
+            self.partial.display(),
+            self.path.display()
+        ))
+    }
+}
+
+/// The `shellflip` metadata record of a run.
+fn metadata(info: &RunInfo, edge_angle: f64) -> Result<BTreeMap<String, String>> {
+    let sha = Sha256::digest(info.mjcf_text.as_bytes());
+    let hex: String = sha.iter().map(|b| format!("{b:02x}")).collect();
+    Ok(BTreeMap::from([
+        ("controller".to_string(), info.controller.clone()),
+        ("seed".to_string(), info.seed.to_string()),
+        ("model_sha256".to_string(), hex),
+        (
+            "program_version".to_string(),
+            env!("CARGO_PKG_VERSION").to_string(),
+        ),
+        ("mujoco_version".to_string(), crate::sim::mujoco_version()),
+        ("edge_angle".to_string(), format!("{edge_angle}")),
+        (
+            "parameters".to_string(),
+            serde_json::to_string(&info.parameters)?,
+        ),
+    ]))
+}
