@@ -4,7 +4,9 @@ Estimates the discounted value of a deterministic policy π from transitions
 logged by any controller. Q(s, a) = φ(s, a)·w with φ a fixed feature map
 (constant, linear and quadratic terms plus random Fourier features of the
 standardized inputs); each FQE iteration is a ridge regression onto the
-targets r + γ·(1 − done)·Q(s', π(s')). Because φ is fixed, the regression's
+targets r + γ·(1 − done)·Q(s', π(s')). Linear FQE off-policy can diverge (the
+"deadly triad"); the update's spectral radius tells beforehand, and a
+diverging fit is refused rather than reported. Because φ is fixed, the regression's
 normal equations are sums over episodes, so bootstrap resamples of episodes
 cost one small solve each and are iterated together.
 
@@ -36,8 +38,8 @@ class FqeConfig:
     rff_scale: float = 1.0
     #: Ridge penalty per transition (the penalty is this × number of transitions).
     ridge: float = 1e-4
-    #: Most FQE iterations; it stops earlier when the value has converged.
-    max_iter: int = 5000
+    #: Most FQE iterations; it stops earlier when the weights have converged.
+    max_iter: int = 1 << 20
     #: Convergence: the change of every weight, relative to the largest weight.
     tol: float = 1e-9
     #: Bootstrap resamples of the episodes for the confidence interval.
@@ -128,30 +130,53 @@ class FqeResult:
     transitions: int
     #: FQE iterations until convergence (full data).
     iterations: int
+    #: Spectral radius of the FQE update on the full data (< 1: it converges).
+    spectral_radius: float
+    #: Bootstrap resamples left out because FQE would diverge on them.
+    bootstrap_left_out: int
 
 
-def _iterate(a: np.ndarray, b: np.ndarray, c: np.ndarray, gamma: float, cfg: FqeConfig) -> tuple[np.ndarray, int]:
-    """FQE iterations w ← (ΦᵀΦ + λI)⁻¹ Φᵀ(r + γ(1−done)Φ'w), batched over a leading axis.
+def _operators(a: np.ndarray, b: np.ndarray, c: np.ndarray, gamma: float) -> tuple[np.ndarray, np.ndarray]:
+    """The FQE update w ← v + M·w as (v, M), batched over a leading axis.
 
-    ``a`` = ΦᵀΦ + λI, ``b`` = Φᵀr and ``c`` = Φᵀ(1−done)Φ' per batch entry, so
-    each iteration is w ← v + M·w with v = a⁻¹b and M = γ·a⁻¹c.
+    One FQE iteration is the ridge regression w ← (ΦᵀΦ + λD)⁻¹ Φᵀ(r + γ(1−done)Φ'w);
+    with ``a`` = ΦᵀΦ + λD, ``b`` = Φᵀr and ``c`` = Φᵀ(1−done)Φ' that is
+    v = a⁻¹b and M = γ·a⁻¹c. The iterations converge iff M's spectral radius is < 1.
     """
     solved = np.linalg.solve(a, np.concatenate([b[:, :, None], c], axis=2))
-    v, m = solved[:, :, 0], gamma * solved[:, :, 1:]
-    w = v
-    for k in range(1, cfg.max_iter + 1):
-        nxt = v + (m @ w[:, :, None])[:, :, 0]
-        if not np.all(np.isfinite(nxt)):
-            raise LogError("FQE diverged (try a larger --ridge or fewer --rff features)")
-        change = np.max(np.abs(nxt - w)) / max(np.max(np.abs(nxt)), 1e-12)
-        w = nxt
-        if change < cfg.tol:
-            return w, k
-    raise LogError(f"FQE did not converge in {cfg.max_iter} iterations (try a larger --ridge)")
+    return solved[:, :, 0], gamma * solved[:, :, 1:]
+
+
+def _iterate(v: np.ndarray, m: np.ndarray, cfg: FqeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The FQE iterates w_k = Σ_{i<k} Mⁱ·v (k updates w ← v + M·w from w = 0), by
+    repeated squaring: w ← w + S·w, S ← S², so k = 2, 4, 8, …
+
+    Each batch entry stops when none of its weights changes by more than
+    ``cfg.tol`` of its largest. Returns the weights, the iterations each took,
+    and which converged (an entry whose update has spectral radius ≥ 1 overflows
+    or never settles, and is marked False).
+    """
+    w, s, k = v, m, 1
+    iterations = np.zeros(len(v), dtype=np.int64)
+    with np.errstate(over="ignore", invalid="ignore"):
+        while k < cfg.max_iter and not np.all(iterations):
+            nxt = w + (s @ w[:, :, None])[:, :, 0]
+            k *= 2
+            change = np.max(np.abs(nxt - w), axis=1) / np.maximum(np.max(np.abs(nxt), axis=1), 1e-12)
+            running = iterations == 0
+            w = np.where(running[:, None], nxt, w)
+            iterations[running & (change < cfg.tol)] = k
+            s = s @ s
+    return w, iterations, (iterations > 0) & np.all(np.isfinite(w), axis=1)
 
 
 def fqe(episodes: list[Episode], policy: Policy, cfg: FqeConfig = FqeConfig()) -> FqeResult:
-    """Fitted Q Evaluation of ``policy`` on the logged ``episodes`` (see the module's docstring)."""
+    """Fitted Q Evaluation of ``policy`` on the logged ``episodes`` (see the module's docstring).
+
+    Refuses (:class:`LogError`) when the iterations would diverge on the data,
+    which happens when the policy leads where the logs do not go; bootstrap
+    resamples on which they would diverge are left out and counted.
+    """
     data = [t for t in map(transitions, episodes) if t is not None]
     if not data:
         raise LogError("no usable transitions for FQE (every episode unstable or empty)")
@@ -168,23 +193,41 @@ def fqe(episodes: list[Episode], policy: Policy, cfg: FqeConfig = FqeConfig()) -
         phi_next = feats(inputs(t.s_next, policy(t.s_next))) * (~t.done)[:, None]
         gram[i], cross[i], rhs[i] = phi.T @ phi, phi.T @ phi_next, phi.T @ t.r
         start[i] = feats(inputs(t.s0[None, :], policy(t.s0[None, :])))[0]
+    # The ridge penalty spares the constant feature: shrinking it would shrink
+    # every value towards 0, as a shorter horizon would.
+    penalty = np.eye(m)
+    penalty[0, 0] = 0.0
+    lengths = np.array([len(t.r) for t in data], dtype=float)
 
-    def solve(counts: np.ndarray) -> tuple[np.ndarray, int]:
-        """Weights for each row of episode counts (a bootstrap resample or all ones)."""
-        n = counts @ np.array([len(t.r) for t in data], dtype=float)
-        a = (counts @ gram.reshape(len(data), -1)).reshape(-1, m, m) + (cfg.ridge * n)[:, None, None] * np.eye(m)
+    def operators(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`_operators` for each row of episode counts (a bootstrap resample or all ones)."""
+        a = (counts @ gram.reshape(len(data), -1)).reshape(-1, m, m)
+        a += (cfg.ridge * (counts @ lengths))[:, None, None] * penalty
         c = (counts @ cross.reshape(len(data), -1)).reshape(-1, m, m)
-        return _iterate(a, counts @ rhs, c, cfg.gamma, cfg)
+        return _operators(a, counts @ rhs, c, cfg.gamma)
 
     def value(w: np.ndarray, counts: np.ndarray) -> np.ndarray:
         """Mean start-state value for each (weights, counts) pair."""
         return np.einsum("ke,ke->k", counts, w @ start.T) / counts.sum(axis=1)
 
     ones = np.ones((1, len(data)))
-    w, iterations = solve(ones)
+    v, mat = operators(ones)
+    radius = float(np.max(np.abs(np.linalg.eigvals(mat[0]))))
+    if radius >= 1.0:
+        raise LogError(
+            f"FQE diverges on these logs (spectral radius {radius:.3f} ≥ 1): the policy leads where "
+            "the logs do not go; add rollouts of the policy itself (eval --log) or raise --ridge"
+        )
+    w, iterations, ok = _iterate(v, mat, cfg)
+    if not ok[0]:
+        raise LogError(f"FQE did not converge in {cfg.max_iter} iterations (try a larger --ridge)")
     estimate = float(value(w, ones)[0])
     counts = rng.multinomial(len(data), np.full(len(data), 1.0 / len(data)), size=cfg.bootstrap).astype(float)
-    boot = value(solve(counts)[0], counts)
+    w, _, stable = _iterate(*operators(counts), cfg)
+    if stable.sum() < max(2, cfg.bootstrap // 2):
+        raise LogError(f"FQE diverges on {np.sum(~stable)} of {cfg.bootstrap} bootstrap resamples: "
+                       "too little data near the policy's path for an interval")
+    boot = value(w[stable], counts[stable])
     alpha = (1.0 - cfg.level) / 2.0
     low, high = np.quantile(boot, [alpha, 1.0 - alpha])
     return FqeResult(
@@ -192,8 +235,10 @@ def fqe(episodes: list[Episode], policy: Policy, cfg: FqeConfig = FqeConfig()) -
         ci_low=float(low),
         ci_high=float(high),
         episodes=len(data),
-        transitions=int(sum(len(t.r) for t in data)),
-        iterations=iterations,
+        transitions=int(lengths.sum()),
+        iterations=int(iterations[0]),
+        spectral_radius=radius,
+        bootstrap_left_out=int(np.sum(~stable)),
     )
 
 

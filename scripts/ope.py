@@ -100,13 +100,9 @@ def load_actor(path: str | Path) -> Actor:
     return _actor_from_arrays(arrays)
 
 
-def mc_returns(runs: list[Run], gamma: float) -> np.ndarray:
-    """Discounted returns of the unpushed, stable DDPG episodes in ``runs``."""
-    return np.array([
-        discounted_return(e, gamma)
-        for r in runs if r.controller == "ddpg"
-        for e in r.plain if not e.unstable
-    ])
+def ddpg_episodes(runs: list[Run]) -> list:
+    """The unpushed, stable DDPG episodes in ``runs``: the policy's own rollouts."""
+    return [e for r in runs if r.controller == "ddpg" for e in r.plain if not e.unstable]
 
 
 def action_mismatch(runs: list[Run], actor: Actor) -> float | None:
@@ -139,7 +135,8 @@ def main() -> int:
     cfg = FqeConfig(gamma=args.gamma, rff=args.rff, ridge=args.ridge, bootstrap=args.bootstrap, seed=args.seed)
     episodes = [e for r in runs for e in r.plain]
     est = fqe(episodes, actor, cfg)
-    mc = mc_returns(runs, args.gamma)
+    rollouts = ddpg_episodes(runs)
+    mc = np.array([discounted_return(e, args.gamma) for e in rollouts])
     out = {
         "gamma": args.gamma,
         "fqe_value": est.value,
@@ -148,9 +145,13 @@ def main() -> int:
         "episodes": est.episodes,
         "transitions": est.transitions,
         "iterations": est.iterations,
+        "spectral_radius": est.spectral_radius,
+        "bootstrap": cfg.bootstrap,
+        "bootstrap_left_out": est.bootstrap_left_out,
         "mc_value": float(mc.mean()) if mc.size else None,
         "mc_sem": float(mc.std(ddof=1) / np.sqrt(mc.size)) if mc.size > 1 else None,
         "mc_episodes": int(mc.size),
+        "mc_truncated_episodes": sum(e.end == "truncated" for e in rollouts),
         "error": est.value - float(mc.mean()) if mc.size else None,
         "max_action_diff": action_mismatch(runs, actor),
     }
@@ -158,13 +159,17 @@ def main() -> int:
         print(json.dumps(out))
         return 0
     sources = ", ".join(sorted({r.controller for r in runs}))
-    print(f"FQE (γ = {args.gamma}) from {est.episodes} episodes / {est.transitions} transitions of {sources}, "
-          f"{est.iterations} iterations")
+    print(f"FQE (γ = {args.gamma}) from {est.episodes} episodes / {est.transitions} transitions of {sources}")
+    print(f"  {est.iterations} iterations, spectral radius of the update {est.spectral_radius:.4f}, "
+          f"{cfg.bootstrap - est.bootstrap_left_out} of {cfg.bootstrap} bootstrap resamples used")
     print(f"  estimated value   {est.value:.4f}   {100 * cfg.level:.0f} % CI [{est.ci_low:.4f}, {est.ci_high:.4f}]")
     if mc.size:
         sem = f" ± {out['mc_sem']:.4f} (s.e.)" if out["mc_sem"] is not None else ""
         print(f"  Monte-Carlo value {out['mc_value']:.4f}{sem} over {mc.size} logged DDPG episodes")
         print(f"  error             {out['error']:+.4f}")
+        if out["mc_truncated_episodes"]:
+            print(f"  ({out['mc_truncated_episodes']} of them truncated at the time limit: their return "
+                  "lacks the tail γᵀ·V(s_T) that FQE bootstraps)")
         print(f"  numpy actor vs logged DDPG actions: max |Δa| = {out['max_action_diff']:.2e}")
     else:
         print("  (no DDPG rollouts among the runs: no Monte-Carlo value to compare)")

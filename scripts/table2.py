@@ -116,15 +116,20 @@ def table2_row(run: Run) -> dict:
 def table2(runs: list[Run]) -> dict:
     """All runs' rows, ``{"runs": [row, …]}`` like ``shellflip compare --json``.
 
-    ``push_tolerance_rel`` is each tolerance over the first DDPG run's (when
-    that run has a positive tolerance); null otherwise.
+    ``push_tolerance_rel`` is relative to the first DDPG run's tolerance: 1
+    for that run itself (when it has a tolerance), each other tolerance over
+    it when it is positive, null otherwise or without a DDPG run.
     """
     rows = [table2_row(r) for r in runs]
-    ddpg = next((r["push_tolerance_n"] for r in rows if r["controller"] == "ddpg"), None)
-    if ddpg:
-        for r in rows:
-            if r["push_tolerance_n"] is not None:
-                r["push_tolerance_rel"] = r["push_tolerance_n"] / ddpg
+    first = next((i for i, r in enumerate(rows) if r["controller"] == "ddpg"), None)
+    if first is not None:
+        ddpg = rows[first]["push_tolerance_n"]
+        for j, row in enumerate(rows):
+            tol = row["push_tolerance_n"]
+            if tol is not None and j == first:
+                row["push_tolerance_rel"] = 1.0
+            elif tol is not None and ddpg is not None and ddpg > 0:
+                row["push_tolerance_rel"] = tol / ddpg
     return {"runs": rows}
 
 

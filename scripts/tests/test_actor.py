@@ -22,9 +22,11 @@ def ddpg_files(shellflip, tmp_path_factory):
         pytest.skip("`shellflip export` is not built yet")
     tmp = tmp_path_factory.mktemp("ddpg")
     mjcf = ROOT / "mjcf" / "robot.xml"
-    # A large actor learning rate so the few updates move the actions well away from 0.
-    run([shellflip, "train", mjcf, "--out", tmp / "run", "--seed", 1, "--steps", 600, "--warmup-steps", 200,
-         "--batch-size", 32, "--actor-lr", 0.01, "--eval-every", 100000, "--eval-episodes", 1])
+    # One episode (the shortest run), 100 updates after a 900-step warm-up, with a
+    # large actor learning rate so the actions move well away from the initial ≈ 0
+    # without all saturating at ±1. Most of the time goes to the final evaluation.
+    run([shellflip, "train", mjcf, "--out", tmp / "run", "--seed", 1, "--steps", 1, "--warmup-steps", 900,
+         "--batch-size", 16, "--actor-lr", 0.001, "--threads", 1, "--eval-every", 100000, "--eval-episodes", 1])
     run([shellflip, "export", tmp / "run", "--npz", tmp / "actor.npz"])
     run([shellflip, "eval", mjcf, "--controller", "ddpg", "--policy", tmp / "run", "--episodes", 2,
          "--log", tmp / "ddpg.mcap"])
@@ -40,7 +42,8 @@ def test_numpy_actor_matches_rust(ddpg_files):
     logged = np.concatenate([e.states["action"] for e in r.episodes])
     ours = actor(obs)
     assert np.max(np.abs(ours - logged)) < 1e-5
-    assert np.ptp(logged) > 1e-3, "the test policy's actions barely vary: the check would be weak"
+    # A weak check if the actions barely varied or all sat at the tanh's saturation.
+    assert np.ptp(logged) > 0.05 and np.mean(np.abs(logged) < 0.99) > 0.25
     assert ope.action_mismatch([r], actor) < 1e-5
 
 

@@ -81,6 +81,24 @@ def test_missing_and_bad_npz(tmp_path, swing_log):
     _assert_one_line_error(script("ope.py", swing_log, "--policy", empty, check=False), "lacks array")
 
 
-def test_ope_runs_on_a_real_log(swing_log, good_policy):
-    out = script("ope.py", swing_log, "--policy", good_policy, "--bootstrap", "20").stdout
+def test_ope_end_to_end_with_an_exported_format_policy(tmp_path):
+    """ope.py on logs of the linear test system with the policy a = 0 (in `export`'s npz format)."""
+    from synthlog import linear_episodes
+
+    rng = np.random.default_rng(0)
+    names = "x,x_dot,theta,theta_dot,sin_phi,cos_phi,phi_dot,contact_force"
+    zero = {"bn.weight": np.ones(8, np.float32), "bn.bias": np.zeros(8, np.float32),
+            "bn.running_mean": np.zeros(8, np.float32), "bn.running_var": np.ones(8, np.float32),
+            "bn.eps": np.array([1e-5], np.float32), "l0.weight": rng.normal(size=(4, 8)).astype(np.float32),
+            "l0.bias": np.zeros(4, np.float32), "l1.weight": np.zeros((1, 4), np.float32),
+            "l1.bias": np.zeros(1, np.float32), "features": np.frombuffer(names.encode(), np.uint8)}
+    policy = tmp_path / "zero.npz"
+    np.savez(policy, **zero)
+    logged = linear_episodes(20, 100, lambda o: -0.3 * o[:, 0], 0.9, noise=0.3)
+    log = write_log(tmp_path / "lin.mcap", "lin", logged)
+    out = script("ope.py", log, "--policy", policy, "--gamma", "0.9", "--bootstrap", "20").stdout
     assert "estimated value" in out and "no DDPG rollouts" in out
+    # a = 0: x' = 0.95x, r = −x², so V(x) = −x²/(1 − 0.9·0.95²).
+    exact = np.mean([-e.obs[0, 0] ** 2 / (1 - 0.9 * 0.95 ** 2) for e in logged])
+    value = float(out.split("estimated value")[1].split()[0])
+    assert abs(value - exact) < 0.02 * abs(exact)
