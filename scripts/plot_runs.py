@@ -16,6 +16,7 @@ import re
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
@@ -29,8 +30,14 @@ PANELS = (
     ("x_dot", "foot speed ẋ (m/s)"),
     ("theta", "leg angle θ (rad)"),
     ("theta_dot", "leg rate θ̇ (rad/s)"),
-    ("phi", "roll φ (rad)"),
+    ("phi", "roll φ (rad, unwrapped)"),
 )
+
+
+def series(ep: Episode, key: str):
+    """A panel's values: the logged field, with φ unwrapped (it jumps ±2π at upright)."""
+    values = ep.states[key]
+    return np.unwrap(values) if key == "phi" else values
 
 
 def pick(run: Run, pushed: bool, episode: int = 0) -> Episode | None:
@@ -45,7 +52,7 @@ def pick(run: Run, pushed: bool, episode: int = 0) -> Episode | None:
 
 
 def _axes(title: str) -> tuple[Figure, list]:
-    fig, axes = plt.subplots(len(PANELS), 1, sharex=True, figsize=(7.0, 8.5), constrained_layout=True)
+    fig, axes = plt.subplots(len(PANELS), 1, sharex=True, figsize=(7.0, 8.5), layout="constrained")
     fig.suptitle(title)
     for ax, (_, label) in zip(axes, PANELS):
         ax.set_ylabel(label, fontsize=8)
@@ -84,7 +91,7 @@ def plot_controller(run: Run, pushed: bool, episode: int = 0) -> Figure | None:
     kind = "with" if pushed else "without"
     fig, axes = _axes(f"{run.controller} control {kind} interference\n{_describe(ep)}")
     for ax, (key, _) in zip(axes, PANELS):
-        ax.plot(ep.t, ep.states[key], color="C0", lw=1.2, label=run.controller)
+        ax.plot(ep.t, series(ep, key), color="C0", lw=1.2, label=run.controller)
     _shade_push(axes, ep)
     _shade_recovered(axes, ep)
     axes[0].legend(loc="upper right", fontsize=8)
@@ -102,9 +109,9 @@ def plot_overlay(runs: list[Run], pushed: bool, episode: int = 0) -> Figure | No
     for i, run, ep in picked:
         label = f"{run.label()}: {'recovered' if ep.recovered_since is not None else ep.end}"
         for ax, (key, _) in zip(axes, PANELS):
-            ax.plot(ep.t, ep.states[key], color=f"C{i}", lw=1.0, label=label)
+            ax.plot(ep.t, series(ep, key), color=f"C{i}", lw=1.0, label=label)
     _shade_push(axes, picked[0][2])
-    axes[0].legend(loc="upper right", fontsize=7)
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncols=2, fontsize=8)
     return fig
 
 
@@ -117,7 +124,7 @@ def write_figures(runs: list[Run], out: Path, episode: int = 0, dpi: int = 100) 
     out.mkdir(parents=True, exist_ok=True)
     figures: list[tuple[str, Figure | None]] = []
     for run in runs:
-        name = _slug(f"{run.controller}_{run.path.stem}")
+        name = _slug(run.label())
         figures.append((f"{name}_nopush.png", plot_controller(run, False, episode)))
         figures.append((f"{name}_push.png", plot_controller(run, True, episode)))
     figures.append(("overlay_nopush.png", plot_overlay(runs, False, episode)))

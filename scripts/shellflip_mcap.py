@@ -132,8 +132,10 @@ class Run:
         return [e for e in self.episodes if e.push is not None]
 
     def label(self) -> str:
-        """A short name for tables and legends: the controller and the file's stem."""
-        return f"{self.controller} ({self.path.stem})"
+        """A short name for tables and legends: the controller, and the file's
+        stem when that is not just the controller's name."""
+        stem = self.path.stem
+        return self.controller if stem == self.controller else f"{self.controller} ({stem})"
 
 
 # Errors a cut-off or damaged file raises while being streamed.

@@ -32,14 +32,14 @@ def test_overlay_has_one_line_per_run(swing_log):
     runs = [read_run(swing_log), read_run(swing_log)]
     fig = plot_runs.plot_overlay(runs, pushed=False)
     assert _lines(fig) == [2] * 5
-    assert len(fig.axes[0].get_legend().get_texts()) == 2
+    assert len(fig.legends) == 1 and len(fig.legends[0].get_texts()) == 2
 
 
 def test_script_writes_nonempty_pngs(swing_log, tmp_path):
     out = tmp_path / "figs"
     printed = script("plot_runs.py", swing_log, "--out", out, "--episode", "1").stdout.split()
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["overlay_nopush.png", "overlay_push.png", "swing_swing_nopush.png", "swing_swing_push.png"]
+    assert names == ["overlay_nopush.png", "overlay_push.png", "swing_nopush.png", "swing_push.png"]
     assert len(printed) == 4
     for p in out.iterdir():
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000

@@ -83,7 +83,7 @@ def test_table2_matches_shellflip_compare(shellflip, swing_log):
 def test_text_table_has_one_column_per_run_and_the_paper(swing_log):
     out = script("table2.py", swing_log).stdout
     header = out.splitlines()[0]
-    assert "swing (swing)" in header
+    assert header.split()[0] == "swing"
     for c in ("paper pid", "paper lqr", "paper ddpg"):
         assert c in header
     assert "adjustment time" in out and "2.25 s" in out
