@@ -155,19 +155,21 @@ impl Time {
     }
 }
 
+/// Body poses are for drawing only: single precision is plenty, and halves
+/// the digits to format and compress.
 #[derive(Serialize)]
 struct Vector3 {
-    x: f64,
-    y: f64,
-    z: f64,
+    x: f32,
+    y: f32,
+    z: f32,
 }
 
 #[derive(Serialize)]
 struct Quaternion {
-    x: f64,
-    y: f64,
-    z: f64,
-    w: f64,
+    x: f32,
+    y: f32,
+    z: f32,
+    w: f32,
 }
 
 #[derive(Serialize)]
@@ -202,15 +204,15 @@ impl Serialize for TfView<'_> {
                         parent_frame_id: v.parent,
                         child_frame_id: name,
                         translation: Vector3 {
-                            x: p[0],
-                            y: p[1],
-                            z: p[2],
+                            x: p[0] as f32,
+                            y: p[1] as f32,
+                            z: p[2] as f32,
                         },
                         rotation: Quaternion {
-                            x: p[4],
-                            y: p[5],
-                            z: p[6],
-                            w: p[3],
+                            x: p[4] as f32,
+                            y: p[5] as f32,
+                            z: p[6] as f32,
+                            w: p[3] as f32,
                         },
                     },
                 ))

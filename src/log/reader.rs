@@ -188,9 +188,13 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Run> {
         }
     }
     let complete = complete && bytes.ends_with(mcap::MAGIC) && bytes.len() > 2 * mcap::MAGIC.len();
-    let metadata = st
-        .metadata
-        .ok_or_else(|| Error::new("no shellflip metadata: not a shellflip log"))?;
+    let metadata = st.metadata.ok_or_else(|| {
+        Error::new(if complete {
+            "no shellflip metadata: not a shellflip log"
+        } else {
+            "no shellflip metadata: not a shellflip log, or cut short before its metadata"
+        })
+    })?;
     if st.traces.is_empty() {
         return Err(Error::new(if complete {
             "the log holds no episode"

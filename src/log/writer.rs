@@ -34,6 +34,9 @@ pub const SUMMARY: &str = "shellflip.summary";
 pub const ATTACHMENT: &str = "robot.xml";
 
 const SLOT_NS: u64 = 20_000_000_000;
+/// zstd's fastest level: logging must cost little next to the simulation
+/// (level 3 takes about twice as long for files about 10 % smaller).
+const ZSTD_LEVEL: u32 = 1;
 
 /// Nanoseconds of log time for `t` seconds.
 fn ns(t: f64) -> u64 {
@@ -87,6 +90,7 @@ impl LogWriter {
             File::create(&partial).context(format!("cannot create {}", partial.display()))?;
         let options = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            .compression_level(ZSTD_LEVEL)
             .compression_threads(0)
             .profile("");
         let mut mcap = options.create(BufWriter::new(file))?;
