@@ -41,24 +41,33 @@ FEATURES = {
 
 class Actor:
     """The DDPG actor as a numpy function (``docs/ddpg.md``): input features,
-    batch norm with the running statistics, ReLU hidden layers, tanh output."""
+    batch norm with the running statistics, ReLU hidden layers, tanh output.
+
+    It computes in float32 like the Rust actor (``control::ddpg::Policy``),
+    with the batch norm folded the same way (scale = weight/√(var + ε),
+    shift = bias − mean·scale), so it matches the logged actions to ≈ 1e-7;
+    in float64 near-zero outputs would differ by a few 1e-6 from the Rust
+    actor's rounding.
+    """
 
     def __init__(self, features: list[str], norm: dict[str, np.ndarray], layers: list[tuple[np.ndarray, np.ndarray]]):
         self.features = features
-        self.norm = norm
-        self.layers = layers
+        f32 = np.float32
+        inv = f32(1.0) / np.sqrt(norm["running_var"] + norm["eps"])
+        self.scale = norm["weight"] * inv
+        self.shift = norm["bias"] - norm["running_mean"] * self.scale
+        self.layers = [(w.astype(f32), b.astype(f32)) for w, b in layers]
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Actions (n,) in [−1, 1] for observations (n, 7) in ``Observation::to_array`` order."""
         obs = np.asarray(obs, dtype=np.float64)
-        h = np.column_stack([FEATURES[f](obs) for f in self.features])
-        n = self.norm
-        h = (h - n["running_mean"]) / np.sqrt(n["running_var"] + n["eps"]) * n["weight"] + n["bias"]
+        h = np.column_stack([FEATURES[f](obs) for f in self.features]).astype(np.float32)
+        h = h * self.scale + self.shift
         for i, (w, b) in enumerate(self.layers):
             h = h @ w.T + b
             if i < len(self.layers) - 1:
-                h = np.maximum(h, 0.0)
-        return np.tanh(h[:, 0])
+                h = np.maximum(h, np.float32(0.0))
+        return np.tanh(h[:, 0]).astype(np.float64)
 
 
 def _actor_from_arrays(arrays: dict[str, np.ndarray]) -> Actor:
@@ -71,12 +80,10 @@ def _actor_from_arrays(arrays: dict[str, np.ndarray]) -> Actor:
     """
     try:
         features = bytes(arrays["features"].astype(np.uint8)).decode().split(",")
-        norm = {k: arrays[f"bn.{k}"].astype(np.float64).reshape(-1)
-                for k in ("weight", "bias", "running_mean", "running_var")}
-        norm["eps"] = float(arrays["bn.eps"].reshape(-1)[0])
+        norm = {k: arrays[f"bn.{k}"].astype(np.float32).reshape(-1)
+                for k in ("weight", "bias", "running_mean", "running_var", "eps")}
         n_layers = sum(1 for k in arrays if k.startswith("l") and k.endswith(".weight"))
-        layers = [(arrays[f"l{i}.weight"].astype(np.float64), arrays[f"l{i}.bias"].astype(np.float64))
-                  for i in range(n_layers)]
+        layers = [(arrays[f"l{i}.weight"], arrays[f"l{i}.bias"]) for i in range(n_layers)]
     except KeyError as e:
         raise LogError(f"policy npz lacks array {e} (see docs/ddpg.md)") from None
     unknown = [f for f in features if f not in FEATURES]

@@ -7,7 +7,7 @@ import pytest
 from synthlog import linear_episodes, write_log
 
 import fqe
-from shellflip_mcap import read_run
+from shellflip_mcap import LogError, read_run
 
 GAMMA = 0.9
 K = -0.3
@@ -56,3 +56,11 @@ def test_recovered_episodes_are_terminal(tmp_path):
     run = read_run(write_log(tmp_path / "term.mcap", "t", eps))
     est = fqe.fqe(run.episodes, lambda o: np.zeros(len(o)), fqe.FqeConfig(gamma=GAMMA, rff=0, ridge=1e-9, bootstrap=20))
     assert est.value == pytest.approx(-1.0 + GAMMA * 20.0, abs=1e-4)
+
+
+def test_a_policy_whose_value_diverges_is_refused(tmp_path):
+    """a = 5x makes x' = 1.45x: the value is −∞, and FQE says it cannot estimate it."""
+    logged = linear_episodes(20, 100, policy, GAMMA, noise=0.3, seed=2)
+    run = read_run(write_log(tmp_path / "lin.mcap", "lin", logged))
+    with pytest.raises(LogError, match="FQE diverges on these logs"):
+        fqe.fqe(run.episodes, lambda o: 5.0 * o[:, 0], fqe.FqeConfig(gamma=GAMMA, bootstrap=10))
