@@ -6,7 +6,6 @@ import json
 import math
 
 import numpy as np
-import pytest
 from conftest import run, script
 from synthlog import SynthEpisode, write_log
 
