@@ -4,7 +4,7 @@
 //! the same [`crate::metrics::table2`] as `eval`, so a row printed here equals
 //! the row `eval --json` printed for that run.
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::log::{read_run, Run};
 use crate::metrics::{paper_table2, table2, Stats, Table2};
 use std::path::PathBuf;
@@ -171,9 +171,6 @@ fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) {
 
 /// Runs `shellflip compare`.
 pub fn run(args: Args) -> Result<()> {
-    if args.files.is_empty() {
-        return Err(Error::new("give at least one MCAP file"));
-    }
     let runs = args
         .files
         .iter()

@@ -187,7 +187,7 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Run> {
             _ => {}
         }
     }
-    let complete = complete && bytes.ends_with(mcap::MAGIC) && bytes.len() > 2 * mcap::MAGIC.len();
+    let complete = complete && bytes.ends_with(mcap::MAGIC);
     let metadata = st.metadata.ok_or_else(|| {
         Error::new(if complete {
             "no shellflip metadata: not a shellflip log"

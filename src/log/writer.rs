@@ -146,6 +146,11 @@ impl LogWriter {
     fn message(&mut self, channel: u16, log_ns: u64, msg: &impl Serialize) -> Result<()> {
         self.buf.clear();
         serde_json::to_writer(&mut self.buf, msg)?;
+        self.emit(channel, log_ns)
+    }
+
+    /// Writes the buffer as a message at `log_ns` (publish time = log time).
+    fn emit(&mut self, channel: u16, log_ns: u64) -> Result<()> {
         let header = MessageHeader {
             channel_id: channel,
             sequence: self.sequence,
@@ -190,23 +195,16 @@ impl LogWriter {
             let at = base + ns(s.t);
             self.message(self.channels.state, at, &StateMsg::new(s, ep))?;
             if poses {
-                // Split borrows: the frames and poses are read while the buffer is written.
                 let tf = TfView {
                     timestamp: Time::from_ns(at),
                     parent: scene::WORLD,
                     frames: &self.frames,
                     poses: &trace.poses[i * per_sample..(i + 1) * per_sample],
                 };
+                // Not `message`: the view borrows the frame names while the buffer is written.
                 self.buf.clear();
                 serde_json::to_writer(&mut self.buf, &tf)?;
-                let header = MessageHeader {
-                    channel_id: self.channels.tf,
-                    sequence: self.sequence,
-                    log_time: at,
-                    publish_time: at,
-                };
-                self.sequence = self.sequence.wrapping_add(1);
-                self.mcap.write_to_known_channel(&header, &self.buf)?;
+                self.emit(self.channels.tf, at)?;
             }
             end_t = s.t;
         }
