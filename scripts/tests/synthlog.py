@@ -30,7 +30,7 @@ class SynthEpisode:
 
 
 def write_log(path: Path, controller: str, episodes: list[SynthEpisode], edge_angle: float = 1.0,
-              metadata: bool = True) -> Path:
+              metadata: bool = True, push_tolerance_n: float | None = None) -> Path:
     """Writes ``episodes`` as ``shellflip eval --log`` would (states, events, metadata)."""
     with path.open("wb") as f:
         w = Writer(f, compression=CompressionType.ZSTD, chunk_size=4096)
@@ -65,7 +65,8 @@ def write_log(path: Path, controller: str, episodes: list[SynthEpisode], edge_an
                 end["detail"] = "non-finite state"
             put(event, i, t_end, end)
         if metadata:
-            w.add_metadata("shellflip.summary", {"push_tolerance_n": "null"})
+            tolerance = "null" if push_tolerance_n is None else repr(push_tolerance_n)
+            w.add_metadata("shellflip.summary", {"push_tolerance_n": tolerance})
         w.finish()
     return path
 

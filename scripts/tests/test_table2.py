@@ -43,6 +43,17 @@ def test_metrics_match_the_rust_unit_tests(tmp_path):
     assert row["unstable_episodes"] == 0 and row["push_tolerance_n"] is None
 
 
+def test_tolerance_relative_to_the_first_ddpg_run(tmp_path):
+    ep = [_sine_episode(1, lambda t: 0.0 * t, None)]
+    runs = [read_run(write_log(tmp_path / f"{c}{i}.mcap", c, ep, push_tolerance_n=tol))
+            for i, (c, tol) in enumerate([("pid", 5.0), ("ddpg", 20.0), ("ddpg", 40.0), ("lqr", None)])]
+    rows = table2.table2(runs)["runs"]
+    assert [r["push_tolerance_n"] for r in rows] == [5.0, 20.0, 40.0, None]
+    assert [r["push_tolerance_rel"] for r in rows] == [0.25, 1.0, 2.0, None]
+    alone = table2.table2(runs[:1])["runs"][0]
+    assert alone["push_tolerance_rel"] is None
+
+
 def test_stats_are_numpys_linear_percentiles():
     assert table2.stats([]) is None
     s = table2.stats([4.0, 1.0, 3.0, 2.0])
