@@ -67,7 +67,7 @@ class Episode:
     push: dict | None
     #: Per control step, one array per name in :data:`STATE_FIELDS`.
     states: dict[str, np.ndarray]
-    #: The episode's events in time order, as logged.
+    #: The episode's events in the order logged.
     events: list[dict]
 
     @property
@@ -108,7 +108,7 @@ class Run:
     edge_angle: float
     #: The run's parameters (the metadata's ``parameters`` JSON), {} if absent.
     parameters: dict
-    #: Complete episodes in episode order.
+    #: Complete episodes in the order they appear in the file.
     episodes: list[Episode]
     #: From ``shellflip.summary``; None when not searched or the summary is missing.
     push_tolerance_n: float | None
@@ -216,11 +216,15 @@ def read_run(path: str | Path) -> Run:
         raise LogError(f"{path}: malformed 'shellflip' metadata ({e})") from None
 
     state_topic, event_topic = f"/{controller}/state", f"/{controller}/event"
-    builders: dict[int, list[_EpisodeBuilder]] = {}
+    builders: list[_EpisodeBuilder] = []  # in the order the episodes first appear
+    latest: dict[int, _EpisodeBuilder] = {}  # episode number → its latest episode
     train_episodes = []
 
-    def current(index: int) -> _EpisodeBuilder:
-        return builders.setdefault(index, [_EpisodeBuilder(index)])[-1]
+    def current(index: int, new: bool = False) -> _EpisodeBuilder:
+        if new or index not in latest:
+            latest[index] = _EpisodeBuilder(index)
+            builders.append(latest[index])
+        return latest[index]
 
     try:
         for topic, data in messages:
@@ -233,8 +237,7 @@ def read_run(path: str | Path) -> Run:
                 if event["kind"] == "episode_start":
                     if b.start is not None:
                         # The same episode number again (training logs): a new episode.
-                        b = _EpisodeBuilder(b.index)
-                        builders[b.index].append(b)
+                        b = current(b.index, new=True)
                     b.start = event
                 b.events.append(event)
             elif topic == "/train/episode":
@@ -242,9 +245,8 @@ def read_run(path: str | Path) -> Run:
     except (ValueError, KeyError, TypeError) as e:
         raise LogError(f"{path}: malformed message on {topic} ({e!r})") from None
 
-    all_builders = [b for index in sorted(builders) for b in builders[index]]
-    episodes = [b.build() for b in all_builders if b.complete()]
-    incomplete = len(all_builders) - len(episodes)
+    episodes = [b.build() for b in builders if b.complete()]
+    incomplete = len(builders) - len(episodes)
     if not episodes and not train_episodes:
         why = "the file is cut off before the first episode ended" if cut else "it has no episodes"
         raise LogError(f"{path}: no complete episode on {state_topic} ({why})")
