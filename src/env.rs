@@ -290,6 +290,11 @@ impl<'m> Env<'m> {
         &self.data
     }
 
+    /// Physics steps per control step.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
     /// Control period (s).
     pub fn dt(&self) -> f64 {
         self.substeps as f64 * self.model.timestep()

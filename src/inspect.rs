@@ -3,7 +3,7 @@
 use crate::env::{Env, EnvConfig};
 use crate::error::Result;
 use crate::robot::Robot;
-use crate::sim::{Data, Model, ObjType};
+use crate::sim::{Model, ObjType};
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -57,9 +57,8 @@ pub fn report(model: &Model, robot: &Robot) -> Result<Report> {
             force_range: model.actuator_forcerange(i),
         })
         .collect();
-    let (d, inertia) = rolling_parameters(model, robot)?;
-    let mass = Robot::total_mass(model);
-    let g = 9.81;
+    let rolling = robot.rolling(model)?;
+    let (d, inertia, mass) = (rolling.com_below_centre, rolling.inertia_contact, rolling.mass);
     Ok(Report {
         mujoco_version: crate::sim::mujoco_version(),
         total_mass_kg: mass,
@@ -73,33 +72,9 @@ pub fn report(model: &Model, robot: &Robot) -> Result<Report> {
         edge_angle_deg: robot.edge_angle.to_degrees(),
         com_below_centre_m: d,
         inertia_contact_kgm2: inertia,
-        period_formula_s: std::f64::consts::TAU * (inertia / (mass * g * d)).sqrt(),
+        period_formula_s: rolling.period(),
         period_measured_s: measure_period(model, robot, 5f64.to_radians())?,
     })
-}
-
-/// Distance of the centre of mass below the arc centre, and the moment of
-/// inertia about the contact line, in the `inverted` keyframe.
-fn rolling_parameters(model: &Model, robot: &Robot) -> Result<(f64, f64)> {
-    let mut data = Data::new(model)?;
-    data.reset_keyframe(robot.key_inverted);
-    data.forward()?;
-    let com = &data.subtree_com()[3 * robot.shell..3 * robot.shell + 3];
-    let centre = data.body_pos(robot.shell);
-    let d = centre[2] - com[2];
-    let contact = [com[0], centre[1], centre[2] - robot.arc_radius];
-    let (mass, inertia) = (model.body_mass(), model.body_inertia());
-    let (xipos, ximat) = (data.xipos(), data.ximat());
-    let mut i_contact = 0.0;
-    for b in 1..model.nbody() {
-        // Inertia about world x of body b: Σ_k R_xk² I_k, then the parallel axis.
-        let r = &ximat[9 * b..9 * b + 9];
-        let own: f64 = (0..3).map(|k| r[k] * r[k] * inertia[3 * b + k]).sum();
-        let p = &xipos[3 * b..3 * b + 3];
-        let dist2 = (p[1] - contact[1]).powi(2) + (p[2] - contact[2]).powi(2);
-        i_contact += own + mass[b] * dist2;
-    }
-    Ok((d, i_contact))
 }
 
 /// Period of the free rocking (s): mean time between successive positive

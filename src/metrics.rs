@@ -7,10 +7,11 @@
 use crate::rollout::Trace;
 use serde::{Deserialize, Serialize};
 
-/// Deadband on φ̇ (rad/s) for counting its sign changes: a change counts when
-/// φ̇ goes from above +this to below −this or back (hysteresis), so the
-/// chatter of the leg swing does not count as rocking.
-pub const RATE_DEADBAND: f64 = 0.05;
+/// Hysteresis (rad) for reading the sign of φ̇ off the roll φ itself: the
+/// rolling direction changes once φ has come back this far from its latest
+/// extremum. The gyro's φ̇ also carries the legs' reaction (it chatters at
+/// ≈ 3 Hz while they swing), which would count as rocking otherwise.
+pub const ROLL_HYSTERESIS: f64 = 0.05;
 
 /// Sim time from the start until the recovered hold window began (s), if recovered.
 pub fn adjustment_time_s(trace: &Trace) -> Option<f64> {
@@ -19,28 +20,39 @@ pub fn adjustment_time_s(trace: &Trace) -> Option<f64> {
 }
 
 /// Full rocking periods before the flip: half the number of sign changes of
-/// φ̇ (with [`RATE_DEADBAND`]) before |φ| first exceeds the edge angle.
-/// `None` when |φ| never exceeds it (no flip).
+/// φ̇ (the direction of φ, with [`ROLL_HYSTERESIS`]) before |φ| first
+/// exceeds the edge angle. `None` when |φ| never exceeds it (no flip).
 pub fn swing_periods(trace: &Trace) -> Option<f64> {
     let mut changes = 0usize;
-    let mut sign = 0i8;
+    let mut direction = 0i8;
+    let Some(first) = trace.samples.first() else {
+        return None;
+    };
+    let mut extremum = first.obs.phi;
     for s in &trace.samples {
-        if s.obs.phi.abs() > trace.edge_angle {
+        let phi = s.obs.phi;
+        if phi.abs() > trace.edge_angle {
             return Some(changes as f64 / 2.0);
         }
-        let r = s.obs.phi_dot;
-        let now = if r > RATE_DEADBAND {
-            1
-        } else if r < -RATE_DEADBAND {
-            -1
-        } else {
-            0
-        };
-        if now != 0 {
-            if sign != 0 && now != sign {
-                changes += 1;
+        match direction {
+            1 if phi > extremum => extremum = phi,
+            -1 if phi < extremum => extremum = phi,
+            _ => {
+                let now = if phi > extremum + ROLL_HYSTERESIS {
+                    1
+                } else if phi < extremum - ROLL_HYSTERESIS {
+                    -1
+                } else {
+                    0
+                };
+                if now != 0 && now != direction {
+                    if direction != 0 {
+                        changes += 1;
+                    }
+                    direction = now;
+                    extremum = phi;
+                }
             }
-            sign = now;
         }
     }
     None
@@ -151,6 +163,8 @@ mod tests {
 
     fn trace(seed: u64, push: Option<Push>, phi: impl Fn(f64) -> f64, since: Option<f64>) -> Trace {
         let dt = 0.02;
+        // Leg chatter on the rate: must not count as rocking.
+        let phi = move |t: f64| phi(t) + 0.003 * (2.0 * std::f64::consts::TAU * 3.0 * t).sin();
         let samples = (0..1000)
             .map(|i| {
                 let t = i as f64 * dt;
@@ -176,6 +190,7 @@ mod tests {
             events: since
                 .map(|s| vec![Event::Recovered { t: s + 0.5, since: s }])
                 .unwrap_or_default(),
+            poses: Vec::new(),
         }
     }
 

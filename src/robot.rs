@@ -166,6 +166,34 @@ impl Robot {
         Ok(())
     }
 
+    /// The rigid rolling-shell parameters of the `inverted` keyframe: distance of
+    /// the centre of mass below the arc centre, and the moment of inertia about
+    /// the contact line (the model behind the energy controller and `inspect`).
+    pub fn rolling(&self, model: &Model) -> Result<Rolling, SimError> {
+        let mut data = Data::new(model)?;
+        data.reset_keyframe(self.key_inverted);
+        data.forward()?;
+        let com = &data.subtree_com()[3 * self.shell..3 * self.shell + 3];
+        let centre = data.body_pos(self.shell);
+        let contact = [com[0], centre[1], centre[2] - self.arc_radius];
+        let (mass, inertia) = (model.body_mass(), model.body_inertia());
+        let (xipos, ximat) = (data.xipos(), data.ximat());
+        let mut i_contact = 0.0;
+        for b in 1..model.nbody() {
+            // Inertia about world x of body b: Σ_k R_xk² I_k, then the parallel axis.
+            let r = &ximat[9 * b..9 * b + 9];
+            let own: f64 = (0..3).map(|k| r[k] * r[k] * inertia[3 * b + k]).sum();
+            let p = &xipos[3 * b..3 * b + 3];
+            let dist2 = (p[1] - contact[1]).powi(2) + (p[2] - contact[2]).powi(2);
+            i_contact += own + mass[b] * dist2;
+        }
+        Ok(Rolling {
+            mass: Robot::total_mass(model),
+            com_below_centre: centre[2] - com[2],
+            inertia_contact: i_contact,
+        })
+    }
+
     /// Total mass as MuJoCo computed it (kg).
     pub fn total_mass(model: &Model) -> f64 {
         model.body_mass().iter().sum()
@@ -183,4 +211,32 @@ pub fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
         v[1] + 2.0 * (w * c1[1] + c2[1]),
         v[2] + 2.0 * (w * c1[2] + c2[2]),
     ]
+}
+
+/// The robot as a rigid shell rolling on its arc (the paper's Eqs. 4–15 with the
+/// legs frozen): enough for the small-oscillation period and the rocking energy.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rolling {
+    /// Total mass (kg).
+    pub mass: f64,
+    /// Distance d of the centre of mass below the arc centre when inverted (m).
+    pub com_below_centre: f64,
+    /// Moment of inertia I_A about the contact line when inverted (kg m²).
+    pub inertia_contact: f64,
+}
+
+/// Standard gravity (m/s²), as in the MJCF.
+pub const GRAVITY: f64 = 9.81;
+
+impl Rolling {
+    /// Small-oscillation period 2π √(I_A / (M g d)) (s).
+    pub fn period(&self) -> f64 {
+        std::f64::consts::TAU * (self.inertia_contact / (self.mass * GRAVITY * self.com_below_centre)).sqrt()
+    }
+
+    /// Rocking energy above the inverted rest: ½ I_A φ̇² + M g d (1 − cos φ) (J).
+    pub fn energy(&self, phi: f64, phi_dot: f64) -> f64 {
+        0.5 * self.inertia_contact * phi_dot * phi_dot
+            + self.mass * GRAVITY * self.com_below_centre * (1.0 - phi.cos())
+    }
 }

@@ -5,6 +5,11 @@
 
 use crate::env::Observation;
 
+pub mod ddpg;
+pub mod energy;
+pub mod finisher;
+pub mod lqr;
+pub mod pid;
 pub mod swing;
 
 /// A feedback controller for the recovery task.
@@ -22,8 +27,8 @@ pub trait Controller {
 pub fn factory<'a>(
     name: &str,
     policy: Option<&std::path::Path>,
-    _model: &'a crate::sim::Model,
-    _robot: &'a crate::robot::Robot,
+    model: &'a crate::sim::Model,
+    robot: &'a crate::robot::Robot,
 ) -> crate::error::Result<Box<crate::eval::Factory<'a>>> {
     use crate::error::Error;
     if name != "ddpg" && policy.is_some() {
@@ -31,6 +36,25 @@ pub fn factory<'a>(
     }
     match name {
         "swing" => Ok(Box::new(|| Ok(Box::new(swing::Swing::new(swing::SwingGains::default())) as Box<dyn Controller>))),
+        "pid" => Ok(Box::new(|| Ok(Box::new(pid::Pid::new(pid::PidGains::default())) as Box<dyn Controller>))),
+        "energy" => {
+            let rolling = robot.rolling(model)?;
+            Ok(Box::new(move || {
+                Ok(Box::new(energy::Energy::new(energy::EnergyGains::default(), rolling)) as Box<dyn Controller>)
+            }))
+        }
+        "lqr" => {
+            let substeps = crate::env::Env::new(model, robot, crate::env::EnvConfig::default())?.substeps();
+            let rocking = lqr::linearize_rocking(model, robot, substeps)?;
+            let ctrl = lqr::Lqr::new(lqr::LqrGains::default(), &rocking)?;
+            Ok(Box::new(move || Ok(Box::new(ctrl.clone()) as Box<dyn Controller>)))
+        }
+        "ddpg" => {
+            let dir = policy.ok_or_else(|| Error::new("--controller ddpg needs --policy DIR (a train run directory)"))?;
+            // Loaded once; each worker thread gets its own copy (plain numbers, no torch).
+            let policy = ddpg::Policy::load(&crate::train::checkpoint_path(dir))?;
+            Ok(Box::new(move || Ok(Box::new(ddpg::Ddpg::new(policy.clone())) as Box<dyn Controller>)))
+        }
         other => Err(Error::new(format!(
             "unknown controller '{other}': expected one of pid, lqr, energy, swing, ddpg"
         ))),
