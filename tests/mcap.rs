@@ -416,3 +416,81 @@ fn foreign_files_are_refused_in_one_line() {
         "no shellflip metadata",
     );
 }
+
+#[test]
+fn a_training_log_streams_episodes_and_rollouts_and_survives_being_dropped() {
+    use shellflip::log::{TrainEpisode, TrainLog};
+    let d = tmp("train");
+    let model = Model::from_xml_file(MJCF).unwrap();
+    let robot = Robot::new(&model).unwrap();
+    let f = factory("swing", None, &model, &robot).unwrap();
+    let batch = Batch {
+        model: &model,
+        robot: &robot,
+        cfg: EnvConfig::default(),
+        threads: 2,
+        record_poses: true,
+    };
+    let traces = batch.run(f.as_ref(), 11, 2, 0).unwrap();
+    let info = RunInfo {
+        controller: "ddpg".into(),
+        seed: 11,
+        mjcf_text: std::fs::read_to_string(MJCF).unwrap(),
+        parameters: serde_json::json!({"steps": 1000}),
+    };
+    let episode = |i: usize| TrainEpisode {
+        episode: i,
+        env_steps: 500 * (i as u64 + 1),
+        ret: -12.5,
+        length: 500,
+        recovered: i % 2 == 0,
+        critic_loss: if i == 0 { f64::NAN } else { 0.25 },
+        actor_loss: if i == 0 { f64::NAN } else { -1.5 },
+        steps_per_s: 900.0,
+    };
+    let write = |path: &Path, finish: bool| {
+        let mut log = TrainLog::create(path, &info, &model).unwrap();
+        for i in 0..120 {
+            log.episode(&episode(i)).unwrap();
+            if i % 60 == 59 {
+                // Validation rollouts restart their episode numbers each time.
+                for t in &traces {
+                    log.rollout(t).unwrap();
+                }
+            }
+        }
+        if finish {
+            log.finish().unwrap();
+        }
+    };
+    let done = d.join("train.mcap");
+    write(&done, true);
+    let run = read_run(&done).unwrap();
+    assert_eq!(run.controller, "ddpg");
+    assert_eq!(run.traces.len(), 4);
+    assert_eq!(run.push_tolerance_n, None, "no summary in a training log");
+
+    // The episodes decode, NaN losses as null, and validate against their schema.
+    let bytes = std::fs::read(&done).unwrap();
+    let mut seen = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == "/train/episode" {
+            let v: Value = serde_json::from_slice(&m.data).unwrap();
+            let s: Value =
+                serde_json::from_slice(&m.channel.schema.as_ref().unwrap().data).unwrap();
+            validate(&v, &s, "/train/episode").unwrap();
+            assert_eq!(m.log_time, seen as u64 * 20_000_000_000);
+            assert_eq!(v["critic_loss"].is_null(), seen == 0);
+            seen += 1;
+        }
+    }
+    assert_eq!(seen, 120);
+
+    // Dropped without finish (an error path): the partial file is still readable.
+    let dropped = d.join("dropped.mcap");
+    write(&dropped, false);
+    assert!(!dropped.exists());
+    let partial = d.join("dropped.mcap.partial");
+    assert_eq!(read_run(&partial).unwrap().traces, run.traces);
+}
