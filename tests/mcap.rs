@@ -443,7 +443,7 @@ fn a_training_log_streams_episodes_and_rollouts_and_survives_being_dropped() {
         env_steps: 500 * (i as u64 + 1),
         ret: -12.5,
         length: 500,
-        recovered: i % 2 == 0,
+        recovered: i.is_multiple_of(2),
         critic_loss: if i == 0 { f64::NAN } else { 0.25 },
         actor_loss: if i == 0 { f64::NAN } else { -1.5 },
         steps_per_s: 900.0,

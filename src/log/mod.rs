@@ -97,7 +97,7 @@ impl TrainLog {
         self.writer
             .train_episode(e.episode as f64 * writer::SLOT_S, e)?;
         self.episodes += 1;
-        if self.episodes % TRAIN_FLUSH_EVERY == 0 {
+        if self.episodes.is_multiple_of(TRAIN_FLUSH_EVERY) {
             self.writer.flush()?;
         }
         Ok(())
