@@ -189,3 +189,48 @@ pub fn run(args: Args) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rollout::{Event, Trace};
+    use std::collections::BTreeMap;
+
+    fn run(controller: &str, tolerance: Option<f64>) -> Run {
+        let trace = Trace {
+            episode: 0,
+            seed: 1,
+            edge_angle: 1.0,
+            push: None,
+            samples: Vec::new(),
+            events: vec![Event::Truncated { t: 20.0 }],
+            poses: Vec::new(),
+        };
+        Run {
+            metadata: BTreeMap::new(),
+            controller: controller.into(),
+            traces: vec![trace],
+            push_tolerance_n: Some(tolerance),
+            complete: true,
+        }
+    }
+
+    #[test]
+    fn tolerance_is_relative_to_the_ddpg_run() {
+        let r = rows(&[
+            run("pid", Some(5.0)),
+            run("ddpg", Some(20.0)),
+            run("lqr", None),
+        ]);
+        let rel: Vec<Option<f64>> = r.iter().map(|r| r.push_tolerance_rel).collect();
+        assert_eq!(rel, [Some(0.25), Some(1.0), None]);
+        // Without a DDPG run there is nothing to be relative to.
+        assert_eq!(rows(&[run("pid", Some(5.0))])[0].push_tolerance_rel, None);
+        // A DDPG run that tolerates nothing is still 1 of itself, as `eval` says.
+        let r = rows(&[run("pid", Some(5.0)), run("ddpg", Some(0.0))]);
+        assert_eq!(
+            (r[0].push_tolerance_rel, r[1].push_tolerance_rel),
+            (None, Some(1.0))
+        );
+    }
+}
