@@ -1,12 +1,57 @@
-//! Placeholder until its issue lands.
+//! `shellflip export`: a trained actor's numbers as `.npz`, for a numpy forward pass.
+//!
+//! Arrays (names and forward pass in `docs/ddpg.md`): `bn.weight`, `bn.bias`,
+//! `bn.running_mean`, `bn.running_var`, `bn.eps`, then `l0.weight`,
+//! `l0.bias`, … (the last `l{k}` is the output layer, followed by tanh), all
+//! `float32`, plus `features` — the input featurization as a string array.
 
-use crate::error::{Error, Result};
+use crate::control::ddpg::actor_tensors;
+use crate::error::{Context, Error, Result};
+use std::path::PathBuf;
+use tch::Tensor;
+
+/// Names of the actor's input features, in order (the `features` array).
+pub const FEATURES: [&str; crate::control::ddpg::FEAT_DIM] = [
+    "x",
+    "x_dot",
+    "theta",
+    "theta_dot",
+    "sin_phi",
+    "cos_phi",
+    "phi_dot",
+    "contact_force",
+];
 
 /// Arguments of `shellflip export`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// A `train` run directory.
+    pub dir: PathBuf,
+    /// The .npz file to write.
+    #[arg(long)]
+    pub npz: PathBuf,
+}
 
 /// Runs `shellflip export`.
-pub fn run(_args: Args) -> Result<()> {
-    Err(Error::new("'export' is not built yet"))
+pub fn run(args: Args) -> Result<()> {
+    if !args.dir.is_dir() {
+        return Err(Error::new(format!(
+            "run directory {} does not exist",
+            args.dir.display()
+        )));
+    }
+    let mut tensors = actor_tensors(&crate::train::checkpoint_path(&args.dir))?;
+    // numpy has no string tensors through tch: the feature names go in as
+    // their UTF-8 bytes joined by commas (`bytes(a).decode().split(',')`).
+    tensors.push((
+        "features".into(),
+        Tensor::from_slice(FEATURES.join(",").as_bytes()),
+    ));
+    let tmp = args.npz.with_extension("npz.tmp");
+    Tensor::write_npz(&tensors, &tmp)
+        .map_err(Error::from)
+        .and_then(|_| std::fs::rename(&tmp, &args.npz).map_err(Error::from))
+        .context(format!("writing {}", args.npz.display()))?;
+    println!("wrote {} ({} arrays)", args.npz.display(), tensors.len());
+    Ok(())
 }

@@ -1,0 +1,1113 @@
+//! DDPG (Lillicrap et al. 2016; the paper's section 3) in libtorch through tch.
+//!
+//! Read top to bottom: the hyperparameters ([`Hyper`]), the input features,
+//! the two networks ([`Net`]), Adam, the replay buffer, the exploration noise,
+//! then [`Agent`]: one training episode ([`Agent::episode`], Algorithm 1) and
+//! one update ([`Agent::update`]: critic loss → actor loss → soft target
+//! update). [`Policy`] is the trained actor as plain `f32`s, for acting without
+//! allocating and for evaluation threads (tch tensors are not `Sync`).
+//! Checkpoints ([`Agent::save`], [`Agent::load`]) hold everything needed to
+//! resume exactly. Design choices and deviations from the paper: `docs/ddpg.md`.
+
+use super::Controller;
+use crate::env::{Env, Observation};
+use crate::error::{Context, Error, Result};
+use crate::rng::Rng;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::io::Write;
+use std::path::Path;
+use tch::{Kind, Tensor};
+
+/// Every DDPG hyperparameter, with the defaults of `shellflip train` (see `docs/ddpg.md`).
+#[derive(clap::Args, Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Hyper {
+    /// Environment steps to train for (the run ends at the first episode end past it).
+    #[arg(long, default_value_t = 150_000)]
+    pub steps: u64,
+    /// Hidden layer widths of the actor (comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "64,64")]
+    pub actor_hidden: Vec<usize>,
+    /// Hidden layer widths of the critic (comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "128,128")]
+    pub critic_hidden: Vec<usize>,
+    /// Adam learning rate of the actor.
+    #[arg(long, default_value_t = 3e-4)]
+    pub actor_lr: f64,
+    /// Adam learning rate of the critic.
+    #[arg(long, default_value_t = 1e-3)]
+    pub critic_lr: f64,
+    /// Discount factor per control step (0.995 at 50 Hz: a 4 s horizon).
+    #[arg(long, default_value_t = 0.995)]
+    pub gamma: f64,
+    /// Soft target update rate τ: target ← τ·online + (1 − τ)·target after every update.
+    #[arg(long, default_value_t = 0.005)]
+    pub tau: f64,
+    /// Transitions per minibatch.
+    #[arg(long, default_value_t = 128)]
+    pub batch_size: usize,
+    /// Replay buffer capacity (transitions); the oldest are overwritten.
+    #[arg(long, default_value_t = 200_000)]
+    pub buffer_size: usize,
+    /// Environment steps of random (noise-only) actions before learning starts.
+    #[arg(long, default_value_t = 5_000)]
+    pub warmup_steps: u64,
+    /// Environment steps between two updates.
+    #[arg(long, default_value_t = 1)]
+    pub update_every: u64,
+    /// Stationary standard deviation of the Ornstein–Uhlenbeck exploration noise (action units).
+    #[arg(long, default_value_t = 0.3)]
+    pub noise_std: f64,
+    /// Correlation time of the exploration noise (s).
+    #[arg(long, default_value_t = 0.3)]
+    pub noise_tau_s: f64,
+    /// Stationary standard deviation of the noise during warm-up (the action is noise only).
+    #[arg(long, default_value_t = 0.6)]
+    pub warmup_noise_std: f64,
+    /// Momentum of the batch-norm running statistics.
+    #[arg(long, default_value_t = 0.1)]
+    pub bn_momentum: f64,
+    /// ε of batch normalization.
+    #[arg(long, default_value_t = 1e-5)]
+    pub bn_eps: f64,
+    /// Fraction of training episodes that start from a wide random roll (exploring starts).
+    #[arg(long, default_value_t = 0.5)]
+    pub wide_start_fraction: f64,
+    /// Half-width of the roll angle of a wide start (rad).
+    #[arg(long, default_value_t = 1.2)]
+    pub wide_roll: f64,
+    /// Half-width of the roll rate of a wide start (rad/s).
+    #[arg(long, default_value_t = 1.5)]
+    pub wide_roll_rate: f64,
+    /// Half-width of the hip angles of a wide start (rad).
+    #[arg(long, default_value_t = 0.5)]
+    pub wide_leg: f64,
+    /// Environment steps between two evaluations on the validation seeds; the
+    /// best evaluated actor is the run's policy.
+    #[arg(long, default_value_t = 10_000)]
+    pub eval_every: u64,
+    /// Episodes per validation evaluation (seeds disjoint from training and from eval.json's).
+    #[arg(long, default_value_t = 20)]
+    pub eval_episodes: usize,
+}
+
+impl Hyper {
+    /// A one-line error if the values cannot train.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |what: &str| Err(Error::new(format!("invalid hyperparameter: {what}")));
+        if self.actor_hidden.is_empty() || self.actor_hidden.contains(&0) {
+            return bad("--actor-hidden needs at least one non-zero width");
+        }
+        if self.critic_hidden.is_empty() || self.critic_hidden.contains(&0) {
+            return bad("--critic-hidden needs at least one non-zero width");
+        }
+        if self.batch_size < 2 {
+            return bad("--batch-size must be at least 2 (batch normalization)");
+        }
+        if self.buffer_size < self.batch_size {
+            return bad("--buffer-size must be at least --batch-size");
+        }
+        if self.eval_every == 0 || self.eval_episodes == 0 {
+            return bad("--eval-every and --eval-episodes must be at least 1");
+        }
+        if self.update_every == 0 {
+            return bad("--update-every must be at least 1");
+        }
+        if !(0.0..1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.tau) {
+            return bad("--gamma must be in [0, 1) and --tau in [0, 1]");
+        }
+        if !(0.0..=1.0).contains(&self.wide_start_fraction) {
+            return bad("--wide-start-fraction must be in [0, 1]");
+        }
+        let positive = [self.actor_lr, self.critic_lr, self.noise_tau_s, self.bn_eps];
+        let non_negative = [
+            self.noise_std,
+            self.warmup_noise_std,
+            self.bn_momentum,
+            self.wide_roll,
+            self.wide_roll_rate,
+            self.wide_leg,
+        ];
+        if positive.iter().any(|v| !(v.is_finite() && *v > 0.0))
+            || non_negative.iter().any(|v| !(v.is_finite() && *v >= 0.0))
+        {
+            return bad("learning rates, noise time and ε must be positive; noise and start widths non-negative");
+        }
+        Ok(())
+    }
+}
+
+impl Default for Hyper {
+    fn default() -> Self {
+        #[derive(clap::Parser)]
+        struct Defaults {
+            #[command(flatten)]
+            hyper: Hyper,
+        }
+        <Defaults as clap::Parser>::parse_from(["defaults"]).hyper
+    }
+}
+
+/// Length of [`features`].
+pub const FEAT_DIM: usize = 8;
+
+/// What the networks see: the observation with φ as (sin φ, cos φ), since φ
+/// wraps at ±π exactly where the robot stands up.
+/// Order: x, ẋ, θ, θ̇, sin φ, cos φ, φ̇, f.
+pub fn features(obs: &Observation) -> [f32; FEAT_DIM] {
+    [
+        obs.x as f32,
+        obs.x_dot as f32,
+        obs.theta as f32,
+        obs.theta_dot as f32,
+        obs.phi.sin() as f32,
+        obs.phi.cos() as f32,
+        obs.phi_dot as f32,
+        obs.contact_force as f32,
+    ]
+}
+
+/// Which of the two networks a [`Net`] is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Role {
+    /// μ(s): features → batch norm → ReLU layers → tanh, one action in [−1, 1].
+    Actor,
+    /// Q(s, a): features → batch norm, then the action appended → ReLU layers → linear.
+    Critic,
+}
+
+/// An MLP with batch normalization of its state input. Its trainable numbers
+/// live in ONE leaf tensor (so Adam and the soft update are a few whole-tensor
+/// operations), laid out as `bn.weight`, `bn.bias`, `l0.weight`, `l0.bias`,
+/// `l1.weight` … (the last layer is the output); the running statistics are
+/// `bn.running_mean` then `bn.running_var` in a second tensor.
+pub struct Net {
+    pub role: Role,
+    params: Tensor,
+    stats: Tensor,
+    /// Name, shape and offset into `params` of each trainable tensor.
+    layout: Vec<(String, Vec<i64>, i64)>,
+}
+
+/// Names of the two halves of [`Net`]'s running statistics.
+const STATS: [&str; 2] = ["bn.running_mean", "bn.running_var"];
+
+impl Net {
+    /// A freshly initialized network: PyTorch's default uniform ±1/√fan_in for
+    /// the hidden layers, ±3·10⁻³ for the output layer (Lillicrap et al.),
+    /// batch norm as identity, all drawn from `rng`.
+    pub fn new(role: Role, hidden: &[usize], rng: &mut Rng) -> Net {
+        let f = FEAT_DIM as i64;
+        let mut layout = vec![
+            ("bn.weight".to_string(), vec![f], 0),
+            ("bn.bias".to_string(), vec![f], f),
+        ];
+        let mut values: Vec<f32> = [vec![1.0; FEAT_DIM], vec![0.0; FEAT_DIM]].concat();
+        let mut n_in = FEAT_DIM + usize::from(role == Role::Critic);
+        let widths: Vec<usize> = hidden.iter().copied().chain([1]).collect();
+        for (i, &n_out) in widths.iter().enumerate() {
+            let bound = if i + 1 == widths.len() {
+                3e-3
+            } else {
+                1.0 / (n_in as f64).sqrt()
+            };
+            layout.push((
+                format!("l{i}.weight"),
+                vec![n_out as i64, n_in as i64],
+                values.len() as i64,
+            ));
+            values.extend((0..n_out * n_in).map(|_| rng.range(-bound, bound) as f32));
+            layout.push((
+                format!("l{i}.bias"),
+                vec![n_out as i64],
+                values.len() as i64,
+            ));
+            values.extend((0..n_out).map(|_| rng.range(-bound, bound) as f32));
+            n_in = n_out;
+        }
+        let stats: Vec<f32> = [vec![0.0; FEAT_DIM], vec![1.0; FEAT_DIM]].concat();
+        Net {
+            role,
+            params: Tensor::from_slice(&values).set_requires_grad(true),
+            stats: Tensor::from_slice(&stats),
+            layout,
+        }
+    }
+
+    /// Trainable numbers in the network.
+    pub fn num_params(&self) -> usize {
+        self.params.numel()
+    }
+
+    /// Trainable tensor `i` of the layout, as a view (gradients flow to `params`).
+    fn part(&self, i: usize) -> Tensor {
+        let (_, shape, off) = &self.layout[i];
+        self.params
+            .narrow(0, *off, shape.iter().product())
+            .view(shape.as_slice())
+    }
+
+    /// Every tensor by name (views; the running statistics after `bn.bias`),
+    /// for checkpoints and export.
+    pub fn named(&self) -> Vec<(String, Tensor)> {
+        let f = FEAT_DIM as i64;
+        let mut out: Vec<(String, Tensor)> = (0..self.layout.len())
+            .map(|i| (self.layout[i].0.clone(), self.part(i).detach()))
+            .collect();
+        out.insert(2, (STATS[0].into(), self.stats.narrow(0, 0, f)));
+        out.insert(3, (STATS[1].into(), self.stats.narrow(0, f, f)));
+        out
+    }
+
+    /// The network's output for a batch of features `s` [n, FEAT_DIM] (and
+    /// actions `a` [n, 1] for the critic). `train` uses the batch's statistics
+    /// and updates the running ones; otherwise the running ones are used, so
+    /// each row's output depends on that row alone.
+    pub fn forward(&self, s: &Tensor, a: Option<&Tensor>, train: bool, hyper: &Hyper) -> Tensor {
+        let f = FEAT_DIM as i64;
+        let (mean, var) = (self.stats.narrow(0, 0, f), self.stats.narrow(0, f, f));
+        let mut h = s.batch_norm(
+            Some(&self.part(0)),
+            Some(&self.part(1)),
+            Some(&mean),
+            Some(&var),
+            train,
+            hyper.bn_momentum,
+            hyper.bn_eps,
+            false,
+        );
+        if let (Role::Critic, Some(a)) = (self.role, a) {
+            h = Tensor::cat(&[&h, a], 1);
+        }
+        let layers = (self.layout.len() - 2) / 2;
+        for l in 0..layers {
+            h = h.linear(&self.part(2 + 2 * l), Some(self.part(3 + 2 * l)));
+            if l + 1 < layers {
+                h = h.relu();
+            }
+        }
+        match self.role {
+            Role::Actor => h.tanh(),
+            Role::Critic => h,
+        }
+    }
+
+    /// A copy with its own storage and no gradient (for the target networks).
+    pub fn detached_copy(&self) -> Net {
+        Net {
+            role: self.role,
+            params: self.params.detach().copy(),
+            stats: self.stats.copy(),
+            layout: self.layout.clone(),
+        }
+    }
+
+    /// Polyak averaging, running statistics included: self ← τ·src + (1 − τ)·self.
+    pub fn soft_update(&mut self, src: &Net, tau: f64) {
+        tch::no_grad(|| {
+            let _ = self.params.lerp_(&src.params, tau);
+            let _ = self.stats.lerp_(&src.stats, tau);
+        });
+    }
+}
+
+/// Adam (Kingma & Ba, PyTorch's formulation) on a network's one parameter
+/// tensor, written out so that its moments can be checkpointed.
+pub struct Adam {
+    lr: f64,
+    m: Tensor,
+    v: Tensor,
+    /// Updates made so far (for the bias correction).
+    t: i64,
+}
+
+const ADAM_BETA1: f64 = 0.9;
+const ADAM_BETA2: f64 = 0.999;
+const ADAM_EPS: f64 = 1e-8;
+
+impl Adam {
+    /// Zeroed moments for `net`.
+    pub fn new(net: &Net, lr: f64) -> Adam {
+        Adam {
+            lr,
+            m: net.params.detach().zeros_like(),
+            v: net.params.detach().zeros_like(),
+            t: 0,
+        }
+    }
+
+    /// Clears the gradient of `net`.
+    pub fn zero_grad(net: &Net) {
+        let mut g = net.params.grad();
+        if g.defined() {
+            let _ = g.zero_();
+        }
+    }
+
+    /// One Adam step on `net` with its current gradient.
+    pub fn step(&mut self, net: &Net) {
+        self.t += 1;
+        let bc1 = 1.0 - ADAM_BETA1.powi(self.t as i32);
+        let bc2 = 1.0 - ADAM_BETA2.powi(self.t as i32);
+        tch::no_grad(|| {
+            let g = net.params.grad();
+            let _ = self.m.lerp_(&g, 1.0 - ADAM_BETA1);
+            let _ = self
+                .v
+                .g_mul_scalar_(ADAM_BETA2)
+                .addcmul_(&g, &(&g * (1.0 - ADAM_BETA2)));
+            let denom = (&self.v / bc2).sqrt() + ADAM_EPS;
+            let _ = net
+                .params
+                .shallow_clone()
+                .addcdiv_(&(&self.m * (-self.lr / bc1)), &denom);
+        });
+    }
+}
+
+/// The replay buffer: a ring of transitions in arrays allocated once.
+pub struct Replay {
+    capacity: usize,
+    len: usize,
+    next: usize,
+    obs: Vec<f32>,
+    act: Vec<f32>,
+    rew: Vec<f32>,
+    next_obs: Vec<f32>,
+    /// 1 where the transition ended in a recovery (no bootstrapping past it).
+    done: Vec<f32>,
+}
+
+impl Replay {
+    pub fn new(capacity: usize) -> Replay {
+        Replay {
+            capacity,
+            len: 0,
+            next: 0,
+            obs: vec![0.0; capacity * FEAT_DIM],
+            act: vec![0.0; capacity],
+            rew: vec![0.0; capacity],
+            next_obs: vec![0.0; capacity * FEAT_DIM],
+            done: vec![0.0; capacity],
+        }
+    }
+
+    /// Transitions stored.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Stores one transition, overwriting the oldest when full.
+    pub fn push(&mut self, s: &[f32; FEAT_DIM], a: f32, r: f32, s2: &[f32; FEAT_DIM], done: bool) {
+        let i = self.next;
+        self.obs[i * FEAT_DIM..(i + 1) * FEAT_DIM].copy_from_slice(s);
+        self.next_obs[i * FEAT_DIM..(i + 1) * FEAT_DIM].copy_from_slice(s2);
+        self.act[i] = a;
+        self.rew[i] = r;
+        self.done[i] = f32::from(u8::from(done));
+        self.next = (i + 1) % self.capacity;
+        self.len = (self.len + 1).min(self.capacity);
+    }
+
+    /// Fills `b` with a uniform sample (with replacement) drawn from `rng`.
+    fn sample(&self, rng: &mut Rng, b: &mut Minibatch) {
+        for k in 0..b.act.len() {
+            let i = rng.below(self.len);
+            b.obs[k * FEAT_DIM..(k + 1) * FEAT_DIM]
+                .copy_from_slice(&self.obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]);
+            b.next_obs[k * FEAT_DIM..(k + 1) * FEAT_DIM]
+                .copy_from_slice(&self.next_obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]);
+            b.act[k] = self.act[i];
+            b.rew[k] = self.rew[i];
+            b.cont[k] = 1.0 - self.done[i];
+        }
+    }
+}
+
+/// One minibatch, in buffers allocated once.
+struct Minibatch {
+    obs: Vec<f32>,
+    act: Vec<f32>,
+    rew: Vec<f32>,
+    next_obs: Vec<f32>,
+    /// 1 − done: whether to bootstrap from s′.
+    cont: Vec<f32>,
+}
+
+impl Minibatch {
+    fn new(n: usize) -> Minibatch {
+        Minibatch {
+            obs: vec![0.0; n * FEAT_DIM],
+            act: vec![0.0; n],
+            rew: vec![0.0; n],
+            next_obs: vec![0.0; n * FEAT_DIM],
+            cont: vec![0.0; n],
+        }
+    }
+}
+
+/// Ornstein–Uhlenbeck noise, discretized at the control period: a random walk
+/// pulled back to 0 with correlation time `tau_s`, stationary std `std`.
+/// Temporally correlated noise moves the position-servoed legs; white noise at
+/// 50 Hz would be averaged away by the servo.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct OuNoise {
+    state: f64,
+}
+
+impl OuNoise {
+    /// The next value: exact discretization of the OU process over `dt`.
+    pub fn sample(&mut self, rng: &mut Rng, std: f64, tau_s: f64, dt: f64) -> f64 {
+        let decay = (-dt / tau_s).exp();
+        self.state = decay * self.state + std * (1.0 - decay * decay).sqrt() * rng.normal();
+        self.state
+    }
+
+    pub fn reset(&mut self) {
+        self.state = 0.0;
+    }
+}
+
+/// The trained actor as plain numbers: a forward pass without libtorch and
+/// without allocating, shareable across threads. Batch norm uses the running
+/// statistics (eval mode).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Policy {
+    /// The actor's parameters, in [`Net`]'s layout.
+    params: Vec<f32>,
+    /// Running mean then running variance.
+    stats: Vec<f32>,
+    /// Batch norm folded into one scale and shift per feature.
+    bn_scale: [f32; FEAT_DIM],
+    bn_shift: [f32; FEAT_DIM],
+    /// (weight offset, bias offset, inputs, outputs) per layer.
+    layers: Vec<(usize, usize, usize, usize)>,
+    eps: f32,
+    h: Vec<f32>,
+    h2: Vec<f32>,
+}
+
+impl Policy {
+    /// A mirror of `actor` (allocates; [`Policy::sync`] refreshes it in place).
+    pub fn from_actor(actor: &Net, eps: f64) -> Result<Policy> {
+        let mut layers = Vec::new();
+        let mut width = FEAT_DIM;
+        for pair in actor.layout[2..].chunks(2) {
+            let (out, inp) = (pair[0].1[0] as usize, pair[0].1[1] as usize);
+            width = width.max(out);
+            layers.push((pair[0].2 as usize, pair[1].2 as usize, inp, out));
+        }
+        let mut p = Policy {
+            params: vec![0.0; actor.num_params()],
+            stats: vec![0.0; 2 * FEAT_DIM],
+            bn_scale: [0.0; FEAT_DIM],
+            bn_shift: [0.0; FEAT_DIM],
+            layers,
+            eps: eps as f32,
+            h: vec![0.0; width],
+            h2: vec![0.0; width],
+        };
+        p.sync(actor)?;
+        Ok(p)
+    }
+
+    /// Copies `actor`'s current numbers in (no allocation).
+    pub fn sync(&mut self, actor: &Net) -> Result<()> {
+        let n = self.params.len();
+        actor.params.f_copy_data(&mut self.params, n)?;
+        actor.stats.f_copy_data(&mut self.stats, 2 * FEAT_DIM)?;
+        for i in 0..FEAT_DIM {
+            let inv = 1.0 / (self.stats[FEAT_DIM + i] + self.eps).sqrt();
+            self.bn_scale[i] = self.params[i] * inv;
+            self.bn_shift[i] = self.params[FEAT_DIM + i] - self.stats[i] * self.bn_scale[i];
+        }
+        Ok(())
+    }
+
+    /// μ(s) ∈ [−1, 1] for features `s`.
+    pub fn act_features(&mut self, s: &[f32; FEAT_DIM]) -> f64 {
+        for i in 0..FEAT_DIM {
+            self.h[i] = s[i] * self.bn_scale[i] + self.bn_shift[i];
+        }
+        let last = self.layers.len() - 1;
+        for (l, &(w, b, inp, out)) in self.layers.iter().enumerate() {
+            for o in 0..out {
+                let row = &self.params[w + o * inp..w + (o + 1) * inp];
+                let mut acc = self.params[b + o];
+                for (wi, hi) in row.iter().zip(&self.h[..inp]) {
+                    acc += wi * hi;
+                }
+                self.h2[o] = if l < last { acc.max(0.0) } else { acc };
+            }
+            std::mem::swap(&mut self.h, &mut self.h2);
+        }
+        f64::from(self.h[0].tanh())
+    }
+
+    /// The run's policy from the checkpoint at `path`: the best validated
+    /// actor if the run evaluated one, else the current actor.
+    pub fn load(path: &Path) -> Result<Policy> {
+        let ck = Checkpoint::read(path)?;
+        let hyper = ck.header.hyper.clone();
+        let actor = ck
+            .net(ck.policy_prefix(), Role::Actor, &hyper.actor_hidden)
+            .context(format!("checkpoint {}", path.display()))?;
+        Policy::from_actor(&actor, hyper.bn_eps)
+    }
+}
+
+/// The trained policy as a [`Controller`] (`eval --controller ddpg --policy DIR`).
+pub struct Ddpg {
+    policy: Policy,
+}
+
+impl Ddpg {
+    pub fn new(policy: Policy) -> Ddpg {
+        Ddpg { policy }
+    }
+}
+
+impl Controller for Ddpg {
+    fn name(&self) -> &'static str {
+        "ddpg"
+    }
+
+    fn reset(&mut self) {}
+
+    fn act(&mut self, obs: &Observation, _dt: f64) -> f64 {
+        self.policy.act_features(&features(obs))
+    }
+}
+
+/// What one training episode did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EpisodeStats {
+    /// Undiscounted return.
+    pub ret: f64,
+    /// Control steps taken.
+    pub length: usize,
+    pub recovered: bool,
+    /// Physics went unstable (the last step was not stored).
+    pub unstable: bool,
+    /// Mean losses over the updates of the episode (NaN without updates).
+    pub critic_loss: f64,
+    pub actor_loss: f64,
+}
+
+/// Counters that, with the networks, optimizers, buffer and RNG, are the training state.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Counters {
+    pub env_steps: u64,
+    pub episodes: u64,
+    pub updates: u64,
+}
+
+/// The DDPG learner: networks, targets, optimizers, replay, noise, RNG.
+pub struct Agent {
+    pub hyper: Hyper,
+    pub actor: Net,
+    pub critic: Net,
+    target_actor: Net,
+    target_critic: Net,
+    actor_opt: Adam,
+    critic_opt: Adam,
+    replay: Replay,
+    rng: Rng,
+    noise: OuNoise,
+    policy: Policy,
+    batch: Minibatch,
+    /// The actor that did best in validation so far (the run's policy).
+    best: Option<Net>,
+    pub counters: Counters,
+}
+
+impl Agent {
+    /// A fresh agent; all randomness (initial weights, noise, minibatches,
+    /// exploring starts) comes from `seed`.
+    pub fn new(hyper: Hyper, seed: u64) -> Result<Agent> {
+        hyper.validate()?;
+        let mut init = Rng::derive(seed, 1);
+        let actor = Net::new(Role::Actor, &hyper.actor_hidden, &mut init);
+        let critic = Net::new(Role::Critic, &hyper.critic_hidden, &mut init);
+        let policy = Policy::from_actor(&actor, hyper.bn_eps)?;
+        Ok(Agent {
+            target_actor: actor.detached_copy(),
+            target_critic: critic.detached_copy(),
+            actor_opt: Adam::new(&actor, hyper.actor_lr),
+            critic_opt: Adam::new(&critic, hyper.critic_lr),
+            replay: Replay::new(hyper.buffer_size),
+            rng: Rng::derive(seed, 2),
+            noise: OuNoise { state: 0.0 },
+            batch: Minibatch::new(hyper.batch_size),
+            policy,
+            actor,
+            critic,
+            hyper,
+            best: None,
+            counters: Counters::default(),
+        })
+    }
+
+    /// The current actor as a thread-shareable policy.
+    pub fn policy(&self) -> &Policy {
+        &self.policy
+    }
+
+    /// Keeps the current actor as the run's policy.
+    pub fn keep_as_best(&mut self) {
+        self.best = Some(self.actor.detached_copy());
+    }
+
+    /// The run's policy: the best validated actor, else the current one.
+    pub fn best_policy(&self) -> Result<Policy> {
+        Policy::from_actor(self.best.as_ref().unwrap_or(&self.actor), self.hyper.bn_eps)
+    }
+
+    /// Draws from the agent's RNG (exploring starts, episode seeds), so that
+    /// every random choice of a run is in its checkpoint.
+    pub fn rng(&mut self) -> &mut Rng {
+        &mut self.rng
+    }
+
+    /// Algorithm 1 for one episode on `env` from reset seed `seed`: act with
+    /// noise, store (s, a, r, s′, terminal), update every `update_every` steps
+    /// once the warm-up is over. `reset` starts the episode (plain or wide).
+    pub fn episode(
+        &mut self,
+        env: &mut Env<'_>,
+        reset: impl FnOnce(&mut Env<'_>) -> Result<Observation>,
+    ) -> Result<EpisodeStats> {
+        let h = self.hyper.clone();
+        let dt = env.dt();
+        let mut stats = EpisodeStats::default();
+        let (mut closs, mut aloss, mut n_upd) = (0.0, 0.0, 0usize);
+        let mut s = features(&reset(env)?);
+        self.noise.reset();
+        loop {
+            let warm = self.counters.env_steps < h.warmup_steps;
+            let a = if warm {
+                self.noise
+                    .sample(&mut self.rng, h.warmup_noise_std, h.noise_tau_s, dt)
+            } else {
+                self.policy.act_features(&s)
+                    + self
+                        .noise
+                        .sample(&mut self.rng, h.noise_std, h.noise_tau_s, dt)
+            }
+            .clamp(-1.0, 1.0);
+            let step = env.step(a)?;
+            self.counters.env_steps += 1;
+            stats.length += 1;
+            if step.info.unstable {
+                // Unstable physics is not data: nothing is stored.
+                stats.unstable = true;
+                break;
+            }
+            let s2 = features(&step.obs);
+            // Bootstrap through a time-limit truncation (done = false), never
+            // past a recovery (done = true): its bonus is the last reward.
+            self.replay
+                .push(&s, a as f32, step.reward as f32, &s2, step.terminated);
+            stats.ret += step.reward;
+            if !warm
+                && self.counters.env_steps % h.update_every == 0
+                && self.replay.len() >= h.batch_size
+            {
+                let (c, a) = self.update()?;
+                closs += c;
+                aloss += a;
+                n_upd += 1;
+                self.policy.sync(&self.actor)?;
+            }
+            if step.terminated || step.truncated {
+                stats.recovered = step.terminated;
+                break;
+            }
+            // Easy to overlook: the next state becomes the current one.
+            s = s2;
+        }
+        self.counters.episodes += 1;
+        stats.critic_loss = if n_upd > 0 {
+            closs / n_upd as f64
+        } else {
+            f64::NAN
+        };
+        stats.actor_loss = if n_upd > 0 {
+            aloss / n_upd as f64
+        } else {
+            f64::NAN
+        };
+        Ok(stats)
+    }
+
+    /// One DDPG update on a minibatch; returns (critic loss, actor loss).
+    pub fn update(&mut self) -> Result<(f64, f64)> {
+        let h = &self.hyper;
+        let n = h.batch_size as i64;
+        self.replay.sample(&mut self.rng, &mut self.batch);
+        let b = &self.batch;
+        let s = Tensor::f_from_slice(&b.obs)?.view([n, FEAT_DIM as i64]);
+        let a = Tensor::f_from_slice(&b.act)?.view([n, 1]);
+        let r = Tensor::f_from_slice(&b.rew)?.view([n, 1]);
+        let s2 = Tensor::f_from_slice(&b.next_obs)?.view([n, FEAT_DIM as i64]);
+        let cont = Tensor::f_from_slice(&b.cont)?.view([n, 1]);
+
+        // 1. Critic: regress Q(s, a) on y = r + γ·(1 − done)·Q′(s′, μ′(s′)).
+        let y = tch::no_grad(|| {
+            let a2 = self.target_actor.forward(&s2, None, false, h);
+            let q2 = self.target_critic.forward(&s2, Some(&a2), false, h);
+            &r + cont * q2 * h.gamma
+        });
+        let q = self.critic.forward(&s, Some(&a), true, h);
+        let critic_loss = (q - y).square().mean(Kind::Float);
+        Adam::zero_grad(&self.critic);
+        critic_loss.f_backward()?;
+        self.critic_opt.step(&self.critic);
+
+        // 2. Actor: ascend Q(s, μ(s)) through a fixed critic (no gradient to
+        //    its weights; batch norm on its running statistics).
+        let _ = self.critic.params.set_requires_grad(false);
+        let actor_loss = -self
+            .critic
+            .forward(&s, Some(&self.actor.forward(&s, None, true, h)), false, h)
+            .mean(Kind::Float);
+        Adam::zero_grad(&self.actor);
+        actor_loss.f_backward()?;
+        let _ = self.critic.params.set_requires_grad(true);
+        self.actor_opt.step(&self.actor);
+
+        // 3. Targets trail the online networks.
+        self.target_actor.soft_update(&self.actor, h.tau);
+        self.target_critic.soft_update(&self.critic, h.tau);
+        self.counters.updates += 1;
+        Ok((
+            critic_loss.f_double_value(&[])?,
+            actor_loss.f_double_value(&[])?,
+        ))
+    }
+
+    /// Writes the whole training state to `path` atomically (temporary file,
+    /// then rename); `extra` is stored alongside (the caller's history).
+    pub fn save(&self, path: &Path, extra: &serde_json::Value) -> Result<()> {
+        let mut tensors: Vec<(String, Vec<i64>, Vec<f32>)> = Vec::new();
+        let mut net = |prefix: &str, net: &Net| -> Result<()> {
+            for (name, t) in net.named() {
+                tensors.push((format!("{prefix}.{name}"), t.size(), to_vec(&t)?));
+            }
+            Ok(())
+        };
+        net("actor", &self.actor)?;
+        net("critic", &self.critic)?;
+        net("target_actor", &self.target_actor)?;
+        net("target_critic", &self.target_critic)?;
+        if let Some(best) = &self.best {
+            net("best_actor", best)?;
+        }
+        for (prefix, opt) in [
+            ("actor_adam", &self.actor_opt),
+            ("critic_adam", &self.critic_opt),
+        ] {
+            tensors.push((format!("{prefix}.m"), opt.m.size(), to_vec(&opt.m)?));
+            tensors.push((format!("{prefix}.v"), opt.v.size(), to_vec(&opt.v)?));
+        }
+        let rp = &self.replay;
+        let (n, d) = (rp.len as i64, FEAT_DIM as i64);
+        let rows = |v: &[f32], w: usize| v[..rp.len * w].to_vec();
+        tensors.push(("replay.obs".into(), vec![n, d], rows(&rp.obs, FEAT_DIM)));
+        tensors.push(("replay.act".into(), vec![n], rows(&rp.act, 1)));
+        tensors.push(("replay.rew".into(), vec![n], rows(&rp.rew, 1)));
+        tensors.push((
+            "replay.next_obs".into(),
+            vec![n, d],
+            rows(&rp.next_obs, FEAT_DIM),
+        ));
+        tensors.push(("replay.done".into(), vec![n], rows(&rp.done, 1)));
+        let header = Header {
+            hyper: self.hyper.clone(),
+            counters: self.counters,
+            rng: self.rng.clone(),
+            noise: self.noise,
+            actor_adam_t: self.actor_opt.t,
+            critic_adam_t: self.critic_opt.t,
+            replay_next: rp.next,
+            tensors: tensors
+                .iter()
+                .map(|(n, s, _)| (n.clone(), s.clone()))
+                .collect(),
+            extra: extra.clone(),
+        };
+        Checkpoint::write(path, &header, tensors.iter().map(|(_, _, v)| v.as_slice()))
+    }
+
+    /// Restores an agent saved by [`Agent::save`]; returns it and the `extra`.
+    /// `hyper` (from the run's config.json) must match the checkpoint's.
+    pub fn load(path: &Path, hyper: &Hyper) -> Result<(Agent, serde_json::Value)> {
+        let ck = Checkpoint::read(path)?;
+        let what = || format!("checkpoint {}", path.display());
+        let mut agent = Agent::new(hyper.clone(), 0)?;
+        for (prefix, role, hidden) in [
+            ("actor", Role::Actor, &hyper.actor_hidden),
+            ("critic", Role::Critic, &hyper.critic_hidden),
+            ("target_actor", Role::Actor, &hyper.actor_hidden),
+            ("target_critic", Role::Critic, &hyper.critic_hidden),
+        ] {
+            let net = ck.net(prefix, role, hidden).context(what())?;
+            match prefix {
+                "actor" => agent.actor = net,
+                "critic" => agent.critic = net,
+                "target_actor" => agent.target_actor = net.detached_copy(),
+                _ => agent.target_critic = net.detached_copy(),
+            }
+        }
+        if ck.index("best_actor.l0.weight").is_ok() {
+            agent.best = Some(
+                ck.net("best_actor", Role::Actor, &hyper.actor_hidden)
+                    .context(what())?
+                    .detached_copy(),
+            );
+        }
+        if ck.header.hyper != *hyper {
+            return Err(Error::new(format!(
+                "{}: its hyperparameters differ from the run's config.json",
+                what()
+            )));
+        }
+        for (prefix, opt) in [
+            ("actor_adam", &mut agent.actor_opt),
+            ("critic_adam", &mut agent.critic_opt),
+        ] {
+            let shape = opt.m.size();
+            opt.m = ck.tensor(&format!("{prefix}.m"), &shape).context(what())?;
+            opt.v = ck.tensor(&format!("{prefix}.v"), &shape).context(what())?;
+        }
+        agent.actor_opt.t = ck.header.actor_adam_t;
+        agent.critic_opt.t = ck.header.critic_adam_t;
+        let n = ck
+            .shape("replay.act")
+            .context(what())?
+            .first()
+            .copied()
+            .unwrap_or(-1);
+        if n < 0 || n as usize > hyper.buffer_size || ck.header.replay_next >= hyper.buffer_size {
+            return Err(Error::new(format!(
+                "{}: replay buffer does not fit --buffer-size",
+                what()
+            )));
+        }
+        let rp = &mut agent.replay;
+        rp.len = n as usize;
+        rp.next = ck.header.replay_next;
+        let d = FEAT_DIM as i64;
+        let fill = |name: &str, shape: &[i64], dst: &mut Vec<f32>| -> Result<()> {
+            let src = ck.data(name, shape).context(what())?;
+            dst[..src.len()].copy_from_slice(src);
+            Ok(())
+        };
+        fill("replay.obs", &[n, d], &mut rp.obs)?;
+        fill("replay.act", &[n], &mut rp.act)?;
+        fill("replay.rew", &[n], &mut rp.rew)?;
+        fill("replay.next_obs", &[n, d], &mut rp.next_obs)?;
+        fill("replay.done", &[n], &mut rp.done)?;
+        agent.rng = ck.header.rng.clone();
+        agent.noise = ck.header.noise;
+        agent.counters = ck.header.counters;
+        agent.policy.sync(&agent.actor)?;
+        Ok((agent, ck.header.extra))
+    }
+}
+
+/// A tensor's numbers as `f32`s.
+fn to_vec(t: &Tensor) -> Result<Vec<f32>> {
+    let t = t.f_to_kind(Kind::Float)?.f_contiguous()?;
+    let n = t.numel();
+    let mut v = vec![0.0f32; n];
+    t.f_copy_data(&mut v, n)?;
+    Ok(v)
+}
+
+/// The JSON header of a checkpoint: everything that is not a tensor.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Header {
+    hyper: Hyper,
+    counters: Counters,
+    rng: Rng,
+    noise: OuNoise,
+    actor_adam_t: i64,
+    critic_adam_t: i64,
+    replay_next: usize,
+    /// Name and shape of each tensor, in the order of the data that follows.
+    tensors: Vec<(String, Vec<i64>)>,
+    extra: serde_json::Value,
+}
+
+/// First bytes of every checkpoint file.
+const MAGIC: &[u8] = b"shellflip-ddpg-checkpoint-v1\n";
+
+/// A checkpoint file read and verified: `MAGIC`, header length (u64 LE), the
+/// JSON header, the tensors' `f32` LE data, then the SHA-256 of everything before.
+struct Checkpoint {
+    header: Header,
+    /// Each tensor's numbers, in the header's order.
+    data: Vec<Vec<f32>>,
+}
+
+impl Checkpoint {
+    fn write<'a>(
+        path: &Path,
+        header: &Header,
+        data: impl Iterator<Item = &'a [f32]>,
+    ) -> Result<()> {
+        let head = serde_json::to_vec(header)?;
+        let mut bytes = Vec::with_capacity(MAGIC.len() + 8 + head.len());
+        bytes.extend_from_slice(MAGIC);
+        bytes.extend_from_slice(&(head.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(&head);
+        for d in data {
+            bytes.reserve(4 * d.len());
+            for x in d {
+                bytes.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        let sum = Sha256::digest(&bytes);
+        bytes.extend_from_slice(&sum);
+        let tmp = path.with_extension("tmp");
+        let write = || -> std::io::Result<()> {
+            let mut f = std::fs::File::create(&tmp)?;
+            f.write_all(&bytes)?;
+            f.sync_all()?;
+            std::fs::rename(&tmp, path)
+        };
+        write().context(format!("writing checkpoint {}", path.display()))
+    }
+
+    fn read(path: &Path) -> Result<Checkpoint> {
+        let what = || format!("checkpoint {}", path.display());
+        let bytes = std::fs::read(path).context(what())?;
+        let corrupt = |why: &str| Error::new(format!("{}: corrupt ({why})", what()));
+        if bytes.len() < MAGIC.len() + 8 + 32 || !bytes.starts_with(MAGIC) {
+            return Err(corrupt("not a shellflip checkpoint"));
+        }
+        let (body, sum) = bytes.split_at(bytes.len() - 32);
+        if Sha256::digest(body).as_slice() != sum {
+            return Err(corrupt("checksum mismatch"));
+        }
+        let mut len = [0u8; 8];
+        len.copy_from_slice(&body[MAGIC.len()..MAGIC.len() + 8]);
+        let start = MAGIC.len() + 8;
+        let end = usize::try_from(u64::from_le_bytes(len))
+            .ok()
+            .and_then(|l| start.checked_add(l))
+            .filter(|&e| e <= body.len())
+            .ok_or_else(|| corrupt("bad header length"))?;
+        let header: Header =
+            serde_json::from_slice(&body[start..end]).map_err(|_| corrupt("bad header"))?;
+        let mut data = Vec::with_capacity(header.tensors.len());
+        let mut at = end;
+        for (_, shape) in &header.tensors {
+            let n = shape
+                .iter()
+                .try_fold(1usize, |acc, &d| {
+                    usize::try_from(d).ok().and_then(|d| acc.checked_mul(d))
+                })
+                .ok_or_else(|| corrupt("bad shape"))?;
+            let stop = n
+                .checked_mul(4)
+                .and_then(|b| at.checked_add(b))
+                .filter(|&s| s <= body.len());
+            let stop = stop.ok_or_else(|| corrupt("truncated"))?;
+            data.push(
+                body[at..stop]
+                    .chunks_exact(4)
+                    .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                    .collect(),
+            );
+            at = stop;
+        }
+        if at != body.len() {
+            return Err(corrupt("trailing bytes"));
+        }
+        Ok(Checkpoint { header, data })
+    }
+
+    /// Where the run's policy is: the best validated actor if there is one.
+    fn policy_prefix(&self) -> &'static str {
+        if self.index("best_actor.l0.weight").is_ok() {
+            "best_actor"
+        } else {
+            "actor"
+        }
+    }
+
+    fn index(&self, name: &str) -> Result<usize> {
+        self.header
+            .tensors
+            .iter()
+            .position(|(n, _)| n == name)
+            .ok_or_else(|| Error::new(format!("has no tensor {name}")))
+    }
+
+    fn shape(&self, name: &str) -> Result<Vec<i64>> {
+        Ok(self.header.tensors[self.index(name)?].1.clone())
+    }
+
+    /// The numbers of tensor `name`, which must have shape `shape`.
+    fn data(&self, name: &str, shape: &[i64]) -> Result<&[f32]> {
+        let i = self.index(name)?;
+        let found = &self.header.tensors[i].1;
+        if found != shape {
+            return Err(Error::new(format!(
+                "{name} has shape {found:?}, expected {shape:?} (a network of another shape?)"
+            )));
+        }
+        Ok(&self.data[i])
+    }
+
+    fn tensor(&self, name: &str, shape: &[i64]) -> Result<Tensor> {
+        Ok(Tensor::f_from_slice(self.data(name, shape)?)?.f_view(shape)?)
+    }
+
+    /// Network `prefix`, checked against the shapes `hidden` implies.
+    fn net(&self, prefix: &str, role: Role, hidden: &[usize]) -> Result<Net> {
+        let mut net = Net::new(role, hidden, &mut Rng::new(0));
+        let mut params = Vec::with_capacity(net.num_params());
+        for (name, shape, _) in &net.layout {
+            params.extend_from_slice(self.data(&format!("{prefix}.{name}"), shape)?);
+        }
+        let mut stats = Vec::with_capacity(2 * FEAT_DIM);
+        for name in STATS {
+            stats.extend_from_slice(self.data(&format!("{prefix}.{name}"), &[FEAT_DIM as i64])?);
+        }
+        net.params = Tensor::f_from_slice(&params)?.set_requires_grad(true);
+        net.stats = Tensor::f_from_slice(&stats)?;
+        let expected = net.layout.len() + STATS.len();
+        let found = self
+            .header
+            .tensors
+            .iter()
+            .filter(|(n, _)| n.strip_prefix(prefix).is_some_and(|r| r.starts_with('.')))
+            .count();
+        if found != expected {
+            return Err(Error::new(format!(
+                "{prefix} has {found} tensors, expected {expected} (a network of another depth?)"
+            )));
+        }
+        Ok(net)
+    }
+}
+
+/// The policy of the checkpoint at `path` (see [`Policy::load`]) as named
+/// tensors plus `bn.eps`, for `export`.
+pub fn actor_tensors(path: &Path) -> Result<Vec<(String, Tensor)>> {
+    let ck = Checkpoint::read(path)?;
+    let hyper = ck.header.hyper.clone();
+    let actor = ck
+        .net(ck.policy_prefix(), Role::Actor, &hyper.actor_hidden)
+        .context(format!("checkpoint {}", path.display()))?;
+    let mut out = actor.named();
+    out.push(("bn.eps".into(), Tensor::from_slice(&[hyper.bn_eps as f32])));
+    Ok(out)
+}

@@ -1,0 +1,372 @@
+//! DDPG with real MuJoCo and real libtorch: learning, checkpoints, exact
+//! resume, bad run directories, and batch norm in eval mode.
+
+use shellflip::control::ddpg::{features, Agent, Hyper, Net, Policy, Role, FEAT_DIM};
+use shellflip::control::Controller;
+use shellflip::env::{Env, EnvConfig};
+use shellflip::rng::Rng;
+use shellflip::robot::Robot;
+use shellflip::sim::Model;
+use shellflip::train::{checkpoint_path, resume, start, Options, Outcome};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use tch::Tensor;
+
+const MJCF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/robot.xml");
+
+/// Small networks and a short schedule: a run of a few seconds.
+fn small(steps: u64) -> Hyper {
+    Hyper {
+        steps,
+        actor_hidden: vec![32, 32],
+        critic_hidden: vec![64, 64],
+        batch_size: 64,
+        warmup_steps: 1_000,
+        eval_every: 2_000,
+        eval_episodes: 2,
+        ..Hyper::default()
+    }
+}
+
+fn options(stop: &AtomicBool, stop_after_steps: Option<u64>) -> Options<'_> {
+    Options {
+        stop,
+        stop_after_steps,
+        verbose: false,
+        final_episodes: 4,
+    }
+}
+
+/// A fresh scratch directory for one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("shellflip-ddpg-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// Every byte of every file in `dir`, by name.
+fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+/// Mean return of `policy` (no noise) over a fixed seed set.
+fn mean_return(policy: &Policy, seeds: &[u64]) -> f64 {
+    let model = Model::from_xml_file(MJCF).unwrap();
+    let robot = Robot::new(&model).unwrap();
+    let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    let mut ctrl = shellflip::control::ddpg::Ddpg::new(policy.clone());
+    let mut total = 0.0;
+    for &seed in seeds {
+        let trace = shellflip::rollout::run_episode(&mut env, &mut ctrl, 0, seed).unwrap();
+        total += trace.samples.iter().map(|s| s.reward).sum::<f64>();
+    }
+    total / seeds.len() as f64
+}
+
+/// Loads the agent of a finished or interrupted run.
+fn agent_of(dir: &Path, hyper: &Hyper) -> Agent {
+    Agent::load(&checkpoint_path(dir), hyper).unwrap().0
+}
+
+/// Every tensor of both online networks, as raw bits.
+fn weight_bits(agent: &Agent) -> Vec<(String, Vec<u32>)> {
+    let mut out = Vec::new();
+    for (prefix, net) in [("actor", &agent.actor), ("critic", &agent.critic)] {
+        for (name, t) in net.named() {
+            let t = t.detach().contiguous();
+            let n = t.numel();
+            let mut v = vec![0f32; n];
+            t.copy_data(&mut v, n);
+            out.push((
+                format!("{prefix}.{name}"),
+                v.iter().map(|x| x.to_bits()).collect(),
+            ));
+        }
+    }
+    out
+}
+
+#[test]
+fn short_run_improves_returns_and_writes_a_run_directory() {
+    let dir = scratch("improve");
+    let stop = AtomicBool::new(false);
+    let hyper = small(8_000);
+    let initial = Agent::new(hyper.clone(), 11).unwrap();
+    let seeds = [101, 102, 103];
+    let before = mean_return(initial.policy(), &seeds);
+    let outcome = start(
+        Path::new(MJCF),
+        &dir,
+        11,
+        1,
+        hyper.clone(),
+        &options(&stop, None),
+    )
+    .unwrap();
+    let Outcome::Finished(row) = outcome else {
+        panic!("run was interrupted")
+    };
+    assert_eq!(row.episodes, 4);
+    let policy = Policy::load(&checkpoint_path(&dir)).unwrap();
+    let after = mean_return(&policy, &seeds);
+    assert!(
+        after > before + 10.0,
+        "return did not improve: {before:.1} → {after:.1}"
+    );
+
+    let config: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["seed"], 11);
+    assert_eq!(config["threads"], 1);
+    assert_eq!(config["hyper"]["steps"], 8_000);
+    assert_eq!(config["hyper"]["actor_hidden"], serde_json::json!([32, 32]));
+    let eval: shellflip::metrics::Table2 =
+        serde_json::from_slice(&std::fs::read(dir.join("eval.json")).unwrap()).unwrap();
+    assert_eq!(eval, row);
+    assert!(checkpoint_path(&dir).is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn checkpoint_round_trip_is_bit_identical() {
+    let model = Model::from_xml_file(MJCF).unwrap();
+    let robot = Robot::new(&model).unwrap();
+    let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    let hyper = Hyper {
+        warmup_steps: 200,
+        ..small(1_000)
+    };
+    let mut agent = Agent::new(hyper.clone(), 5).unwrap();
+    agent.episode(&mut env, |e| Ok(e.reset(1)?)).unwrap();
+    let dir = scratch("roundtrip");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("checkpoint.bin");
+    agent.save(&path, &serde_json::json!({"k": 1})).unwrap();
+    let (loaded, extra) = Agent::load(&path, &hyper).unwrap();
+    assert_eq!(extra, serde_json::json!({"k": 1}));
+    assert_eq!(weight_bits(&agent), weight_bits(&loaded));
+    assert_eq!(agent.counters, loaded.counters);
+
+    let mut rng = Rng::new(3);
+    let xs: Vec<f32> = (0..16 * FEAT_DIM)
+        .map(|_| rng.range(-2.0, 2.0) as f32)
+        .collect();
+    let s = Tensor::from_slice(&xs).view([16, FEAT_DIM as i64]);
+    let out = |a: &Agent| -> Vec<u32> {
+        let y = tch::no_grad(|| a.actor.forward(&s, None, false, &hyper)).contiguous();
+        let mut v = vec![0f32; 16];
+        y.copy_data(&mut v, 16);
+        v.iter().map(|x| x.to_bits()).collect()
+    };
+    assert_eq!(out(&agent), out(&loaded));
+    let (mut p, mut q) = (agent.policy().clone(), loaded.policy().clone());
+    for row in xs.chunks(FEAT_DIM) {
+        let f: [f32; FEAT_DIM] = row.try_into().unwrap();
+        assert_eq!(p.act_features(&f).to_bits(), q.act_features(&f).to_bits());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn resumed_run_ends_with_the_same_weights() {
+    let stop = AtomicBool::new(false);
+    let hyper = small(5_000);
+    let straight = scratch("straight");
+    let broken = scratch("broken");
+    start(
+        Path::new(MJCF),
+        &straight,
+        7,
+        1,
+        hyper.clone(),
+        &options(&stop, None),
+    )
+    .unwrap();
+    let first = start(
+        Path::new(MJCF),
+        &broken,
+        7,
+        1,
+        hyper.clone(),
+        &options(&stop, Some(2_500)),
+    )
+    .unwrap();
+    let Outcome::Interrupted { env_steps } = first else {
+        panic!("expected an interruption")
+    };
+    assert!(
+        (2_500..5_000).contains(&env_steps),
+        "stopped at {env_steps}"
+    );
+    assert!(!broken.join("eval.json").exists());
+    let second = resume(Path::new(MJCF), &broken, &options(&stop, None)).unwrap();
+    assert!(matches!(second, Outcome::Finished(_)));
+    let (a, b) = (agent_of(&straight, &hyper), agent_of(&broken, &hyper));
+    assert_eq!(a.counters, b.counters);
+    assert_eq!(weight_bits(&a), weight_bits(&b));
+    assert_eq!(
+        std::fs::read(straight.join("eval.json")).unwrap(),
+        std::fs::read(broken.join("eval.json")).unwrap()
+    );
+    std::fs::remove_dir_all(&straight).unwrap();
+    std::fs::remove_dir_all(&broken).unwrap();
+}
+
+#[test]
+fn bad_run_directories_fail_in_one_line_and_change_nothing() {
+    let stop = AtomicBool::new(false);
+    let mjcf = Path::new(MJCF);
+    let one_line = |e: &shellflip::error::Error| {
+        let s = e.to_string();
+        assert!(!s.contains('\n') && !s.is_empty(), "not one line: {s:?}");
+        s
+    };
+
+    // Missing run directory.
+    let missing = scratch("missing");
+    let err = resume(mjcf, &missing, &options(&stop, None)).unwrap_err();
+    assert!(one_line(&err).contains("does not exist"), "{err}");
+    assert!(!missing.exists());
+
+    // A small interrupted run to damage.
+    let good = scratch("good");
+    let hyper = Hyper {
+        eval_every: 100_000,
+        ..small(600)
+    };
+    start(mjcf, &good, 1, 1, hyper.clone(), &options(&stop, Some(1))).unwrap();
+
+    // Corrupt checkpoint: one flipped byte.
+    let corrupt = scratch("corrupt");
+    std::fs::create_dir_all(&corrupt).unwrap();
+    for f in ["config.json", "checkpoint.bin"] {
+        std::fs::copy(good.join(f), corrupt.join(f)).unwrap();
+    }
+    let mut bytes = std::fs::read(corrupt.join("checkpoint.bin")).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0x40;
+    std::fs::write(corrupt.join("checkpoint.bin"), &bytes).unwrap();
+    let before = snapshot(&corrupt);
+    let err = resume(mjcf, &corrupt, &options(&stop, None)).unwrap_err();
+    assert!(one_line(&err).contains("corrupt"), "{err}");
+    assert_eq!(snapshot(&corrupt), before);
+
+    // Truncated checkpoint.
+    std::fs::write(corrupt.join("checkpoint.bin"), &bytes[..100]).unwrap();
+    let before = snapshot(&corrupt);
+    let err = resume(mjcf, &corrupt, &options(&stop, None)).unwrap_err();
+    assert!(one_line(&err).contains("corrupt"), "{err}");
+    assert_eq!(snapshot(&corrupt), before);
+
+    // A checkpoint of another network shape under this run's config.json.
+    let other = scratch("other");
+    let wide = Hyper {
+        actor_hidden: vec![16],
+        ..hyper.clone()
+    };
+    start(mjcf, &other, 1, 1, wide, &options(&stop, Some(1))).unwrap();
+    let shaped = scratch("shaped");
+    std::fs::create_dir_all(&shaped).unwrap();
+    std::fs::copy(good.join("config.json"), shaped.join("config.json")).unwrap();
+    std::fs::copy(other.join("checkpoint.bin"), shaped.join("checkpoint.bin")).unwrap();
+    let before = snapshot(&shaped);
+    let err = resume(mjcf, &shaped, &options(&stop, None)).unwrap_err();
+    assert!(one_line(&err).contains("shape"), "{err}");
+    assert_eq!(snapshot(&shaped), before);
+
+    // A new run into a directory that holds one.
+    let before = snapshot(&good);
+    let err = start(mjcf, &good, 1, 1, hyper, &options(&stop, None)).unwrap_err();
+    assert!(one_line(&err).contains("already holds a run"), "{err}");
+    assert_eq!(snapshot(&good), before);
+
+    // The binary: `error: …` on one line, exit code 2, nothing written.
+    let bin = env!("CARGO_BIN_EXE_shellflip");
+    for dir in [&missing, &corrupt, &shaped] {
+        let before = dir.exists().then(|| snapshot(dir));
+        let out = std::process::Command::new(bin)
+            .args(["train", MJCF, "--resume"])
+            .arg(dir)
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.starts_with("error: ") && err.trim_end().lines().count() == 1,
+            "{err:?}"
+        );
+        assert_eq!(dir.exists().then(|| snapshot(dir)), before);
+    }
+    let out = std::process::Command::new(bin)
+        .args(["eval", MJCF, "--controller", "ddpg", "--policy"])
+        .arg(&corrupt)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    for d in [&good, &corrupt, &other, &shaped] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
+#[test]
+fn batch_norm_in_eval_mode_is_per_sample() {
+    let hyper = Hyper::default();
+    let mut rng = Rng::new(9);
+    let actor = Net::new(Role::Actor, &hyper.actor_hidden, &mut rng);
+    // Give the running statistics non-trivial values, as training would.
+    let mut xs: Vec<f32> = (0..64 * FEAT_DIM)
+        .map(|_| rng.range(-3.0, 3.0) as f32)
+        .collect();
+    let batch =
+        |v: &[f32]| Tensor::from_slice(v).view([(v.len() / FEAT_DIM) as i64, FEAT_DIM as i64]);
+    for _ in 0..20 {
+        let _ = tch::no_grad(|| actor.forward(&batch(&xs), None, true, &hyper));
+    }
+    let model = Model::from_xml_file(MJCF).unwrap();
+    let robot = Robot::new(&model).unwrap();
+    let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    let state = features(&env.reset(4).unwrap());
+    xs[..FEAT_DIM].copy_from_slice(&state);
+
+    let first = |n: usize, train: bool| -> f32 {
+        let y = tch::no_grad(|| actor.forward(&batch(&xs[..n * FEAT_DIM]), None, train, &hyper));
+        y.double_value(&[0, 0]) as f32
+    };
+    let alone = first(1, false);
+    for n in [2, 7, 64] {
+        assert!(
+            (first(n, false) - alone).abs() < 1e-6,
+            "batch of {n}: {} vs {alone}",
+            first(n, false)
+        );
+    }
+    // The plain-number policy agrees with libtorch's eval mode.
+    let mut policy = Policy::from_actor(&actor, hyper.bn_eps).unwrap();
+    let mine = policy.act_features(&state) as f32;
+    assert!(
+        (mine - alone).abs() < 1e-6,
+        "policy {mine} vs libtorch {alone}"
+    );
+    let mut ctrl = shellflip::control::ddpg::Ddpg::new(policy);
+    let a = ctrl.act(&env.observation(), env.dt());
+    assert!((a as f32 - alone).abs() < 1e-6);
+    // Training mode, by contrast, normalizes by the batch (and moves the running statistics).
+    assert!((first(7, true) - first(64, true)).abs() > 1e-6);
+    assert!((first(1, false) - alone).abs() > 1e-7);
+}
