@@ -102,7 +102,7 @@ pub const TOLERANCE_EPISODES: usize = 10;
 /// A force is tolerated when at least this fraction of those episodes recover.
 pub const TOLERANCE_SUCCESS: f64 = 0.9;
 /// Largest force the search tries (N).
-pub const TOLERANCE_MAX_N: f64 = 200.0;
+pub const TOLERANCE_MAX_N: f64 = 1000.0;
 /// Bisection resolution (N).
 pub const TOLERANCE_RESOLUTION_N: f64 = 0.5;
 
