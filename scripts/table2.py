@@ -6,9 +6,9 @@ so ``table2.py --json`` prints what ``shellflip compare --json`` prints:
 
 - adjustment time: sim time from an episode's first step to the start of its
   recovered hold window (unpushed episodes that recovered);
-- swing periods: half the sign changes of φ̇ (deadband ±0.05 rad/s, with
-  hysteresis) before |φ| first exceeds the edge angle (unpushed episodes that
-  recovered and crossed the edge);
+- swing periods: half the changes of rolling direction before |φ| first
+  exceeds the edge angle, the direction turning once φ has come back 0.05 rad
+  from its latest extremum (unpushed episodes that recovered and crossed the edge);
 - push adjustment time: pushed minus unpushed adjustment time, over the seeds
   where both recovered;
 - success rates, unstable episodes, the push tolerance from the log's summary,
@@ -26,8 +26,9 @@ import numpy as np
 
 from shellflip_mcap import Episode, Run, read_runs, run_cli
 
-#: Deadband on φ̇ (rad/s) for counting its sign changes (``metrics::RATE_DEADBAND``).
-RATE_DEADBAND = 0.05
+#: Hysteresis on the roll φ (rad) for reading its direction (``metrics::ROLL_HYSTERESIS``):
+#: the gyro's φ̇ carries the legs' chatter, so the rocking is read off φ itself.
+ROLL_HYSTERESIS = 0.05
 
 #: The paper's Table 2: adjustment time (s), swing periods, push adjustment time (s),
 #: push tolerance relative to DDPG's.
@@ -45,15 +46,26 @@ def adjustment_time_s(ep: Episode) -> float | None:
 
 
 def swing_periods(ep: Episode, edge_angle: float) -> float | None:
-    """Full rocking periods before the flip; None when |φ| never exceeds ``edge_angle``."""
-    phi, rate = ep.states["phi"], ep.states["phi_dot"]
-    over = np.flatnonzero(np.abs(phi) > edge_angle)
-    if over.size == 0:
-        return None
-    before = rate[: over[0]]
-    signs = np.where(before > RATE_DEADBAND, 1, np.where(before < -RATE_DEADBAND, -1, 0))
-    signs = signs[signs != 0]  # inside the deadband the last sign holds (hysteresis)
-    return int(np.count_nonzero(signs[1:] != signs[:-1])) / 2.0
+    """Full rocking periods before the flip; None when |φ| never exceeds ``edge_angle``.
+
+    Half the changes of rolling direction before |φ| first exceeds the edge
+    angle, the direction read off φ itself: it turns once φ has come back
+    :data:`ROLL_HYSTERESIS` from its latest extremum (``metrics::swing_periods``).
+    """
+    phi = ep.states["phi"]
+    changes, direction, extremum = 0, 0, phi[0]
+    for p in phi:
+        if abs(p) > edge_angle:
+            return changes / 2.0
+        if (direction == 1 and p > extremum) or (direction == -1 and p < extremum):
+            extremum = p
+            continue
+        now = 1 if p > extremum + ROLL_HYSTERESIS else -1 if p < extremum - ROLL_HYSTERESIS else 0
+        if now != 0 and now != direction:
+            if direction != 0:
+                changes += 1
+            direction, extremum = now, p
+    return None
 
 
 def stats(values: list[float]) -> dict | None:

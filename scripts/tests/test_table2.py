@@ -14,11 +14,12 @@ from shellflip_mcap import read_run
 
 
 def _sine_episode(seed, phi, since, push=None, n=1000, dt=0.02):
-    """Like `metrics.rs`'s test traces: φ(t) sampled at 50 Hz, φ̇ its derivative."""
+    """Like `metrics.rs`'s test traces: φ(t) plus chatter sampled at 50 Hz, φ̇ its derivative."""
     t = np.arange(n) * dt
     obs = np.zeros((n, 7))
-    obs[:, 4] = phi(t)
-    obs[:, 5] = (phi(t + 1e-6) - phi(t - 1e-6)) / 2e-6
+    # Leg chatter, as in the Rust test: must not count as rocking.
+    obs[:, 4] = phi(t) + 0.003 * np.sin(2.0 * 2 * np.pi * 3.0 * t)
+    obs[:, 5] = np.gradient(obs[:, 4], dt)
     end = "recovered" if since is not None else "truncated"
     return SynthEpisode(seed=seed, obs=obs, action=np.zeros(n), reward=np.zeros(n), end=end, since=since, push=push)
 
