@@ -174,14 +174,18 @@ def read_run(path: str | Path) -> Run:
     """Reads one shellflip MCAP file; raises :class:`LogError` (one line) if it cannot."""
     path = Path(path)
     if not path.is_file():
-        raise LogError(f"{path}: no such file")
+        raise LogError(f"{path}: {'not a file' if path.exists() else 'no such file'}")
     metadata: dict[str, str] | None = None
     summary: dict[str, str] = {}
     robot_xml = None
     topics: dict[int, str] = {}
     messages: list[tuple[str, bytes]] = []
     cut = False
-    with path.open("rb") as f:
+    try:
+        f = path.open("rb")
+    except OSError as e:
+        raise LogError(f"{path}: cannot read ({e.strerror})") from None
+    with f:
         try:
             for record in StreamReader(f, record_size_limit=1 << 31).records:
                 if isinstance(record, Channel):
@@ -283,7 +287,12 @@ def run_cli(main: Callable[[], int | None]) -> None:
     """Runs a script's ``main``: a :class:`LogError` becomes ``error: …`` on stderr and exit 2."""
     try:
         code = main()
+        sys.stdout.flush()
     except LogError as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)
+    except BrokenPipeError:
+        # The reader of stdout went away (`… | head`): not an error of ours.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        sys.exit(0)
     sys.exit(code or 0)
