@@ -584,10 +584,20 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// Training throughput on `model`: env steps/s of DDPG with its updates and
-/// without them (acting through the actor with noise and storing transitions
-/// only), each over `steps` env steps after a warm-up of one minibatch.
-pub fn bench_training(model: &Model, robot: &Robot, steps: u64) -> Result<(f64, f64)> {
+/// Training throughput on `model` with `threads` torch threads (set
+/// globally, as `train` does): env steps/s of DDPG with the default
+/// hyperparameters' updates and without any (acting through the actor with
+/// noise and storing transitions only), each over `steps` env steps.
+pub fn bench_training(
+    model: &Model,
+    robot: &Robot,
+    steps: u64,
+    threads: usize,
+) -> Result<(f64, f64)> {
+    if threads == 0 {
+        return Err(Error::new("--threads must be at least 1"));
+    }
+    tch::set_num_threads(threads as i32);
     let measure = |update_every: u64| -> Result<f64> {
         let hyper = Hyper {
             warmup_steps: 0,
@@ -604,7 +614,7 @@ pub fn bench_training(model: &Model, robot: &Robot, steps: u64) -> Result<(f64, 
         }
         Ok(agent.counters.env_steps as f64 / start.elapsed().as_secs_f64().max(1e-9))
     };
-    let with = measure(1)?;
+    let with = measure(Hyper::default().update_every)?;
     let without = measure(u64::MAX)?;
     Ok((with, without))
 }

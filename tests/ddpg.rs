@@ -370,3 +370,23 @@ fn batch_norm_in_eval_mode_is_per_sample() {
     assert!((first(7, true) - first(64, true)).abs() > 1e-6);
     assert!((first(1, false) - alone).abs() > 1e-7);
 }
+
+#[test]
+fn training_throughput_with_and_without_updates() {
+    let model = Model::from_xml_file(MJCF).unwrap();
+    let robot = Robot::new(&model).unwrap();
+    let (with, without) = shellflip::train::bench_training(&model, &robot, 3_000, 1).unwrap();
+    eprintln!("env steps/s: {with:.0} with learning, {without:.0} without");
+    assert!(with > 0.0 && without > with, "{with} vs {without}");
+}
+
+#[test]
+fn default_run_directory_is_named_by_utc_time() {
+    assert_eq!(shellflip::train::utc_stamp(0), "19700101T000000Z");
+    assert_eq!(
+        shellflip::train::utc_stamp(1_700_000_000),
+        "20231114T221320Z"
+    );
+    assert_eq!(shellflip::train::utc_stamp(951_825_600), "20000229T120000Z");
+    assert!(shellflip::train::default_run_dir().starts_with("runs"));
+}

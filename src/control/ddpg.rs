@@ -35,7 +35,7 @@ pub struct Hyper {
     #[arg(long, default_value_t = 3e-4)]
     pub actor_lr: f64,
     /// Adam learning rate of the critic.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 5e-4)]
     pub critic_lr: f64,
     /// Discount factor per control step (0.995 at 50 Hz: a 4 s horizon).
     #[arg(long, default_value_t = 0.995)]
@@ -44,7 +44,7 @@ pub struct Hyper {
     #[arg(long, default_value_t = 0.005)]
     pub tau: f64,
     /// Transitions per minibatch.
-    #[arg(long, default_value_t = 128)]
+    #[arg(long, default_value_t = 256)]
     pub batch_size: usize,
     /// Replay buffer capacity (transitions); the oldest are overwritten.
     #[arg(long, default_value_t = 200_000)]
@@ -53,16 +53,16 @@ pub struct Hyper {
     #[arg(long, default_value_t = 5_000)]
     pub warmup_steps: u64,
     /// Environment steps between two updates.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 2)]
     pub update_every: u64,
     /// Stationary standard deviation of the Ornstein–Uhlenbeck exploration noise (action units).
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, default_value_t = 0.5)]
     pub noise_std: f64,
     /// Correlation time of the exploration noise (s).
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, default_value_t = 1.0)]
     pub noise_tau_s: f64,
     /// Stationary standard deviation of the noise during warm-up (the action is noise only).
-    #[arg(long, default_value_t = 0.6)]
+    #[arg(long, default_value_t = 0.8)]
     pub warmup_noise_std: f64,
     /// Momentum of the batch-norm running statistics.
     #[arg(long, default_value_t = 0.1)]
@@ -74,10 +74,10 @@ pub struct Hyper {
     #[arg(long, default_value_t = 0.5)]
     pub wide_start_fraction: f64,
     /// Half-width of the roll angle of a wide start (rad).
-    #[arg(long, default_value_t = 1.2)]
+    #[arg(long, default_value_t = 1.3)]
     pub wide_roll: f64,
     /// Half-width of the roll rate of a wide start (rad/s).
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, default_value_t = 3.0)]
     pub wide_roll_rate: f64,
     /// Half-width of the hip angles of a wide start (rad).
     #[arg(long, default_value_t = 0.5)]
@@ -530,8 +530,14 @@ impl Policy {
 
     /// μ(s) ∈ [−1, 1] for features `s`.
     pub fn act_features(&mut self, s: &[f32; FEAT_DIM]) -> f64 {
-        for i in 0..FEAT_DIM {
-            self.h[i] = s[i] * self.bn_scale[i] + self.bn_shift[i];
+        for (((h, x), scale), shift) in self
+            .h
+            .iter_mut()
+            .zip(s)
+            .zip(&self.bn_scale)
+            .zip(&self.bn_shift)
+        {
+            *h = x * scale + shift;
         }
         let last = self.layers.len() - 1;
         for (l, &(w, b, inp, out)) in self.layers.iter().enumerate() {
@@ -714,7 +720,7 @@ impl Agent {
                 .push(&s, a as f32, step.reward as f32, &s2, step.terminated);
             stats.ret += step.reward;
             if !warm
-                && self.counters.env_steps % h.update_every == 0
+                && self.counters.env_steps.is_multiple_of(h.update_every)
                 && self.replay.len() >= h.batch_size
             {
                 let (c, a) = self.update()?;
