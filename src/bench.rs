@@ -12,9 +12,18 @@ use std::time::Instant;
 pub struct Args {
     /// The robot's MJCF file.
     pub mjcf: PathBuf,
-    /// Physics steps per measurement.
+    /// Physics steps per raw/env measurement.
     #[arg(long, default_value_t = 200_000)]
     pub steps: usize,
+    /// Episodes of the eval batch timed with and without logging.
+    #[arg(long, default_value_t = 20)]
+    pub log_episodes: usize,
+    /// Env steps per training-throughput measurement.
+    #[arg(long, default_value_t = 5_000)]
+    pub train_steps: u64,
+    /// Torch threads for the training measurement (default 1, as `train`).
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// Raw `mj_step` loop vs `Env::step` at the same physics rate; returns
@@ -54,5 +63,32 @@ pub fn run(args: Args) -> Result<()> {
     let robot = Robot::new(&model)?;
     let (raw, env) = env_vs_raw(&model, &robot, args.steps)?;
     println!("physics: raw mj_step {raw:.0} steps/s, Env::step {env:.0} physics steps/s, ratio env/raw {:.3}", env / raw);
+
+    let mjcf_text = std::fs::read_to_string(&args.mjcf)?;
+    let log = crate::log::bench_logging(
+        &model,
+        &robot,
+        &mjcf_text,
+        "swing",
+        args.log_episodes,
+        3,
+        &std::env::temp_dir(),
+    )?;
+    println!(
+        "logging: eval batch of {} episodes {:.3} s plain, {:.3} s with --log, ratio {:.3}; {:.1} kB per simulated second",
+        args.log_episodes,
+        log.plain_s,
+        log.logged_s,
+        log.ratio(),
+        log.bytes_per_sim_s() / 1e3
+    );
+
+    let threads = args.threads.unwrap_or(1);
+    let (learning, acting) =
+        crate::train::bench_training(&model, &robot, args.train_steps, threads)?;
+    println!(
+        "training: {learning:.0} env steps/s with DDPG updates, {acting:.0} acting only ({threads} torch threads), ratio {:.3}",
+        learning / acting
+    );
     Ok(())
 }

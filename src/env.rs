@@ -4,8 +4,8 @@
 //! [`Env::step`] → [`Step`]. One control step holds the action for
 //! `physics_hz / control_hz` MuJoCo steps. Nothing is allocated per step.
 
-use crate::robot::Robot;
 use crate::rng::Rng;
+use crate::robot::{Robot, Rolling};
 use crate::sim::{Data, Model, SimError};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -108,15 +108,25 @@ impl Default for ResetNoise {
 /// The weights of the reward, one place for all of them.
 ///
 /// Per control step: `r = −dt·(leg_angle·e² + angular_velocity·φ̇² + foot_position·x²)`
-/// where `e` is the angle of the legs from pointing straight down in the world
-/// (π when inverted, 0 standing): the paper's three penalties. On recovery the
-/// terminal step adds `recovery_bonus`.
+/// where `e` = [`leg_mount_angle`] is the angle of the legs' mounting
+/// direction from world down (π when inverted, 0 standing), `x` the foot
+/// position: the paper's three penalties. On recovery the
+/// terminal step adds `recovery_bonus`. On top, a potential-based shaping term
+/// (Ng, Harada & Russell 1999) `energy_shaping·(γ E(s′) − E(s))` on the rocking
+/// energy E of [`crate::robot::Rolling`] pays for the work the legs pump into
+/// the rocking; with γ = `shaping_discount` equal to the learner's discount it
+/// leaves the best policy unchanged and only makes "swing in phase with the
+/// roll" visible to learning.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RewardWeights {
     pub leg_angle: f64,
     pub angular_velocity: f64,
     pub foot_position: f64,
     pub recovery_bonus: f64,
+    /// Weight of the energy shaping term (per joule of rocking energy).
+    pub energy_shaping: f64,
+    /// γ of the shaping term: the discount of the learner (DDPG's default).
+    pub shaping_discount: f64,
 }
 
 impl Default for RewardWeights {
@@ -126,6 +136,8 @@ impl Default for RewardWeights {
             angular_velocity: 0.05,
             foot_position: 0.5,
             recovery_bonus: 20.0,
+            energy_shaping: 5.0,
+            shaping_discount: 0.995,
         }
     }
 }
@@ -197,7 +209,9 @@ impl fmt::Display for EnvError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             EnvError::NonFiniteAction(a) => write!(f, "action must be finite, got {a}"),
-            EnvError::EpisodeOver => write!(f, "step called on an episode that is over; call reset"),
+            EnvError::EpisodeOver => {
+                write!(f, "step called on an episode that is over; call reset")
+            }
             EnvError::Sim(e) => write!(f, "{e}"),
         }
     }
@@ -242,6 +256,7 @@ pub struct Step {
 pub struct Env<'m> {
     model: &'m Model,
     robot: &'m Robot,
+    rolling: Rolling,
     data: Data<'m>,
     cfg: EnvConfig,
     substeps: usize,
@@ -258,6 +273,7 @@ impl<'m> Env<'m> {
         Ok(Env {
             model,
             robot,
+            rolling: robot.rolling(model)?,
             data: Data::new(model)?,
             cfg,
             substeps,
@@ -320,7 +336,12 @@ impl<'m> Env<'m> {
 
     /// Starts an episode from `inverted` rolled by `roll` (rad) at `roll_rate`
     /// (rad/s), with the hips at `legs` (rad).
-    pub fn reset_to(&mut self, roll: f64, roll_rate: f64, legs: [f64; 4]) -> Result<Observation, SimError> {
+    pub fn reset_to(
+        &mut self,
+        roll: f64,
+        roll_rate: f64,
+        legs: [f64; 4],
+    ) -> Result<Observation, SimError> {
         let r = self.robot;
         self.data.reset_keyframe(r.key_inverted);
         {
@@ -328,7 +349,12 @@ impl<'m> Env<'m> {
             // Roll about world x, rolling without slip on the arc: the centre
             // moves by −R·roll along y.
             let (c, s) = ((roll / 2.0).cos(), (roll / 2.0).sin());
-            let q0 = [q[r.root_qpos + 3], q[r.root_qpos + 4], q[r.root_qpos + 5], q[r.root_qpos + 6]];
+            let q0 = [
+                q[r.root_qpos + 3],
+                q[r.root_qpos + 4],
+                q[r.root_qpos + 5],
+                q[r.root_qpos + 6],
+            ];
             // (c, s, 0, 0) ⊗ q0
             q[r.root_qpos + 3] = c * q0[0] - s * q0[1];
             q[r.root_qpos + 4] = c * q0[1] + s * q0[0];
@@ -425,9 +451,9 @@ impl<'m> Env<'m> {
                 },
             });
         }
-        let prev_x = self.obs.x;
+        let prev = self.obs;
         let mut obs = self.measure();
-        obs.x_dot = (obs.x - prev_x) / self.dt();
+        obs.x_dot = (obs.x - prev.x) / self.dt();
         self.obs = obs;
 
         let (upright, feet_down) = self.recovered_now();
@@ -442,7 +468,12 @@ impl<'m> Env<'m> {
             .is_some_and(|since| t - since >= self.cfg.recovery.hold_s - 1e-9);
         let truncated = !terminated && t >= self.cfg.time_limit_s - 1e-9;
         self.over = terminated || truncated;
-        let reward = self.reward(&obs) + if terminated { self.cfg.reward.recovery_bonus } else { 0.0 };
+        let reward = self.reward(&prev, &obs)
+            + if terminated {
+                self.cfg.reward.recovery_bonus
+            } else {
+                0.0
+            };
         Ok(Step {
             obs,
             reward,
@@ -459,10 +490,16 @@ impl<'m> Env<'m> {
     }
 
     /// Per-step penalty of [`RewardWeights`].
-    fn reward(&self, obs: &Observation) -> f64 {
+    /// Per-step reward of [`RewardWeights`] for the step from `prev` to `obs`.
+    fn reward(&self, prev: &Observation, obs: &Observation) -> f64 {
         let w = &self.cfg.reward;
-        let e = leg_world_angle(obs.phi, obs.theta);
-        -self.dt() * (w.leg_angle * e * e + w.angular_velocity * obs.phi_dot.powi(2) + w.foot_position * obs.x.powi(2))
+        let e = leg_mount_angle(obs.phi);
+        let penalty = w.leg_angle * e * e
+            + w.angular_velocity * obs.phi_dot.powi(2)
+            + w.foot_position * obs.x.powi(2);
+        let shaping = w.shaping_discount * self.rolling.energy(obs.phi, obs.phi_dot)
+            - self.rolling.energy(prev.phi, prev.phi_dot);
+        -self.dt() * penalty + w.energy_shaping * shaping
     }
 
     /// Whether the instantaneous recovered conditions hold, and the feet down.
@@ -527,13 +564,13 @@ impl<'m> Env<'m> {
     }
 }
 
-/// Angle of the legs from pointing straight down in the world (rad, in [0, π]):
-/// π when the robot lies inverted with straight legs, 0 when it stands.
-pub fn leg_world_angle(phi: f64, theta: f64) -> f64 {
-    // Legs point along −z of the body rotated by the hip angle; in the roll
-    // plane their world angle from "down" is π − |φ + θ| wrapped.
-    let a = wrap_pi(phi + theta);
-    PI - a.abs()
+/// Angle of the legs' mounting direction (the body's "down", the direction
+/// straight legs point) from world down (rad, in [0, π]): π lying inverted,
+/// 0 standing. The hip angle is left out on purpose: measured with it, legs
+/// swung downhill would shorten the angle and be rewarded for propping the
+/// body on the ground — the opposite of what flips it.
+pub fn leg_mount_angle(phi: f64) -> f64 {
+    PI - wrap_pi(phi).abs()
 }
 
 /// Wraps an angle into (−π, π].

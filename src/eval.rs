@@ -41,13 +41,36 @@ pub struct Batch<'a> {
 impl Batch<'_> {
     /// Runs episodes `0..n` of seed `seed` (episode numbers offset by `first`),
     /// one `Data` per thread, and returns the traces in episode order.
-    pub fn run(&self, factory: &Factory<'_>, seed: u64, n: usize, first: usize) -> Result<Vec<Trace>> {
+    pub fn run(
+        &self,
+        factory: &Factory<'_>,
+        seed: u64,
+        n: usize,
+        first: usize,
+    ) -> Result<Vec<Trace>> {
+        self.run_with(factory, seed, n, first, &mut |_| Ok(()))
+    }
+
+    /// [`Batch::run`], handing each trace to `sink` in episode order as soon as
+    /// it and all before it are done (the calling thread writes logs while the
+    /// workers simulate).
+    pub fn run_with(
+        &self,
+        factory: &Factory<'_>,
+        seed: u64,
+        n: usize,
+        first: usize,
+        sink: &mut dyn FnMut(&Trace) -> Result<()>,
+    ) -> Result<Vec<Trace>> {
         let next = AtomicUsize::new(0);
-        let slots: Mutex<Vec<Option<Trace>>> = Mutex::new(vec![None; n]);
         let first_error = Mutex::new(None);
+        let (send, receive) = std::sync::mpsc::channel::<(usize, Trace)>();
+        let mut done: Vec<Trace> = Vec::with_capacity(n);
         std::thread::scope(|scope| {
             for _ in 0..self.threads.clamp(1, n.max(1)) {
-                scope.spawn(|| {
+                let send = send.clone();
+                let (next, first_error) = (&next, &first_error);
+                scope.spawn(move || {
                     let work = || -> Result<()> {
                         let mut env = Env::new(self.model, self.robot, self.cfg)?;
                         let mut ctrl = factory()?;
@@ -63,7 +86,9 @@ impl Batch<'_> {
                                 episode_seed(seed, i),
                                 self.record_poses,
                             )?;
-                            slots.lock().unwrap()[i] = Some(trace);
+                            if send.send((i, trace)).is_err() {
+                                return Ok(());
+                            }
                         }
                     };
                     if let Err(e) = work() {
@@ -72,11 +97,25 @@ impl Batch<'_> {
                     }
                 });
             }
+            drop(send);
+            // Traces arrive in any order; hand them on in episode order.
+            let mut pending = std::collections::BTreeMap::new();
+            for (i, trace) in receive {
+                pending.insert(i, trace);
+                while let Some(trace) = pending.remove(&done.len()) {
+                    if let Err(e) = sink(&trace) {
+                        next.store(n, Ordering::Relaxed);
+                        first_error.lock().unwrap().get_or_insert(e);
+                    }
+                    done.push(trace);
+                }
+            }
         });
         if let Some(e) = first_error.into_inner().unwrap() {
             return Err(e);
         }
-        Ok(slots.into_inner().unwrap().into_iter().map(|t| t.expect("episode not run")).collect())
+        assert_eq!(done.len(), n, "every episode ran");
+        Ok(done)
     }
 
     /// The same batch with another push.
@@ -107,10 +146,29 @@ pub const TOLERANCE_MAX_N: f64 = 1000.0;
 pub const TOLERANCE_RESOLUTION_N: f64 = 0.5;
 
 /// Runs the plan; returns the Table 2 row and every trace (unpushed first).
-pub fn evaluate(batch: &Batch<'_>, name: &str, factory: &Factory<'_>, plan: &EvalPlan) -> Result<(Table2, Vec<Trace>)> {
-    let mut traces = batch.with_push(None).run(factory, plan.seed, plan.episodes, 0)?;
+pub fn evaluate(
+    batch: &Batch<'_>,
+    name: &str,
+    factory: &Factory<'_>,
+    plan: &EvalPlan,
+) -> Result<(Table2, Vec<Trace>)> {
+    evaluate_with(batch, name, factory, plan, &mut |_| Ok(()))
+}
+
+/// [`evaluate`], handing every episode's trace to `sink` in order as it completes.
+pub fn evaluate_with(
+    batch: &Batch<'_>,
+    name: &str,
+    factory: &Factory<'_>,
+    plan: &EvalPlan,
+    sink: &mut dyn FnMut(&Trace) -> Result<()>,
+) -> Result<(Table2, Vec<Trace>)> {
+    let mut traces = batch
+        .with_push(None)
+        .run_with(factory, plan.seed, plan.episodes, 0, sink)?;
     if let Some(push) = plan.push {
-        traces.extend(batch.with_push(Some(push)).run(factory, plan.seed, plan.episodes, plan.episodes)?);
+        let pushed = batch.with_push(Some(push));
+        traces.extend(pushed.run_with(factory, plan.seed, plan.episodes, plan.episodes, sink)?);
     }
     let tolerance = if plan.tolerance {
         let start = plan.push.map_or(1.0, |p| p.start_s);
@@ -124,11 +182,23 @@ pub fn evaluate(batch: &Batch<'_>, name: &str, factory: &Factory<'_>, plan: &Eva
 /// Largest push (N, along +y, 0.2 s from `start_s`) after which the controller
 /// still recovers on [`TOLERANCE_SUCCESS`] of [`TOLERANCE_EPISODES`] seeded
 /// starts, by bisection to [`TOLERANCE_RESOLUTION_N`]. 0 if even a zero push fails.
-pub fn push_tolerance(batch: &Batch<'_>, factory: &Factory<'_>, seed: u64, start_s: f64) -> Result<f64> {
+pub fn push_tolerance(
+    batch: &Batch<'_>,
+    factory: &Factory<'_>,
+    seed: u64,
+    start_s: f64,
+) -> Result<f64> {
     let tolerated = |force: f64| -> Result<bool> {
         let b = batch.with_push(Some(Push::at(force, start_s)));
-        let traces = Batch { record_poses: false, ..b }.run(factory, seed, TOLERANCE_EPISODES, 0)?;
-        let ok = traces.iter().filter(|t| t.recovered_since().is_some()).count();
+        let traces = Batch {
+            record_poses: false,
+            ..b
+        }
+        .run(factory, seed, TOLERANCE_EPISODES, 0)?;
+        let ok = traces
+            .iter()
+            .filter(|t| t.recovered_since().is_some())
+            .count();
         Ok(ok as f64 >= TOLERANCE_SUCCESS * TOLERANCE_EPISODES as f64 - 1e-9)
     };
     if !tolerated(0.0)? {
@@ -201,17 +271,29 @@ pub fn parse_push(s: &str) -> std::result::Result<Push, String> {
 /// Prints a Table 2 row as a readable table.
 pub fn print_row(row: &Table2) {
     let stat = |s: &Option<crate::metrics::Stats>, unit: &str| match s {
-        Some(s) => format!("median {:.2}{unit}  mean {:.2}{unit}  p90 {:.2}{unit}", s.median, s.mean, s.p90),
+        Some(s) => format!(
+            "median {:.2}{unit}  mean {:.2}{unit}  p90 {:.2}{unit}",
+            s.median, s.mean, s.p90
+        ),
         None => "n/a (nothing recovered)".into(),
     };
     println!("controller              {}", row.controller);
-    println!("episodes                {} ({} unstable)", row.episodes, row.unstable_episodes);
+    println!(
+        "episodes                {} ({} unstable)",
+        row.episodes, row.unstable_episodes
+    );
     println!("success rate            {:.1} %", 100.0 * row.success_rate);
-    println!("adjustment time         {}", stat(&row.adjustment_time_s, " s"));
+    println!(
+        "adjustment time         {}",
+        stat(&row.adjustment_time_s, " s")
+    );
     println!("swing periods           {}", stat(&row.swing_periods, ""));
     match row.push_success_rate {
         Some(r) => {
-            println!("push adjustment time    {}", stat(&row.push_adjustment_time_s, " s"));
+            println!(
+                "push adjustment time    {}",
+                stat(&row.push_adjustment_time_s, " s")
+            );
             println!("success rate, pushed    {:.1} %", 100.0 * r);
         }
         None => println!("push adjustment time    not run (use --push F[@T])"),
@@ -229,7 +311,8 @@ pub fn run(args: Args) -> Result<()> {
     }
     let model = Model::from_xml_file(&args.mjcf)?;
     let robot = Robot::new(&model)?;
-    let factory = crate::control::factory(&args.controller, args.policy.as_deref(), &model, &robot)?;
+    let factory =
+        crate::control::factory(&args.controller, args.policy.as_deref(), &model, &robot)?;
     let batch = Batch {
         model: &model,
         robot: &robot,
@@ -243,23 +326,39 @@ pub fn run(args: Args) -> Result<()> {
         push: args.push,
         tolerance: args.tolerance,
     };
-    let (mut row, traces) = evaluate(&batch, &args.controller, factory.as_ref(), &plan)?;
+    let mut log = match &args.log {
+        Some(path) => {
+            let info = crate::log::RunInfo {
+                controller: args.controller.clone(),
+                seed: args.seed,
+                mjcf_text: std::fs::read_to_string(&args.mjcf)?,
+                parameters: serde_json::json!({
+                    "controller": args.controller,
+                    "policy": args.policy,
+                    "env": batch.cfg,
+                    "plan": {"episodes": plan.episodes, "seed": plan.seed, "push": plan.push, "tolerance": plan.tolerance},
+                }),
+            };
+            Some(crate::log::EvalLog::create(
+                path,
+                &info,
+                &model,
+                robot.edge_angle,
+            )?)
+        }
+        None => None,
+    };
+    let mut sink = |trace: &Trace| match log.as_mut() {
+        Some(log) => log.trace(trace),
+        None => Ok(()),
+    };
+    let (mut row, _traces) =
+        evaluate_with(&batch, &args.controller, factory.as_ref(), &plan, &mut sink)?;
     if args.controller == "ddpg" {
         row.push_tolerance_rel = row.push_tolerance_n.map(|_| 1.0);
     }
-    if let Some(path) = &args.log {
-        let info = crate::log::RunInfo {
-            controller: args.controller.clone(),
-            seed: args.seed,
-            mjcf_text: std::fs::read_to_string(&args.mjcf)?,
-            parameters: serde_json::json!({
-                "controller": args.controller,
-                "policy": args.policy,
-                "env": batch.cfg,
-                "plan": {"episodes": plan.episodes, "seed": plan.seed, "push": plan.push, "tolerance": plan.tolerance},
-            }),
-        };
-        crate::log::write_eval(path, &info, &model, &traces, &row)?;
+    if let Some(log) = log {
+        log.finish(&row)?;
     }
     if args.json {
         println!("{}", serde_json::to_string(&row)?);

@@ -58,7 +58,11 @@ pub fn report(model: &Model, robot: &Robot) -> Result<Report> {
         })
         .collect();
     let rolling = robot.rolling(model)?;
-    let (d, inertia, mass) = (rolling.com_below_centre, rolling.inertia_contact, rolling.mass);
+    let (d, inertia, mass) = (
+        rolling.com_below_centre,
+        rolling.inertia_contact,
+        rolling.mass,
+    );
     Ok(Report {
         mujoco_version: crate::sim::mujoco_version(),
         total_mass_kg: mass,
@@ -101,7 +105,9 @@ pub fn measure_period(model: &Model, robot: &Robot, roll: f64) -> Result<f64> {
         }
     }
     if peaks.len() < 2 {
-        return Err(crate::error::Error::new("the robot does not rock: fewer than two peaks of roll in 15 s"));
+        return Err(crate::error::Error::new(
+            "the robot does not rock: fewer than two peaks of roll in 15 s",
+        ));
     }
     Ok((peaks[peaks.len() - 1] - peaks[0]) / (peaks.len() - 1) as f64)
 }
@@ -115,9 +121,16 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&r)?);
         return Ok(());
     }
-    println!("model            {} (MuJoCo {})", args.mjcf.display(), r.mujoco_version);
+    println!(
+        "model            {} (MuJoCo {})",
+        args.mjcf.display(),
+        r.mujoco_version
+    );
     println!("total mass       {:.3} kg", r.total_mass_kg);
-    println!("standing height  {:.3} m (ground to top of shell, settled)", r.standing_height_m);
+    println!(
+        "standing height  {:.3} m (ground to top of shell, settled)",
+        r.standing_height_m
+    );
     println!("body length      {:.3} m", r.body_length_m);
     println!("nq / nv / nu     {} / {} / {}", r.nq, r.nv, r.nu);
     println!("actuators");
@@ -131,6 +144,9 @@ pub fn run(args: Args) -> Result<()> {
     println!("edge angle       {:.1} deg", r.edge_angle_deg);
     println!("COM below centre {:.3} m (inverted)", r.com_below_centre_m);
     println!("I about contact  {:.3} kg m^2", r.inertia_contact_kgm2);
-    println!("rocking period   {:.2} s measured (5 deg release), {:.2} s rigid rolling-shell formula", r.period_measured_s, r.period_formula_s);
+    println!(
+        "rocking period   {:.2} s measured (5 deg release), {:.2} s rigid rolling-shell formula",
+        r.period_measured_s, r.period_formula_s
+    );
     Ok(())
 }

@@ -129,7 +129,8 @@ pub fn table2(controller: &str, traces: &[Trace], push_tolerance_n: Option<f64>)
         })
         .collect();
     let rate = |set: &[&Trace]| {
-        set.iter().filter(|t| t.recovered_since().is_some()).count() as f64 / set.len().max(1) as f64
+        set.iter().filter(|t| t.recovered_since().is_some()).count() as f64
+            / set.len().max(1) as f64
     };
     Table2 {
         controller: controller.to_string(),
@@ -188,7 +189,12 @@ mod tests {
             push,
             samples,
             events: since
-                .map(|s| vec![Event::Recovered { t: s + 0.5, since: s }])
+                .map(|s| {
+                    vec![Event::Recovered {
+                        t: s + 0.5,
+                        since: s,
+                    }]
+                })
                 .unwrap_or_default(),
             poses: Vec::new(),
         }
@@ -198,7 +204,12 @@ mod tests {
     fn growing_sine_counts_its_periods_before_the_edge() {
         // Amplitude 0.1·t with period 2 s crosses |φ| = 1 between t = 10 and 11:
         // turning points at t = 0.5, 1.5, ... < 10.5 → 10 sign changes → 5 periods.
-        let tr = trace(0, None, |t| 0.1 * t * (std::f64::consts::PI * t).sin(), Some(12.0));
+        let tr = trace(
+            0,
+            None,
+            |t| 0.1 * t * (std::f64::consts::PI * t).sin(),
+            Some(12.0),
+        );
         let first_over = tr.samples.iter().find(|s| s.obs.phi.abs() > 1.0).unwrap().t;
         let changes = tr.samples.iter().filter(|s| s.t < first_over).count();
         assert!(changes > 0);
@@ -208,7 +219,12 @@ mod tests {
 
     #[test]
     fn decaying_sine_never_flips_and_gives_null_times() {
-        let tr = trace(0, None, |t| 0.5 * (-0.1 * t).exp() * (std::f64::consts::PI * t).sin(), None);
+        let tr = trace(
+            0,
+            None,
+            |t| 0.5 * (-0.1 * t).exp() * (std::f64::consts::PI * t).sin(),
+            None,
+        );
         assert_eq!(swing_periods(&tr), None);
         assert_eq!(adjustment_time_s(&tr), None);
         let row = table2("x", &[tr], None);

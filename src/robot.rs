@@ -95,10 +95,7 @@ impl Robot {
                 [r[0] + g.pos[0], r[1] + g.pos[1], r[2] + g.pos[2]]
             })
             .collect();
-        let arc_radius = verts
-            .iter()
-            .map(|v| v[1].hypot(v[2]))
-            .fold(0.0, f64::max);
+        let arc_radius = verts.iter().map(|v| v[1].hypot(v[2])).fold(0.0, f64::max);
         let edge_angle = verts
             .iter()
             .map(|v| v[1].atan2(v[2]).abs())
@@ -150,7 +147,10 @@ impl Robot {
             let p = &data.geom_xpos()[3 * self.foot_geoms[0]..];
             [p[0], p[1], p[2]]
         };
-        self.leg_length = (0..3).map(|i| (hip[i] - foot[i]).powi(2)).sum::<f64>().sqrt();
+        self.leg_length = (0..3)
+            .map(|i| (hip[i] - foot[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
         let steps = (1.0 / model.timestep()).round() as usize;
         for _ in 0..steps {
             data.step()?;
@@ -204,8 +204,16 @@ impl Robot {
 pub fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
     let [w, x, y, z] = q;
     // v + 2w(u×v) + 2u×(u×v), u = (x, y, z)
-    let c1 = [y * v[2] - z * v[1], z * v[0] - x * v[2], x * v[1] - y * v[0]];
-    let c2 = [y * c1[2] - z * c1[1], z * c1[0] - x * c1[2], x * c1[1] - y * c1[0]];
+    let c1 = [
+        y * v[2] - z * v[1],
+        z * v[0] - x * v[2],
+        x * v[1] - y * v[0],
+    ];
+    let c2 = [
+        y * c1[2] - z * c1[1],
+        z * c1[0] - x * c1[2],
+        x * c1[1] - y * c1[0],
+    ];
     [
         v[0] + 2.0 * (w * c1[0] + c2[0]),
         v[1] + 2.0 * (w * c1[1] + c2[1]),
@@ -231,7 +239,8 @@ pub const GRAVITY: f64 = 9.81;
 impl Rolling {
     /// Small-oscillation period 2π √(I_A / (M g d)) (s).
     pub fn period(&self) -> f64 {
-        std::f64::consts::TAU * (self.inertia_contact / (self.mass * GRAVITY * self.com_below_centre)).sqrt()
+        std::f64::consts::TAU
+            * (self.inertia_contact / (self.mass * GRAVITY * self.com_below_centre)).sqrt()
     }
 
     /// Rocking energy above the inverted rest: ½ I_A φ̇² + M g d (1 − cos φ) (J).

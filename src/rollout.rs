@@ -23,14 +23,27 @@ pub struct Sample {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Event {
-    PushStart { t: f64, force_n: f64 },
-    PushEnd { t: f64 },
+    PushStart {
+        t: f64,
+        force_n: f64,
+    },
+    PushEnd {
+        t: f64,
+    },
     /// The episode terminated recovered at `t`; the hold window began at `since`.
-    Recovered { t: f64, since: f64 },
+    Recovered {
+        t: f64,
+        since: f64,
+    },
     /// The time limit ended the episode.
-    Truncated { t: f64 },
+    Truncated {
+        t: f64,
+    },
     /// Physics went unstable and ended the episode.
-    Unstable { t: f64, detail: String },
+    Unstable {
+        t: f64,
+        detail: String,
+    },
 }
 
 impl Event {
@@ -76,7 +89,9 @@ impl Trace {
 
     /// The episode ended on unstable physics.
     pub fn unstable(&self) -> bool {
-        self.events.iter().any(|e| matches!(e, Event::Unstable { .. }))
+        self.events
+            .iter()
+            .any(|e| matches!(e, Event::Unstable { .. }))
     }
 }
 
@@ -140,7 +155,11 @@ pub fn run_episode_with(
                 .map(|(n, c)| format!("{n}×{c}"))
                 .collect::<Vec<_>>()
                 .join(",");
-            let detail = if detail.is_empty() { "non-finite state".to_string() } else { detail };
+            let detail = if detail.is_empty() {
+                "non-finite state".to_string()
+            } else {
+                detail
+            };
             trace.events.push(Event::Unstable { t, detail });
             return Ok(trace);
         }

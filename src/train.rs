@@ -140,8 +140,8 @@ pub struct Options<'a> {
 struct Progress {
     /// Every finished training episode, re-logged on resume.
     history: Vec<Episode>,
-    /// (success rate, −median adjustment time or −1e9) of the best validation so far.
-    best: Option<(f64, f64)>,
+    /// (success rate, −median adjustment time or −1e9, mean return) of the best validation so far.
+    best: Option<(f64, f64, f64)>,
     /// Success rate of the latest validation.
     last_eval: Option<f64>,
 }
@@ -297,7 +297,7 @@ fn run_loop(
         record_poses: false,
     };
     let validation_seed = crate::rng::Rng::derive(config.seed, 3).next_u64();
-    let mut log = Log::open(dir, model, mjcf_text, config, &progress.history);
+    let mut log = open_log(dir, model, mjcf_text, config, &progress.history)?;
 
     let bar = if opts.verbose {
         indicatif::ProgressBar::new(h.steps)
@@ -323,7 +323,7 @@ fn run_loop(
                 .is_some_and(|n| agent.counters.env_steps >= n);
         if stop_now {
             agent.save(&checkpoint_path(dir), &serde_json::to_value(&progress)?)?;
-            log.finish();
+            log.finish()?;
             bar.abandon();
             return Ok(Outcome::Interrupted {
                 env_steps: agent.counters.env_steps,
@@ -345,7 +345,7 @@ fn run_loop(
             actor_loss: stats.actor_loss,
             steps_per_s: stats.length as f64 / t0.elapsed().as_secs_f64().max(1e-9),
         };
-        log.episode(&record);
+        log.episode(&record)?;
         progress.history.push(Episode::of(&record));
 
         if before / h.eval_every != agent.counters.env_steps / h.eval_every {
@@ -353,9 +353,16 @@ fn run_loop(
             let factory = move || Ok(Box::new(Ddpg::new(policy.clone())) as Box<dyn Controller>);
             let traces = batch.run(&factory, validation_seed, h.eval_episodes, 0)?;
             let row = crate::metrics::table2("ddpg", &traces, None);
+            // Success, then speed, then (while nothing recovers yet) return.
+            let mean_return = traces
+                .iter()
+                .map(|t| t.samples.iter().map(|s| s.reward).sum::<f64>())
+                .sum::<f64>()
+                / traces.len().max(1) as f64;
             let score = (
                 row.success_rate,
                 -row.adjustment_time_s.map_or(1e9, |s| s.median),
+                mean_return,
             );
             if progress.best.is_none_or(|b| score > b) {
                 progress.best = Some(score);
@@ -375,7 +382,7 @@ fn run_loop(
                 });
             }
             for t in &traces {
-                log.rollout(t);
+                log.rollout(t)?;
             }
             agent.save(&checkpoint_path(dir), &serde_json::to_value(&progress)?)?;
         }
@@ -392,7 +399,7 @@ fn run_loop(
         serde_json::to_string_pretty(&row)?.as_bytes(),
     )?;
     agent.save(&checkpoint_path(dir), &serde_json::to_value(&progress)?)?;
-    log.finish();
+    log.finish()?;
     if opts.verbose {
         let done = agent.counters.env_steps - steps_at_start;
         println!(
@@ -446,62 +453,26 @@ fn status(p: &Progress, episodes: u64) -> String {
     )
 }
 
-/// The training log, if it could be written: a failure to log is reported
-/// once and training goes on without it.
-struct Log(Option<TrainLog>);
-
-impl Log {
-    fn open(
-        dir: &Path,
-        model: &Model,
-        mjcf_text: &str,
-        config: &Config,
-        history: &[Episode],
-    ) -> Log {
-        let info = RunInfo {
-            controller: "ddpg".into(),
-            seed: config.seed,
-            mjcf_text: mjcf_text.to_string(),
-            parameters: serde_json::to_value(config).unwrap_or(serde_json::Value::Null),
-        };
-        let mut log = match TrainLog::create(&dir.join("train.mcap"), &info, model) {
-            Ok(l) => Log(Some(l)),
-            Err(e) => {
-                eprintln!("warning: not writing train.mcap: {e}");
-                Log(None)
-            }
-        };
-        for e in history {
-            log.episode(&e.record());
-        }
-        log
+/// Opens `train.mcap` in `dir` and writes the episodes already trained
+/// (all of them again on a resume, so the file is always complete).
+fn open_log(
+    dir: &Path,
+    model: &Model,
+    mjcf_text: &str,
+    config: &Config,
+    history: &[Episode],
+) -> Result<TrainLog> {
+    let info = RunInfo {
+        controller: "ddpg".into(),
+        seed: config.seed,
+        mjcf_text: mjcf_text.to_string(),
+        parameters: serde_json::to_value(config)?,
+    };
+    let mut log = TrainLog::create(&dir.join("train.mcap"), &info, model)?;
+    for e in history {
+        log.episode(&e.record())?;
     }
-
-    fn episode(&mut self, e: &TrainEpisode) {
-        if let Some(l) = &mut self.0 {
-            if let Err(err) = l.episode(e) {
-                eprintln!("warning: train.mcap abandoned: {err}");
-                self.0 = None;
-            }
-        }
-    }
-
-    fn rollout(&mut self, t: &crate::rollout::Trace) {
-        if let Some(l) = &mut self.0 {
-            if let Err(err) = l.rollout(t) {
-                eprintln!("warning: train.mcap abandoned: {err}");
-                self.0 = None;
-            }
-        }
-    }
-
-    fn finish(&mut self) {
-        if let Some(l) = self.0.take() {
-            if let Err(err) = l.finish() {
-                eprintln!("warning: train.mcap not completed: {err}");
-            }
-        }
-    }
+    Ok(log)
 }
 
 /// Writes `bytes` to `path` through a temporary file and a rename.

@@ -5,17 +5,9 @@ use shellflip::control::factory;
 use shellflip::control::lqr::{linearize_rocking, Lqr, LqrGains};
 use shellflip::env::{EnvConfig, Push};
 use shellflip::eval::{evaluate, Batch, EvalPlan};
-use shellflip::robot::Robot;
-use shellflip::sim::Model;
-use std::process::Command;
 
-const MJCF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/robot.xml");
-
-fn load() -> (Model, Robot) {
-    let model = Model::from_xml_file(MJCF).unwrap();
-    let robot = Robot::new(&model).unwrap();
-    (model, robot)
-}
+mod common;
+use common::{load, shellflip, MJCF};
 
 #[test]
 fn every_classical_controller_recovers_with_and_without_the_push() {
@@ -38,7 +30,10 @@ fn every_classical_controller_recovers_with_and_without_the_push() {
         let (row, traces) = evaluate(&batch, name, f.as_ref(), &plan).unwrap();
         assert_eq!(traces.len(), 40);
         assert!(row.success_rate >= 0.9, "{name}: {row:?}");
-        assert!(row.push_success_rate.unwrap() >= 0.9, "{name} pushed: {row:?}");
+        assert!(
+            row.push_success_rate.unwrap() >= 0.9,
+            "{name} pushed: {row:?}"
+        );
         assert!(row.push_adjustment_time_s.is_some(), "{name}");
         let t = row.adjustment_time_s.unwrap();
         assert!(t.median > 0.0 && t.p90 < 20.0, "{name}: {t:?}");
@@ -51,11 +46,20 @@ fn lqr_gain_stabilizes_the_linearized_rocking() {
     let (model, robot) = load();
     let rocking = linearize_rocking(&model, &robot, 10).unwrap();
     // With the legs residualized the rocking sits at the edge of stability.
-    let open = rocking.a.complex_eigenvalues().iter().map(|e| e.norm()).fold(0.0, f64::max);
+    let open = rocking
+        .a
+        .complex_eigenvalues()
+        .iter()
+        .map(|e| e.norm())
+        .fold(0.0, f64::max);
     assert!(open > 0.95, "open-loop spectral radius {open}");
     let lqr = Lqr::new(LqrGains::default(), &rocking).unwrap();
     let closed = rocking.a - rocking.b * lqr.k();
-    let rho = closed.complex_eigenvalues().iter().map(|e| e.norm()).fold(0.0, f64::max);
+    let rho = closed
+        .complex_eigenvalues()
+        .iter()
+        .map(|e| e.norm())
+        .fold(0.0, f64::max);
     assert!(rho < 1.0, "closed-loop spectral radius {rho}");
     assert!(rho < open, "feedback damps the rocking: {rho} vs {open}");
 }
@@ -78,22 +82,22 @@ fn results_do_not_depend_on_the_thread_count() {
 }
 
 fn eval(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_shellflip"))
-        .arg("eval")
-        .arg(MJCF)
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let mut all: Vec<&std::ffi::OsStr> = vec!["eval".as_ref(), MJCF.as_ref()];
+    all.extend(args.iter().map(std::ffi::OsStr::new));
+    shellflip(&all)
 }
 
 #[test]
 fn eval_json_has_every_spec_key() {
-    let (code, stdout, stderr) = eval(&["--controller", "lqr", "--episodes", "3", "--push", "10@1.0", "--json"]);
+    let (code, stdout, stderr) = eval(&[
+        "--controller",
+        "lqr",
+        "--episodes",
+        "3",
+        "--push",
+        "10@1.0",
+        "--json",
+    ]);
     assert_eq!(code, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
     for key in [
@@ -111,11 +115,21 @@ fn eval_json_has_every_spec_key() {
     }
     assert_eq!(v["controller"], "lqr");
     assert_eq!(v["episodes"], 3);
-    for key in ["adjustment_time_s", "swing_periods", "push_adjustment_time_s"] {
+    for key in [
+        "adjustment_time_s",
+        "swing_periods",
+        "push_adjustment_time_s",
+    ] {
         let s = &v[key];
-        assert!(s["median"].is_number() && s["mean"].is_number() && s["p90"].is_number(), "{key}: {s}");
+        assert!(
+            s["median"].is_number() && s["mean"].is_number() && s["p90"].is_number(),
+            "{key}: {s}"
+        );
     }
-    assert!(v["push_tolerance_n"].is_null(), "not searched without --tolerance");
+    assert!(
+        v["push_tolerance_n"].is_null(),
+        "not searched without --tolerance"
+    );
 }
 
 #[test]
@@ -124,14 +138,20 @@ fn eval_refuses_bad_arguments_in_one_line() {
         (vec!["--controller", "mpc"], "unknown controller 'mpc'"),
         (vec!["--controller", "pid", "--push", "ten"], "--push"),
         (vec!["--controller", "pid", "--push", "10@soon"], "--push"),
-        (vec!["--controller", "pid", "--episodes", "0"], "--episodes must be at least 1"),
+        (
+            vec!["--controller", "pid", "--episodes", "0"],
+            "--episodes must be at least 1",
+        ),
         (vec!["--controller", "ddpg"], "--policy"),
     ] {
         let (code, stdout, stderr) = eval(&args);
         assert_eq!(code, 2, "{args:?}: {stderr}");
         assert!(stdout.is_empty(), "{args:?}");
         let first = stderr.lines().next().unwrap_or("");
-        assert!(first.starts_with("error: ") && stderr.contains(needle), "{args:?}: {stderr}");
+        assert!(
+            first.starts_with("error: ") && stderr.contains(needle),
+            "{args:?}: {stderr}"
+        );
         assert!(!stderr.contains("panicked"), "{args:?}");
     }
 }

@@ -9,19 +9,18 @@ use shellflip::metrics::swing_periods;
 use shellflip::robot::Robot;
 use shellflip::rollout::run_episode;
 use shellflip::sim::{transition_fd, Data, Model, SimError};
-use std::process::Command;
 
-const MJCF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/robot.xml");
-
-fn load() -> (Model, Robot) {
-    let model = Model::from_xml_file(MJCF).expect("robot.xml loads");
-    let robot = Robot::new(&model).expect("robot parts resolve");
-    (model, robot)
-}
+mod common;
+use common::{load, shellflip, MJCF};
 
 /// Runs `policy(t)` open loop from the default inverted start for `seconds`;
 /// returns the largest |φ| seen and whether the episode ended recovered.
-fn open_loop(model: &Model, robot: &Robot, seconds: f64, policy: impl Fn(f64) -> f64) -> (f64, bool) {
+fn open_loop(
+    model: &Model,
+    robot: &Robot,
+    seconds: f64,
+    policy: impl Fn(f64) -> f64,
+) -> (f64, bool) {
     let cfg = EnvConfig {
         time_limit_s: seconds,
         ..EnvConfig::default()
@@ -46,11 +45,23 @@ fn mass_height_and_length_match_the_paper() {
     let (model, robot) = load();
     let mass = Robot::total_mass(&model);
     assert!((mass - 5.0).abs() <= 0.05, "mass {mass}");
-    assert!((robot.standing_height - 0.95).abs() <= 0.02, "height {}", robot.standing_height);
-    assert!((robot.body_length - 1.0).abs() <= 0.02, "length {}", robot.body_length);
+    assert!(
+        (robot.standing_height - 0.95).abs() <= 0.02,
+        "height {}",
+        robot.standing_height
+    );
+    assert!(
+        (robot.body_length - 1.0).abs() <= 0.02,
+        "length {}",
+        robot.body_length
+    );
     // Legs shorter than the half-chord, so the push-up after landing works.
     let half_chord = robot.arc_radius * robot.edge_angle.sin();
-    assert!(robot.leg_length < half_chord, "legs {} vs half-chord {half_chord}", robot.leg_length);
+    assert!(
+        robot.leg_length < half_chord,
+        "legs {} vs half-chord {half_chord}",
+        robot.leg_length
+    );
 }
 
 #[test]
@@ -60,7 +71,15 @@ fn inverted_rest_is_stable_with_zero_action() {
     assert!(!recovered);
     assert!(max_phi < 0.05, "zero action rolled it to {max_phi} rad");
     // A small release rocks and decays back: still far below the edge.
-    let mut env = Env::new(&model, &robot, EnvConfig { time_limit_s: 10.0, ..EnvConfig::default() }).unwrap();
+    let mut env = Env::new(
+        &model,
+        &robot,
+        EnvConfig {
+            time_limit_s: 10.0,
+            ..EnvConfig::default()
+        },
+    )
+    .unwrap();
     env.reset_to(0.3, 0.0, [0.0; 4]).unwrap();
     let mut worst: f64 = 0.0;
     loop {
@@ -80,11 +99,18 @@ fn a_single_maximal_push_does_not_flip_it() {
     let half = period / 2.0;
     for sign in [1.0, -1.0] {
         // Full action for one half rocking period, then zero.
-        let (max_phi, recovered) = open_loop(&model, &robot, 20.0, |t| if t < half { sign } else { 0.0 });
-        assert!(!recovered && max_phi < robot.edge_angle, "half-period push {sign}: {max_phi}");
+        let (max_phi, recovered) =
+            open_loop(&model, &robot, 20.0, |t| if t < half { sign } else { 0.0 });
+        assert!(
+            !recovered && max_phi < robot.edge_angle,
+            "half-period push {sign}: {max_phi}"
+        );
         // Any constant full action.
         let (max_phi, recovered) = open_loop(&model, &robot, 20.0, |_| sign);
-        assert!(!recovered && max_phi < robot.edge_angle, "constant {sign}: {max_phi}");
+        assert!(
+            !recovered && max_phi < robot.edge_angle,
+            "constant {sign}: {max_phi}"
+        );
         assert!(max_phi < 0.8, "constant full action reached {max_phi} rad");
     }
 }
@@ -103,9 +129,15 @@ fn the_scripted_swing_flips_it_by_resonance_and_it_stands() {
             .find(|s| s.obs.phi.abs() > robot.edge_angle)
             .expect("the swing flips the robot")
             .t;
-        assert!(flip >= 2.0 * period, "seed {seed}: flipped at {flip} s, before 2 periods of {period} s");
+        assert!(
+            flip >= 2.0 * period,
+            "seed {seed}: flipped at {flip} s, before 2 periods of {period} s"
+        );
         assert!(swing_periods(&trace).unwrap() >= 2.0, "seed {seed}");
-        assert!(trace.recovered_since().is_some(), "seed {seed}: flipped but did not end recovered");
+        assert!(
+            trace.recovered_since().is_some(),
+            "seed {seed}: flipped but did not end recovered"
+        );
         assert!(!trace.unstable());
     }
 }
@@ -144,9 +176,18 @@ fn same_seed_same_trajectory_bitwise() {
     };
     let a = run(42);
     let b = run(42);
-    let bits = |v: &[Observation]| -> Vec<u64> { v.iter().flat_map(|o| o.to_array()).map(f64::to_bits).collect() };
+    let bits = |v: &[Observation]| -> Vec<u64> {
+        v.iter()
+            .flat_map(|o| o.to_array())
+            .map(f64::to_bits)
+            .collect()
+    };
     assert_eq!(bits(&a), bits(&b));
-    assert_ne!(bits(&a), bits(&run(43)), "different seeds give different starts");
+    assert_ne!(
+        bits(&a),
+        bits(&run(43)),
+        "different seeds give different starts"
+    );
 }
 
 #[test]
@@ -155,15 +196,25 @@ fn non_finite_actions_are_errors_and_change_nothing() {
     let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
     env.reset(1).unwrap();
     env.step(0.5).unwrap();
-    let before: Vec<f64> = env.data().qpos().iter().chain(env.data().qvel()).copied().collect();
+    let state = |env: &Env<'_>| -> Vec<f64> {
+        env.data()
+            .qpos()
+            .iter()
+            .chain(env.data().qvel())
+            .copied()
+            .collect()
+    };
+    let before = state(&env);
     let t = env.data().time();
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
         assert!(matches!(env.step(bad), Err(EnvError::NonFiniteAction(_))));
     }
-    let after: Vec<f64> = env.data().qpos().iter().chain(env.data().qvel()).copied().collect();
-    assert_eq!(before, after);
+    assert_eq!(before, state(&env));
     assert_eq!(t, env.data().time());
-    assert!(env.step(0.0).is_ok(), "the episode goes on after a refused action");
+    assert!(
+        env.step(0.0).is_ok(),
+        "the episode goes on after a refused action"
+    );
 }
 
 #[test]
@@ -172,20 +223,36 @@ fn blown_up_physics_truncates_cleanly() {
     // explicit integration diverges within a few steps.
     let xml = std::fs::read_to_string(MJCF)
         .unwrap()
-        .replace(r#"<option timestep="0.002"/>"#, r#"<option timestep="0.02"/>"#)
-        .replace(r#"forcelimited="true" forcerange="-18 18""#, r#"forcelimited="false""#)
-        .replace(r#"gainprm="60" biasprm="0 -60 -1""#, r#"gainprm="1e7" biasprm="0 -1e7 0""#);
+        .replace(
+            r#"<option timestep="0.002"/>"#,
+            r#"<option timestep="0.02"/>"#,
+        )
+        .replace(
+            r#"forcelimited="true" forcerange="-18 18""#,
+            r#"forcelimited="false""#,
+        )
+        .replace(
+            r#"gainprm="60" biasprm="0 -60 -1""#,
+            r#"gainprm="1e7" biasprm="0 -1e7 0""#,
+        );
     let model = Model::from_xml_str(&xml).unwrap();
     let robot = Robot::new(&model).unwrap();
     let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
     let mut ctrl = Swing::new(SwingGains::default());
     let trace = run_episode(&mut env, &mut ctrl, 0, 0).unwrap();
-    assert!(trace.unstable(), "expected the episode to end unstable: {:?}", trace.events);
+    assert!(
+        trace.unstable(),
+        "expected the episode to end unstable: {:?}",
+        trace.events
+    );
     assert!(trace.samples.len() < 100);
     for s in &trace.samples {
         assert!(s.obs.to_array().iter().all(|x| x.is_finite()));
     }
-    assert!(env.step(0.0).is_err(), "an ended episode refuses further steps");
+    assert!(
+        env.step(0.0).is_err(),
+        "an ended episode refuses further steps"
+    );
     ctrl.reset();
 }
 
@@ -208,37 +275,53 @@ fn linearization_has_the_state_space_shape() {
 #[test]
 fn model_errors_name_the_problem() {
     match Model::from_xml_str("<mujoco><worldbody><body><geom type='sphere'/></body></worldbody>") {
-        Err(SimError::Load { message, .. }) => assert!(message.contains("Line number"), "{message}"),
+        Err(SimError::Load { message, .. }) => {
+            assert!(message.contains("Line number"), "{message}")
+        }
         other => panic!("malformed XML loaded: {:?}", other.is_ok()),
     }
-    let no_gyro = std::fs::read_to_string(MJCF).unwrap().replace(r#"<gyro name="body_gyro" site="imu"/>"#, "");
+    let no_gyro = std::fs::read_to_string(MJCF)
+        .unwrap()
+        .replace(r#"<gyro name="body_gyro" site="imu"/>"#, "");
     let model = Model::from_xml_str(&no_gyro).unwrap();
     let err = Robot::new(&model).unwrap_err();
     assert_eq!(err.to_string(), "model has no sensor named 'body_gyro'");
 }
 
 fn inspect(path: &std::path::Path) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_shellflip")).arg("inspect").arg(path).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    shellflip(&["inspect".as_ref(), path.as_os_str()])
 }
 
 #[test]
 fn inspect_reports_the_model_and_refuses_bad_files() {
     let (code, stdout, _) = inspect(MJCF.as_ref());
     assert_eq!(code, 0);
-    for key in ["total mass", "standing height", "body length", "edge angle", "rocking period", "hip_fl"] {
+    for key in [
+        "total mass",
+        "standing height",
+        "body length",
+        "edge angle",
+        "rocking period",
+        "hip_fl",
+    ] {
         assert!(stdout.contains(key), "missing {key} in\n{stdout}");
     }
     let dir = std::env::temp_dir().join(format!("shellflip-foundation-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let malformed = dir.join("malformed.xml");
-    std::fs::write(&malformed, "<mujoco>\n  <worldbody>\n    <body>\n</mujoco>\n").unwrap();
+    std::fs::write(
+        &malformed,
+        "<mujoco>\n  <worldbody>\n    <body>\n</mujoco>\n",
+    )
+    .unwrap();
     let no_hip = dir.join("nohip.xml");
-    std::fs::write(&no_hip, std::fs::read_to_string(MJCF).unwrap().replace("hip_fr", "hip_xx")).unwrap();
+    std::fs::write(
+        &no_hip,
+        std::fs::read_to_string(MJCF)
+            .unwrap()
+            .replace("hip_fr", "hip_xx"),
+    )
+    .unwrap();
     let cases = [
         (dir.join("missing.xml"), "no such file"),
         (malformed, "Line number=3"),
@@ -249,7 +332,10 @@ fn inspect_reports_the_model_and_refuses_bad_files() {
         assert_eq!(code, 2, "{}: {stderr}", path.display());
         assert!(stdout.is_empty());
         assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
-        assert!(stderr.starts_with("error: ") && stderr.contains(needle), "{stderr}");
+        assert!(
+            stderr.starts_with("error: ") && stderr.contains(needle),
+            "{stderr}"
+        );
         assert!(!stderr.contains("panicked"));
     }
     std::fs::remove_dir_all(&dir).ok();
@@ -259,12 +345,18 @@ fn inspect_reports_the_model_and_refuses_bad_files() {
 fn a_mujoco_fatal_error_becomes_an_error_value() {
     // A stack too small for the standing robot's contacts (but enough to
     // compile): mj_step calls mju_error, which must not exit the process.
-    let xml = std::fs::read_to_string(MJCF)
-        .unwrap()
-        .replace(r#"<option timestep="0.002"/>"#, r#"<option timestep="0.002"/><size nstack="800"/>"#);
+    let xml = std::fs::read_to_string(MJCF).unwrap().replace(
+        r#"<option timestep="0.002"/>"#,
+        r#"<option timestep="0.002"/><size nstack="800"/>"#,
+    );
     let model = Model::from_xml_str(&xml).unwrap();
     let mut data = Data::new(&model).unwrap();
     data.reset_keyframe(1);
-    let err = (0..100).find_map(|_| data.step().err()).expect("a stack overflow error");
-    assert!(matches!(&err, SimError::Mujoco(m) if m.to_lowercase().contains("stack")), "{err}");
+    let err = (0..100)
+        .find_map(|_| data.step().err())
+        .expect("a stack overflow error");
+    assert!(
+        matches!(&err, SimError::Mujoco(m) if m.to_lowercase().contains("stack")),
+        "{err}"
+    );
 }

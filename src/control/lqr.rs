@@ -31,7 +31,12 @@ use nalgebra::{DMatrix, Matrix2, RowVector2, Vector2};
 /// Solves the discrete algebraic Riccati equation
 /// `P = Q + AᵀPA − AᵀPB (R + BᵀPB)⁻¹ BᵀPA` by iterating the Riccati
 /// difference equation from `P = Q` until it stops changing.
-pub fn dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+pub fn dare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<DMatrix<f64>> {
     let mut p = q.clone();
     for _ in 0..200_000 {
         let btp = b.transpose() * &p;
@@ -49,14 +54,23 @@ pub fn dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f6
             return Ok(p);
         }
     }
-    Err(Error::new("Riccati iteration did not converge (is (A, B) stabilizable?)"))
+    Err(Error::new(
+        "Riccati iteration did not converge (is (A, B) stabilizable?)",
+    ))
 }
 
 /// The LQR gain `K = (R + BᵀPB)⁻¹ BᵀPA` for the DARE solution `P`.
-pub fn gain(a: &DMatrix<f64>, b: &DMatrix<f64>, r: &DMatrix<f64>, p: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+pub fn gain(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+) -> Result<DMatrix<f64>> {
     let btp = b.transpose() * p;
     let s = r + &btp * b;
-    let s_inv = s.try_inverse().ok_or_else(|| Error::new("R + BᵀPB is singular"))?;
+    let s_inv = s
+        .try_inverse()
+        .ok_or_else(|| Error::new("R + BᵀPB is singular"))?;
     Ok(s_inv * btp * a)
 }
 
@@ -111,7 +125,10 @@ pub fn linearize_rocking(model: &Model, robot: &Robot, substeps: usize) -> Resul
     let (p, h) = ([0usize, 2], [1usize, 3]);
     let part = |rows: [usize; 2], cols: [usize; 2]| Matrix2::from_fn(|i, j| a[(rows[i], cols[j])]);
     let (a_pp, a_ph, a_hp, a_hh) = (part(p, p), part(p, h), part(h, p), part(h, h));
-    let (b_p, b_h) = (Vector2::new(b[(0, 0)], b[(2, 0)]), Vector2::new(b[(1, 0)], b[(3, 0)]));
+    let (b_p, b_h) = (
+        Vector2::new(b[(0, 0)], b[(2, 0)]),
+        Vector2::new(b[(1, 0)], b[(3, 0)]),
+    );
     let m = (Matrix2::identity() - a_hh)
         .try_inverse()
         .ok_or_else(|| Error::new("the legs' linearization has no steady state"))?;
@@ -242,7 +259,11 @@ mod tests {
         let closed = (-c1 + (c1 * c1 + 4.0 * b * b * q * r).sqrt()) / (2.0 * b * b);
         let m = |x: f64| DMatrix::from_element(1, 1, x);
         let p = dare(&m(a), &m(b), &m(q), &m(r)).unwrap();
-        assert!((p[(0, 0)] - closed).abs() < 1e-9, "{} vs {closed}", p[(0, 0)]);
+        assert!(
+            (p[(0, 0)] - closed).abs() < 1e-9,
+            "{} vs {closed}",
+            p[(0, 0)]
+        );
     }
 
     #[test]
@@ -257,7 +278,11 @@ mod tests {
         let residual = &q + a.transpose() * &p * &a - a.transpose() * &p * &b * &k - &p;
         assert!(residual.norm() < 1e-8, "{residual}");
         let closed = &a - &b * &k;
-        let rho = closed.complex_eigenvalues().iter().map(|e| e.norm()).fold(0.0, f64::max);
+        let rho = closed
+            .complex_eigenvalues()
+            .iter()
+            .map(|e| e.norm())
+            .fold(0.0, f64::max);
         assert!(rho < 1.0, "spectral radius {rho}");
     }
 

@@ -32,28 +32,44 @@ pub fn factory<'a>(
 ) -> crate::error::Result<Box<crate::eval::Factory<'a>>> {
     use crate::error::Error;
     if name != "ddpg" && policy.is_some() {
-        return Err(Error::new(format!("--policy is only for --controller ddpg, not '{name}'")));
+        return Err(Error::new(format!(
+            "--policy is only for --controller ddpg, not '{name}'"
+        )));
     }
     match name {
-        "swing" => Ok(Box::new(|| Ok(Box::new(swing::Swing::new(swing::SwingGains::default())) as Box<dyn Controller>))),
-        "pid" => Ok(Box::new(|| Ok(Box::new(pid::Pid::new(pid::PidGains::default())) as Box<dyn Controller>))),
+        "swing" => Ok(Box::new(|| {
+            Ok(Box::new(swing::Swing::new(swing::SwingGains::default())) as Box<dyn Controller>)
+        })),
+        "pid" => Ok(Box::new(|| {
+            Ok(Box::new(pid::Pid::new(pid::PidGains::default())) as Box<dyn Controller>)
+        })),
         "energy" => {
             let rolling = robot.rolling(model)?;
             Ok(Box::new(move || {
-                Ok(Box::new(energy::Energy::new(energy::EnergyGains::default(), rolling)) as Box<dyn Controller>)
+                Ok(
+                    Box::new(energy::Energy::new(energy::EnergyGains::default(), rolling))
+                        as Box<dyn Controller>,
+                )
             }))
         }
         "lqr" => {
-            let substeps = crate::env::Env::new(model, robot, crate::env::EnvConfig::default())?.substeps();
+            let substeps =
+                crate::env::Env::new(model, robot, crate::env::EnvConfig::default())?.substeps();
             let rocking = lqr::linearize_rocking(model, robot, substeps)?;
             let ctrl = lqr::Lqr::new(lqr::LqrGains::default(), &rocking)?;
-            Ok(Box::new(move || Ok(Box::new(ctrl.clone()) as Box<dyn Controller>)))
+            Ok(Box::new(move || {
+                Ok(Box::new(ctrl.clone()) as Box<dyn Controller>)
+            }))
         }
         "ddpg" => {
-            let dir = policy.ok_or_else(|| Error::new("--controller ddpg needs --policy DIR (a train run directory)"))?;
+            let dir = policy.ok_or_else(|| {
+                Error::new("--controller ddpg needs --policy DIR (a train run directory)")
+            })?;
             // Loaded once; each worker thread gets its own copy (plain numbers, no torch).
             let policy = ddpg::Policy::load(&crate::train::checkpoint_path(dir))?;
-            Ok(Box::new(move || Ok(Box::new(ddpg::Ddpg::new(policy.clone())) as Box<dyn Controller>)))
+            Ok(Box::new(move || {
+                Ok(Box::new(ddpg::Ddpg::new(policy.clone())) as Box<dyn Controller>)
+            }))
         }
         other => Err(Error::new(format!(
             "unknown controller '{other}': expected one of pid, lqr, energy, swing, ddpg"

@@ -1,9 +1,9 @@
 //! What logging costs: the same eval batch with and without `--log`, in one run.
 
-use super::{write_eval, RunInfo};
+use super::{EvalLog, RunInfo};
 use crate::env::EnvConfig;
 use crate::error::Result;
-use crate::eval::{default_threads, evaluate, Batch, EvalPlan};
+use crate::eval::{default_threads, evaluate, evaluate_with, Batch, EvalPlan};
 use crate::robot::Robot;
 use crate::sim::Model;
 use std::path::Path;
@@ -76,8 +76,13 @@ pub fn bench_logging(
             record_poses: true,
             ..batch
         };
-        let (row, traces) = evaluate(&logged, controller, factory.as_ref(), &plan)?;
-        write_eval(&path, &info, model, &traces, &row)?;
+        // As `eval --log` does: each episode is written while later ones simulate.
+        let mut log = EvalLog::create(&path, &info, model, robot.edge_angle)?;
+        let (row, traces) =
+            evaluate_with(&logged, controller, factory.as_ref(), &plan, &mut |t| {
+                log.trace(t)
+            })?;
+        log.finish(&row)?;
         logged_s = logged_s.min(start.elapsed().as_secs_f64());
         sim_s = traces
             .iter()

@@ -53,8 +53,35 @@ pub struct TrainEpisode {
     pub steps_per_s: f64,
 }
 
+/// An `eval` log being written, one episode at a time (under a temporary name
+/// until [`EvalLog::finish`]), so writing overlaps the simulation of later episodes.
+pub struct EvalLog {
+    writer: LogWriter,
+}
+
+impl EvalLog {
+    /// Starts `path` for a batch on `model` whose shell edge is at `edge_angle` (rad).
+    pub fn create(path: &Path, info: &RunInfo, model: &Model, edge_angle: f64) -> Result<EvalLog> {
+        Ok(EvalLog {
+            writer: LogWriter::create(path, info, model, edge_angle, false)?,
+        })
+    }
+
+    /// Appends one episode (3D included when the trace holds poses).
+    pub fn trace(&mut self, trace: &Trace) -> Result<()> {
+        self.writer.trace(trace)
+    }
+
+    /// Writes the summary (the push tolerance of `row`), completes the file and
+    /// moves it to its final name.
+    pub fn finish(mut self, row: &Table2) -> Result<()> {
+        self.writer.summary(row.push_tolerance_n)?;
+        self.writer.finish()
+    }
+}
+
 /// Writes an `eval` batch (every trace, 3D included when the traces hold poses)
-/// to `path`, atomically (temporary name, renamed when complete).
+/// to `path` at once, atomically (temporary name, renamed when complete).
 pub fn write_eval(
     path: &Path,
     info: &RunInfo,
@@ -66,12 +93,11 @@ pub fn write_eval(
         Some(t) => t.edge_angle,
         None => Robot::new(model)?.edge_angle,
     };
-    let mut w = LogWriter::create(path, info, model, edge_angle, false)?;
+    let mut log = EvalLog::create(path, info, model, edge_angle)?;
     for t in traces {
-        w.trace(t)?;
+        log.trace(t)?;
     }
-    w.summary(row.push_tolerance_n)?;
-    w.finish()
+    log.finish(row)
 }
 
 /// Training episodes between two forced chunk ends, so a killed run loses at most these.

@@ -5,6 +5,7 @@
 //! Capsules become a cylinder plus two end spheres; the shell mesh becomes a
 //! triangle list; the floor plane a thin cube in the `world` frame.
 
+use crate::robot::rotate;
 use crate::sim::{GeomInfo, GeomKind, Model, ObjType};
 use serde_json::{json, Value};
 
@@ -44,27 +45,6 @@ fn pose(pos: [f64; 3], q: [f64; 4]) -> Value {
 
 fn color(rgba: [f32; 4]) -> Value {
     json!({"r": rgba[0] as f64, "g": rgba[1] as f64, "b": rgba[2] as f64, "a": rgba[3] as f64})
-}
-
-/// Rotates `v` by the unit quaternion `q` (wxyz).
-fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
-    let [w, x, y, z] = q;
-    // v + 2w(u×v) + 2u×(u×v), u = (x, y, z)
-    let c1 = [
-        y * v[2] - z * v[1],
-        z * v[0] - x * v[2],
-        x * v[1] - y * v[0],
-    ];
-    let c2 = [
-        y * c1[2] - z * c1[1],
-        z * c1[0] - x * c1[2],
-        x * c1[1] - y * c1[0],
-    ];
-    [
-        v[0] + 2.0 * (w * c1[0] + c2[0]),
-        v[1] + 2.0 * (w * c1[1] + c2[1]),
-        v[2] + 2.0 * (w * c1[2] + c2[2]),
-    ]
 }
 
 /// Primitives of one entity, by Foxglove field.

@@ -22,13 +22,17 @@ struct MujocoPanic(String);
 
 extern "C-unwind" fn on_error(msg: *const c_char) {
     // SAFETY: MuJoCo passes a NUL-terminated message.
-    let text = unsafe { CStr::from_ptr(msg) }.to_string_lossy().into_owned();
+    let text = unsafe { CStr::from_ptr(msg) }
+        .to_string_lossy()
+        .into_owned();
     std::panic::resume_unwind(Box::new(MujocoPanic(text)));
 }
 
 extern "C-unwind" fn on_warning(msg: *const c_char) {
     // SAFETY: MuJoCo passes a NUL-terminated message.
-    let text = unsafe { CStr::from_ptr(msg) }.to_string_lossy().into_owned();
+    let text = unsafe { CStr::from_ptr(msg) }
+        .to_string_lossy()
+        .into_owned();
     LAST_WARNING.with(|w| *w.borrow_mut() = Some(text));
 }
 
@@ -49,9 +53,11 @@ pub(crate) fn install() {
 /// Runs `f`, turning a MuJoCo fatal error inside it into `Err`.
 pub(crate) fn guard<T>(f: impl FnOnce() -> T) -> Result<T, SimError> {
     install();
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|payload| match payload.downcast::<MujocoPanic>() {
-        Ok(p) => SimError::Mujoco(p.0),
-        Err(other) => std::panic::resume_unwind(other),
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|payload| {
+        match payload.downcast::<MujocoPanic>() {
+            Ok(p) => SimError::Mujoco(p.0),
+            Err(other) => std::panic::resume_unwind(other),
+        }
     })
 }
 

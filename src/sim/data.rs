@@ -167,7 +167,12 @@ impl<'m> Data<'m> {
         let mut f = [0.0f64; 6];
         // SAFETY: valid model/data, i < ncon, f has 6 elements.
         unsafe {
-            ffi::mj_contactForce(self.model.as_ptr(), self.ptr.as_ptr(), i as i32, f.as_mut_ptr())
+            ffi::mj_contactForce(
+                self.model.as_ptr(),
+                self.ptr.as_ptr(),
+                i as i32,
+                f.as_mut_ptr(),
+            )
         };
         Contact {
             geom1: c.geom1 as usize,
@@ -180,13 +185,23 @@ impl<'m> Data<'m> {
     /// Total count of MuJoCo warnings raised on this state since the last reset
     /// (bad qacc/qpos/qvel, full contact or constraint buffers, ...).
     pub fn warning_count(&self) -> u64 {
-        self.raw().warning.iter().map(|w| w.number.max(0) as u64).sum()
+        self.raw()
+            .warning
+            .iter()
+            .map(|w| w.number.max(0) as u64)
+            .sum()
     }
 
     /// Names and counts of the warnings raised since the last reset.
     pub fn warnings(&self) -> Vec<(&'static str, u64)> {
         const NAMES: [&str; 8] = [
-            "inertia", "contactfull", "cnstrfull", "vgeomfull", "badqpos", "badqvel", "badqacc",
+            "inertia",
+            "contactfull",
+            "cnstrfull",
+            "vgeomfull",
+            "badqpos",
+            "badqvel",
+            "badqacc",
             "badctrl",
         ];
         self.raw()
@@ -203,13 +218,20 @@ impl<'m> Data<'m> {
         let nv = self.model.nv();
         // SAFETY: qacc has nv elements.
         let qacc = unsafe { std::slice::from_raw_parts(self.raw().qacc, nv) };
-        self.qpos().iter().chain(self.qvel()).chain(qacc).all(|x| x.is_finite())
+        self.qpos()
+            .iter()
+            .chain(self.qvel())
+            .chain(qacc)
+            .all(|x| x.is_finite())
     }
 
     /// Copies the full state (time, qpos, qvel, act, ctrl, applied forces, warnings)
     /// of `other`, which must belong to the same model.
     pub fn copy_from(&mut self, other: &Data<'_>) {
-        assert!(std::ptr::eq(self.model, other.model), "copy_from across models");
+        assert!(
+            std::ptr::eq(self.model, other.model),
+            "copy_from across models"
+        );
         // SAFETY: same model, so mj_copyData's sizes match.
         unsafe { ffi::mj_copyData(self.ptr.as_ptr(), self.model.as_ptr(), other.ptr.as_ptr()) };
     }

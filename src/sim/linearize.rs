@@ -15,7 +15,11 @@ pub struct Linearization {
 
 /// Finite-difference linearization of one `mj_step` at the current state and controls.
 /// `eps` is the perturbation; `centered` uses central differences.
-pub fn transition_fd(data: &mut Data<'_>, eps: f64, centered: bool) -> Result<Linearization, SimError> {
+pub fn transition_fd(
+    data: &mut Data<'_>,
+    eps: f64,
+    centered: bool,
+) -> Result<Linearization, SimError> {
     let m = data.model();
     let n = 2 * m.nv() + m.na();
     let nu = m.nu();

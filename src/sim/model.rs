@@ -106,7 +106,8 @@ impl Model {
             ffi::mj_defaultVFS(vfs);
             let cname = CString::new(NAME).unwrap();
             // MuJoCo's parser reads the buffer as a C string: add the NUL.
-            let result = if ffi::mj_makeEmptyFileVFS(vfs, cname.as_ptr(), xml.len() as i32 + 1) != 0 {
+            let result = if ffi::mj_makeEmptyFileVFS(vfs, cname.as_ptr(), xml.len() as i32 + 1) != 0
+            {
                 Err(SimError::Load {
                     path: "<string>".into(),
                     message: "MuJoCo's virtual file system refused the document".into(),
@@ -301,7 +302,9 @@ impl Model {
             ffi::mjtGeom__mjGEOM_CAPSULE => GeomKind::Capsule,
             ffi::mjtGeom__mjGEOM_CYLINDER => GeomKind::Cylinder,
             ffi::mjtGeom__mjGEOM_BOX => GeomKind::Box,
-            ffi::mjtGeom__mjGEOM_MESH => GeomKind::Mesh(self.slice(r.geom_dataid, geom, 1)[0] as usize),
+            ffi::mjtGeom__mjGEOM_MESH => {
+                GeomKind::Mesh(self.slice(r.geom_dataid, geom, 1)[0] as usize)
+            }
             _ => GeomKind::Other,
         };
         GeomInfo {
