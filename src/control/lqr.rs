@@ -39,12 +39,9 @@ pub fn dare(
 ) -> Result<DMatrix<f64>> {
     let mut p = q.clone();
     for _ in 0..200_000 {
-        let btp = b.transpose() * &p;
-        let s = r + &btp * b;
-        let s_inv = s
-            .try_inverse()
-            .ok_or_else(|| Error::new("Riccati iteration: R + BᵀPB is singular"))?;
-        let next = q + a.transpose() * &p * a - a.transpose() * &p * b * s_inv * &btp * a;
+        // P⁺ = Q + AᵀPA − AᵀPB·K(P), with K(P) the gain for the current P.
+        let k = gain(a, b, r, &p)?;
+        let next = q + a.transpose() * &p * a - a.transpose() * &p * b * k;
         let change = (&next - &p).amax();
         p = next;
         if !p.iter().all(|x| x.is_finite()) {
