@@ -64,6 +64,16 @@ pub struct Hyper {
     /// Stationary standard deviation of the noise during warm-up (the action is noise only).
     #[arg(long, default_value_t = 0.8)]
     pub warmup_noise_std: f64,
+    /// Roll |φ| (rad) from which the exploration noise fades out as the body nears upright.
+    #[arg(long, default_value_t = 1.6)]
+    pub noise_fade_from: f64,
+    /// Roll |φ| (rad) past which only `noise_upright_std` is left: noisy legs cannot
+    /// stand still for the recovered hold, so full noise there would hide the goal.
+    #[arg(long, default_value_t = 2.6)]
+    pub noise_fade_to: f64,
+    /// Standard deviation of the noise once faded (near upright).
+    #[arg(long, default_value_t = 0.05)]
+    pub noise_upright_std: f64,
     /// Momentum of the batch-norm running statistics.
     #[arg(long, default_value_t = 0.1)]
     pub bn_momentum: f64,
@@ -119,10 +129,14 @@ impl Hyper {
         if !(0.0..=1.0).contains(&self.wide_start_fraction) {
             return bad("--wide-start-fraction must be in [0, 1]");
         }
+        if !(self.noise_fade_from < self.noise_fade_to) {
+            return bad("--noise-fade-from must be below --noise-fade-to");
+        }
         let positive = [self.actor_lr, self.critic_lr, self.noise_tau_s, self.bn_eps];
         let non_negative = [
             self.noise_std,
             self.warmup_noise_std,
+            self.noise_upright_std,
             self.bn_momentum,
             self.wide_roll,
             self.wide_roll_rate,
@@ -134,6 +148,17 @@ impl Hyper {
             return bad("learning rates, noise time and ε must be positive; noise and start widths non-negative");
         }
         Ok(())
+    }
+}
+
+impl Hyper {
+    /// The exploration noise's standard deviation at roll `phi`: `std` up to
+    /// `noise_fade_from`, falling linearly to `noise_upright_std` at `noise_fade_to`.
+    pub fn noise_scale(&self, std: f64, phi: f64) -> f64 {
+        let w = ((crate::env::wrap_pi(phi).abs() - self.noise_fade_from)
+            / (self.noise_fade_to - self.noise_fade_from))
+            .clamp(0.0, 1.0);
+        std + (self.noise_upright_std.min(std) - std) * w
     }
 }
 
@@ -454,7 +479,7 @@ impl Minibatch {
 /// pulled back to 0 with correlation time `tau_s`, stationary std `std`.
 /// Temporally correlated noise moves the position-servoed legs; white noise at
 /// 50 Hz would be averaged away by the servo.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct OuNoise {
     state: f64,
 }
@@ -691,18 +716,18 @@ impl Agent {
         let dt = env.dt();
         let mut stats = EpisodeStats::default();
         let (mut closs, mut aloss, mut n_upd) = (0.0, 0.0, 0usize);
-        let mut s = features(&reset(env)?);
+        let mut obs = reset(env)?;
+        let mut s = features(&obs);
         self.noise.reset();
         loop {
             let warm = self.counters.env_steps < h.warmup_steps;
+            let std = if warm { h.warmup_noise_std } else { h.noise_std };
+            let noise = h.noise_scale(std, obs.phi)
+                * self.noise.sample(&mut self.rng, 1.0, h.noise_tau_s, dt);
             let a = if warm {
-                self.noise
-                    .sample(&mut self.rng, h.warmup_noise_std, h.noise_tau_s, dt)
+                noise
             } else {
-                self.policy.act_features(&s)
-                    + self
-                        .noise
-                        .sample(&mut self.rng, h.noise_std, h.noise_tau_s, dt)
+                self.policy.act_features(&s) + noise
             }
             .clamp(-1.0, 1.0);
             let step = env.step(a)?;
@@ -735,6 +760,7 @@ impl Agent {
             }
             // Easy to overlook: the next state becomes the current one.
             s = s2;
+            obs = step.obs;
         }
         self.counters.episodes += 1;
         stats.critic_loss = if n_upd > 0 {
