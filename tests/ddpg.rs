@@ -392,3 +392,27 @@ fn default_run_directory_is_named_by_utc_time() {
     assert_eq!(shellflip::train::utc_stamp(951_825_600), "20000229T120000Z");
     assert!(shellflip::train::default_run_dir().starts_with("runs"));
 }
+
+#[test]
+fn exploration_noise_fades_so_a_standing_robot_can_recover() {
+    let model = Model::from_xml_file(MJCF).unwrap();
+    let robot = Robot::new(&model).unwrap();
+    let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    // A warm-up episode (noise only) started on its feet: with the default
+    // fade the legs keep still enough for the 0.5 s hold; with the full
+    // warm-up noise up to upright they do not, and the goal is never seen.
+    let mut run = |upright_std: f64| {
+        let hyper = Hyper {
+            noise_upright_std: upright_std,
+            ..small(1_000)
+        };
+        let mut agent = Agent::new(hyper, 5).unwrap();
+        agent
+            .episode(&mut env, |e| Ok(e.reset_keyframe(robot.key_standing)?))
+            .unwrap()
+    };
+    let faded = run(Hyper::default().noise_upright_std);
+    assert!(faded.recovered, "faded noise: {faded:?}");
+    let full = run(Hyper::default().warmup_noise_std);
+    assert!(!full.recovered && full.length > 100, "full noise: {full:?}");
+}
