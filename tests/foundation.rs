@@ -1,17 +1,18 @@
 //! The robot, the simulator wrapper and the environment, with headless MuJoCo:
 //! the properties SPEC.md requires of the model, and the environment's contract.
 
-use shellflip::control::swing::{Swing, SwingGains};
 use shellflip::control::Controller;
+use shellflip::control::finisher::FinisherGains;
+use shellflip::control::swing::{Swing, SwingGains};
 use shellflip::env::{Env, EnvConfig, EnvError, Observation};
 use shellflip::inspect::measure_period;
 use shellflip::metrics::swing_periods;
 use shellflip::robot::Robot;
 use shellflip::rollout::run_episode;
-use shellflip::sim::{transition_fd, Data, Model, SimError};
+use shellflip::sim::{Data, Model, SimError, transition_fd};
 
 mod common;
-use common::{load, shellflip, MJCF};
+use common::{MJCF, load, shellflip};
 
 /// Runs `policy(t)` open loop from the default inverted start for `seconds`;
 /// returns the largest |φ| seen and whether the episode ended recovered.
@@ -139,6 +140,46 @@ fn the_scripted_swing_flips_it_by_resonance_and_it_stands() {
             "seed {seed}: flipped but did not end recovered"
         );
         assert!(!trace.unstable());
+    }
+}
+
+/// The fastest scripted recovery we found (full-effort pumping, a kick as
+/// early as 0.4 rad, a quick push-up): the edge after one rocking period,
+/// standing about 5.3 s in. `docs/ddpg.md` uses it to bound what the learned
+/// policy can reach on this model.
+#[test]
+fn full_effort_swing_reaches_the_edge_within_one_period() {
+    let (model, robot) = load();
+    let period = measure_period(&model, &robot, 5f64.to_radians()).unwrap();
+    let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    let mut swing = Swing::new(SwingGains {
+        gain: 1.0,
+        min_switch_s: 0.3,
+        finisher: FinisherGains {
+            kick_at: 0.4,
+            upright_at: 2.6,
+            fold_hold_s: 0.1,
+            push_rate: 1.0,
+        },
+    });
+    for seed in 0..5 {
+        let trace = run_episode(&mut env, &mut swing, 0, seed).unwrap();
+        let edge = trace
+            .samples
+            .iter()
+            .find(|s| s.obs.phi.abs() > robot.edge_angle)
+            .expect("the swing flips the robot")
+            .t;
+        assert!(
+            edge < period,
+            "seed {seed}: edge at {edge} s, period {period} s"
+        );
+        assert_eq!(swing_periods(&trace), Some(1.0), "seed {seed}");
+        let since = trace.recovered_since().expect("it ends recovered");
+        assert!(
+            (4.5..6.0).contains(&since),
+            "seed {seed}: recovered at {since} s"
+        );
     }
 }
 
