@@ -1,18 +1,18 @@
 //! The robot, the simulator wrapper and the environment, with headless MuJoCo:
 //! the properties SPEC.md requires of the model, and the environment's contract.
 
-use shellflip::control::Controller;
 use shellflip::control::finisher::FinisherGains;
 use shellflip::control::swing::{Swing, SwingGains};
+use shellflip::control::Controller;
 use shellflip::env::{Env, EnvConfig, EnvError, Observation};
 use shellflip::inspect::measure_period;
 use shellflip::metrics::swing_periods;
 use shellflip::robot::Robot;
 use shellflip::rollout::run_episode;
-use shellflip::sim::{Data, Model, SimError, transition_fd};
+use shellflip::sim::{transition_fd, Data, Model, SimError};
 
 mod common;
-use common::{MJCF, load, shellflip};
+use common::{load, shellflip, MJCF};
 
 /// Runs `policy(t)` open loop from the default inverted start for `seconds`;
 /// returns the largest |φ| seen and whether the episode ended recovered.

@@ -145,7 +145,9 @@ impl Hyper {
         if positive.iter().any(|v| !(v.is_finite() && *v > 0.0))
             || non_negative.iter().any(|v| !(v.is_finite() && *v >= 0.0))
         {
-            return bad("learning rates, noise time and ε must be positive; noise and start widths non-negative");
+            return bad(
+                "learning rates, noise time and ε must be positive; noise and start widths non-negative",
+            );
         }
         Ok(())
     }
@@ -721,7 +723,11 @@ impl Agent {
         self.noise.reset();
         loop {
             let warm = self.counters.env_steps < h.warmup_steps;
-            let std = if warm { h.warmup_noise_std } else { h.noise_std };
+            let std = if warm {
+                h.warmup_noise_std
+            } else {
+                h.noise_std
+            };
             let noise = h.noise_scale(std, obs.phi)
                 * self.noise.sample(&mut self.rng, 1.0, h.noise_tau_s, dt);
             let a = if warm {
