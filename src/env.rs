@@ -252,6 +252,14 @@ pub struct Step {
     pub info: StepInfo,
 }
 
+/// A physical state of the robot (generalized positions and velocities), to
+/// start episodes from states seen elsewhere ([`Env::reset_to_snapshot`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    pub qpos: Vec<f64>,
+    pub qvel: Vec<f64>,
+}
+
 /// The recovery environment. Owns one `Data`; many `Env`s may share a `Model`.
 pub struct Env<'m> {
     model: &'m Model,
@@ -372,6 +380,23 @@ impl<'m> Env<'m> {
             v[r.root_dof + 3] = roll_rate;
             v[r.root_dof + 1] = -r.arc_radius * roll_rate;
         }
+        self.begin()
+    }
+
+    /// The current physical state.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            qpos: self.data.qpos().to_vec(),
+            qvel: self.data.qvel().to_vec(),
+        }
+    }
+
+    /// Starts an episode (at time 0, everything else reset) from the positions
+    /// and velocities of `snap`.
+    pub fn reset_to_snapshot(&mut self, snap: &Snapshot) -> Result<Observation, SimError> {
+        self.data.reset_keyframe(self.robot.key_inverted);
+        self.data.qpos_mut().copy_from_slice(&snap.qpos);
+        self.data.qvel_mut().copy_from_slice(&snap.qvel);
         self.begin()
     }
 

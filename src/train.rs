@@ -9,7 +9,7 @@
 
 use crate::control::ddpg::{Agent, Ddpg, Hyper, Policy};
 use crate::control::Controller;
-use crate::env::{Env, EnvConfig, ResetNoise};
+use crate::env::{Env, EnvConfig, ResetNoise, Snapshot};
 use crate::error::{Context, Error, Result};
 use crate::eval::{Batch, EvalPlan, Factory};
 use crate::log::{RunInfo, TrainEpisode, TrainLog};
@@ -297,6 +297,12 @@ fn run_loop(
         record_poses: false,
     };
     let validation_seed = crate::rng::Rng::derive(config.seed, 3).next_u64();
+    let references = if h.reference_start_fraction > 0.0 {
+        let seed = crate::rng::Rng::derive(config.seed, 4).next_u64();
+        reference_states(&mut env, seed, h.reference_episodes)?
+    } else {
+        Vec::new()
+    };
     let mut log = open_log(dir, model, mjcf_text, config, &progress.history)?;
 
     let bar = if opts.verbose {
@@ -330,11 +336,17 @@ fn run_loop(
             });
         }
         let seed = agent.rng().next_u64();
-        let wide = agent.rng().uniform() < h.wide_start_fraction;
+        let u = agent.rng().uniform();
         let before = agent.counters.env_steps;
         let t0 = Instant::now();
-        let e = if wide { &mut env_wide } else { &mut env };
-        let stats = agent.episode(e, |e| Ok(e.reset(seed)?))?;
+        let stats = if u < h.wide_start_fraction {
+            agent.episode(&mut env_wide, |e| Ok(e.reset(seed)?))?
+        } else if u < h.wide_start_fraction + h.reference_start_fraction {
+            let snap = &references[(seed % references.len() as u64) as usize];
+            agent.episode(&mut env, |e| Ok(e.reset_to_snapshot(snap)?))?
+        } else {
+            agent.episode(&mut env, |e| Ok(e.reset(seed)?))?
+        };
         let record = TrainEpisode {
             episode: agent.counters.episodes as usize - 1,
             env_steps: agent.counters.env_steps,
@@ -418,6 +430,41 @@ fn run_loop(
         crate::eval::print_row(&row);
     }
     Ok(Outcome::Finished(row))
+}
+
+/// Start states for reference state initialization (Peng et al. 2018): every
+/// control step of `episodes` recoveries by the scripted swing, from the task's
+/// own resets (seeds drawn from `seed`), up to the start of the recovered hold.
+/// Only the states are used; the learner never sees the swing's actions.
+fn reference_states(env: &mut Env<'_>, seed: u64, episodes: usize) -> Result<Vec<Snapshot>> {
+    use crate::control::swing::{Swing, SwingGains};
+    let mut swing = Swing::new(SwingGains::default());
+    let mut states = Vec::new();
+    for i in 0..episodes {
+        swing.reset();
+        let mut obs = env.reset(crate::eval::episode_seed(seed, i))?;
+        let mut episode = Vec::new();
+        loop {
+            episode.push(env.snapshot());
+            let step = env.step(swing.act(&obs, env.dt()))?;
+            obs = step.obs;
+            if step.terminated {
+                let since = step.info.recovered_since.unwrap_or(step.info.t);
+                episode.truncate((since / env.dt()).round() as usize);
+                states.extend(episode);
+                break;
+            }
+            if step.truncated {
+                break;
+            }
+        }
+    }
+    if states.is_empty() {
+        return Err(Error::new(
+            "the scripted swing recovered in none of the reference episodes",
+        ));
+    }
+    Ok(states)
 }
 
 /// The Table 2 row of `policy` on `episodes` final seeds, unpushed.

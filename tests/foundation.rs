@@ -183,6 +183,45 @@ fn full_effort_swing_reaches_the_edge_within_one_period() {
     }
 }
 
+/// Reference starts for training: an episode can start from a state recorded
+/// mid-flip, and two starts from one snapshot run identically.
+#[test]
+fn an_episode_can_start_from_a_recorded_state() {
+    let (model, robot) = load();
+    let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    let mut swing = Swing::new(SwingGains::default());
+    let mut obs = env.reset(3).unwrap();
+    let mut mid_flip = None;
+    for _ in 0..1000 {
+        obs = env.step(swing.act(&obs, env.dt())).unwrap().obs;
+        if obs.phi.abs() > 2.0 {
+            mid_flip = Some((env.snapshot(), obs));
+            break;
+        }
+    }
+    let (snap, seen) = mid_flip.expect("the swing gets past 2 rad");
+    let run = |env: &mut Env| {
+        let first = env.reset_to_snapshot(&snap).unwrap();
+        assert_eq!(env.data().time(), 0.0);
+        assert_eq!(env.snapshot(), snap);
+        let mut phis = vec![first.phi];
+        for _ in 0..50 {
+            phis.push(env.step(0.5).unwrap().obs.phi);
+        }
+        (first, phis)
+    };
+    let (first, a) = run(&mut env);
+    // A step's observation reads MuJoCo's kinematics from before the last
+    // 2 ms integration, a reset's from the state itself: one physics step apart.
+    assert!((first.phi - seen.phi).abs() < 0.01, "{first:?} vs {seen:?}");
+    assert!(
+        (first.phi_dot - seen.phi_dot).abs() < 0.05,
+        "{first:?} vs {seen:?}"
+    );
+    let (_, b) = run(&mut env);
+    assert_eq!(a, b);
+}
+
 #[test]
 fn standing_stays_recovered_with_zero_action() {
     let (model, robot) = load();

@@ -92,6 +92,14 @@ pub struct Hyper {
     /// Half-width of the hip angles of a wide start (rad).
     #[arg(long, default_value_t = 0.5)]
     pub wide_leg: f64,
+    /// Fraction of training episodes that start from a state on a scripted
+    /// recovery (reference state initialization; the scripted swing only
+    /// supplies start states, never actions).
+    #[arg(long, default_value_t = 0.0)]
+    pub reference_start_fraction: f64,
+    /// Scripted recoveries whose states serve as reference starts.
+    #[arg(long, default_value_t = 10)]
+    pub reference_episodes: usize,
     /// Environment steps between two evaluations on the validation seeds; the
     /// best evaluated actor is the run's policy.
     #[arg(long, default_value_t = 10_000)]
@@ -126,8 +134,14 @@ impl Hyper {
         if !(0.0..1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.tau) {
             return bad("--gamma must be in [0, 1) and --tau in [0, 1]");
         }
-        if !(0.0..=1.0).contains(&self.wide_start_fraction) {
-            return bad("--wide-start-fraction must be in [0, 1]");
+        if !(0.0..=1.0).contains(&self.wide_start_fraction)
+            || !(0.0..=1.0).contains(&self.reference_start_fraction)
+            || self.wide_start_fraction + self.reference_start_fraction > 1.0
+        {
+            return bad("--wide-start-fraction and --reference-start-fraction must be in [0, 1] and sum to at most 1");
+        }
+        if self.reference_start_fraction > 0.0 && self.reference_episodes == 0 {
+            return bad("--reference-start-fraction needs --reference-episodes of at least 1");
         }
         if !(self.noise_fade_from < self.noise_fade_to) {
             return bad("--noise-fade-from must be below --noise-fade-to");
