@@ -436,7 +436,7 @@ fn run_loop(
 /// control step of `episodes` recoveries by the scripted swing, from the task's
 /// own resets (seeds drawn from `seed`), up to the start of the recovered hold.
 /// Only the states are used; the learner never sees the swing's actions.
-fn reference_states(env: &mut Env<'_>, seed: u64, episodes: usize) -> Result<Vec<Snapshot>> {
+pub fn reference_states(env: &mut Env<'_>, seed: u64, episodes: usize) -> Result<Vec<Snapshot>> {
     use crate::control::swing::{Swing, SwingGains};
     let mut swing = Swing::new(SwingGains::default());
     let mut states = Vec::new();
