@@ -121,7 +121,7 @@ fn short_run_improves_returns_and_writes_a_run_directory() {
     let policy = Policy::load(&checkpoint_path(&dir)).unwrap();
     let after = mean_return(&policy, &seeds);
     // Doing nothing scores ≈ −197 on these seeds; a few thousand steps of
-    // learning buy a few points of pumping (measured: −193.5 → −190.0).
+    // learning buy a few points of pumping (measured: −193.5 → −188.3).
     assert!(
         after > before + 2.0,
         "return did not improve: {before:.1} → {after:.1}"

@@ -23,7 +23,7 @@ use tch::{Kind, Tensor};
 #[derive(clap::Args, Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Hyper {
     /// Environment steps to train for (the run ends at the first episode end past it).
-    #[arg(long, default_value_t = 150_000)]
+    #[arg(long, default_value_t = 250_000)]
     pub steps: u64,
     /// Hidden layer widths of the actor (comma-separated).
     #[arg(long, value_delimiter = ',', default_value = "64,64")]
@@ -74,6 +74,11 @@ pub struct Hyper {
     /// Standard deviation of the noise once faded (near upright).
     #[arg(long, default_value_t = 0.05)]
     pub noise_upright_std: f64,
+    /// Weight of the penalty on the actor's pre-tanh output (mean square) in
+    /// its loss: keeps the actor out of tanh's flat tails and, where the
+    /// critic has no opinion yet, at a ≈ 0 (straight legs).
+    #[arg(long, default_value_t = 0.0)]
+    pub pre_tanh_penalty: f64,
     /// Momentum of the batch-norm running statistics.
     #[arg(long, default_value_t = 0.1)]
     pub bn_momentum: f64,
@@ -81,7 +86,7 @@ pub struct Hyper {
     #[arg(long, default_value_t = 1e-5)]
     pub bn_eps: f64,
     /// Fraction of training episodes that start from a wide random roll (exploring starts).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.0)]
     pub wide_start_fraction: f64,
     /// Half-width of the roll angle of a wide start (rad).
     #[arg(long, default_value_t = 1.3)]
@@ -95,7 +100,7 @@ pub struct Hyper {
     /// Fraction of training episodes that start from a state on a scripted
     /// recovery (reference state initialization; the scripted swing only
     /// supplies start states, never actions).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.5)]
     pub reference_start_fraction: f64,
     /// Scripted recoveries whose states serve as reference starts.
     #[arg(long, default_value_t = 10)]
@@ -151,6 +156,7 @@ impl Hyper {
             self.noise_std,
             self.warmup_noise_std,
             self.noise_upright_std,
+            self.pre_tanh_penalty,
             self.bn_momentum,
             self.wide_roll,
             self.wide_roll_rate,
@@ -305,6 +311,15 @@ impl Net {
     /// and updates the running ones; otherwise the running ones are used, so
     /// each row's output depends on that row alone.
     pub fn forward(&self, s: &Tensor, a: Option<&Tensor>, train: bool, hyper: &Hyper) -> Tensor {
+        let out = self.last_linear(s, a, train, hyper);
+        match self.role {
+            Role::Actor => out.tanh(),
+            Role::Critic => out,
+        }
+    }
+
+    /// [`Net::forward`] without the actor's final tanh.
+    pub fn last_linear(&self, s: &Tensor, a: Option<&Tensor>, train: bool, hyper: &Hyper) -> Tensor {
         let f = FEAT_DIM as i64;
         let (mean, var) = (self.stats.narrow(0, 0, f), self.stats.narrow(0, f, f));
         let mut h = s.batch_norm(
@@ -327,10 +342,7 @@ impl Net {
                 h = h.relu();
             }
         }
-        match self.role {
-            Role::Actor => h.tanh(),
-            Role::Critic => h,
-        }
+        h
     }
 
     /// A copy with its own storage and no gradient (for the target networks).
@@ -821,12 +833,15 @@ impl Agent {
         self.critic_opt.step(&self.critic);
 
         // 2. Actor: ascend Q(s, μ(s)) through a fixed critic (no gradient to
-        //    its weights; batch norm on its running statistics).
+        //    its weights; batch norm on its running statistics), with a small
+        //    penalty on μ's pre-tanh output.
         let _ = self.critic.params.set_requires_grad(false);
+        let pre = self.actor.last_linear(&s, None, true, h);
         let actor_loss = -self
             .critic
-            .forward(&s, Some(&self.actor.forward(&s, None, true, h)), false, h)
-            .mean(Kind::Float);
+            .forward(&s, Some(&pre.tanh()), false, h)
+            .mean(Kind::Float)
+            + pre.square().mean(Kind::Float) * h.pre_tanh_penalty;
         Adam::zero_grad(&self.actor);
         actor_loss.f_backward()?;
         let _ = self.critic.params.set_requires_grad(true);
