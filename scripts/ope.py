@@ -45,9 +45,8 @@ class Actor:
 
     It computes in float32 like the Rust actor (``control::ddpg::Policy``),
     with the batch norm folded the same way (scale = weight/√(var + ε),
-    shift = bias − mean·scale), so it matches the logged actions to ≈ 1e-7;
-    in float64 near-zero outputs would differ by a few 1e-6 from the Rust
-    actor's rounding.
+    shift = bias − mean·scale), so it matches the logged actions to ≈ 1e-6
+    (under 1e-5 at worst); in float64 the difference is of the same size.
     """
 
     def __init__(self, features: list[str], norm: dict[str, np.ndarray], layers: list[tuple[np.ndarray, np.ndarray]]):
