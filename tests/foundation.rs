@@ -116,6 +116,16 @@ fn a_single_maximal_push_does_not_flip_it() {
     }
 }
 
+/// When |φ| first passes the shell's edge in `trace` (s).
+fn edge_time(trace: &shellflip::rollout::Trace, robot: &Robot) -> f64 {
+    trace
+        .samples
+        .iter()
+        .find(|s| s.obs.phi.abs() > robot.edge_angle)
+        .expect("the swing flips the robot")
+        .t
+}
+
 #[test]
 fn the_scripted_swing_flips_it_by_resonance_and_it_stands() {
     let (model, robot) = load();
@@ -124,12 +134,7 @@ fn the_scripted_swing_flips_it_by_resonance_and_it_stands() {
     let mut swing = Swing::new(SwingGains::default());
     for seed in 0..5 {
         let trace = run_episode(&mut env, &mut swing, 0, seed).unwrap();
-        let flip = trace
-            .samples
-            .iter()
-            .find(|s| s.obs.phi.abs() > robot.edge_angle)
-            .expect("the swing flips the robot")
-            .t;
+        let flip = edge_time(&trace, &robot);
         assert!(
             flip >= 2.0 * period,
             "seed {seed}: flipped at {flip} s, before 2 periods of {period} s"
@@ -164,12 +169,7 @@ fn full_effort_swing_reaches_the_edge_within_one_period() {
     });
     for seed in 0..5 {
         let trace = run_episode(&mut env, &mut swing, 0, seed).unwrap();
-        let edge = trace
-            .samples
-            .iter()
-            .find(|s| s.obs.phi.abs() > robot.edge_angle)
-            .expect("the swing flips the robot")
-            .t;
+        let edge = edge_time(&trace, &robot);
         assert!(
             edge < period,
             "seed {seed}: edge at {edge} s, period {period} s"
