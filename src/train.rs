@@ -342,13 +342,7 @@ fn run_loop(
         let stats = if u < h.wide_start_fraction {
             agent.episode(&mut env_wide, |e| Ok(e.reset(seed)?))?
         } else if u < h.wide_start_fraction + h.reference_start_fraction {
-            // A recovery, then a point along it, biased towards its end
-            // (a reverse curriculum: starts near the goal are the ones that
-            // teach the landing and the push-up first).
-            let recovery = &references[(seed % references.len() as u64) as usize];
-            let along = 1.0 - agent.rng().uniform().powf(h.reference_bias);
-            let snap =
-                &recovery[((along * recovery.len() as f64) as usize).min(recovery.len() - 1)];
+            let snap = &references[(seed % references.len() as u64) as usize];
             agent.episode(&mut env, |e| Ok(e.reset_to_snapshot(snap)?))?
         } else {
             agent.episode(&mut env, |e| Ok(e.reset(seed)?))?
@@ -440,14 +434,9 @@ fn run_loop(
 
 /// Start states for reference state initialization (Peng et al. 2018): every
 /// control step of `episodes` recoveries by the scripted swing, from the task's
-/// own resets (seeds drawn from `seed`), up to the start of the recovered hold;
-/// one list per recovery that succeeded, in time order.
+/// own resets (seeds drawn from `seed`), up to the start of the recovered hold.
 /// Only the states are used; the learner never sees the swing's actions.
-pub fn reference_states(
-    env: &mut Env<'_>,
-    seed: u64,
-    episodes: usize,
-) -> Result<Vec<Vec<Snapshot>>> {
+pub fn reference_states(env: &mut Env<'_>, seed: u64, episodes: usize) -> Result<Vec<Snapshot>> {
     use crate::control::swing::{Swing, SwingGains};
     let mut swing = Swing::new(SwingGains::default());
     let mut states = Vec::new();
@@ -462,7 +451,7 @@ pub fn reference_states(
             if step.terminated {
                 let since = step.info.recovered_since.unwrap_or(step.info.t);
                 episode.truncate((since / env.dt()).round() as usize);
-                states.push(episode);
+                states.extend(episode);
                 break;
             }
             if step.truncated {

@@ -422,26 +422,23 @@ fn reference_starts_span_a_whole_scripted_recovery() {
     let model = Model::from_xml_file(MJCF).unwrap();
     let robot = Robot::new(&model).unwrap();
     let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
-    let recoveries = shellflip::train::reference_states(&mut env, 7, 3).unwrap();
+    let states = shellflip::train::reference_states(&mut env, 7, 3).unwrap();
     assert_eq!(
-        recoveries,
+        states,
         shellflip::train::reference_states(&mut env, 7, 3).unwrap()
     );
-    // Three recoveries of about 10 s at 50 Hz each, from lying inverted to the hold.
-    assert_eq!(recoveries.len(), 3);
-    for states in &recoveries {
-        assert!((400..600).contains(&states.len()), "{}", states.len());
-        let phis: Vec<f64> = states
-            .iter()
-            .map(|s| env.reset_to_snapshot(s).unwrap().phi.abs())
-            .collect();
-        assert!(phis[0] < 0.1);
-        assert!(phis.iter().filter(|&&p| p > 2.6).count() > 15);
-    }
+    // Three recoveries of about 10 s at 50 Hz, from lying inverted to the hold.
+    assert!((1200..1800).contains(&states.len()), "{}", states.len());
+    let phis: Vec<f64> = states
+        .iter()
+        .map(|s| env.reset_to_snapshot(s).unwrap().phi.abs())
+        .collect();
+    assert!(phis[0] < 0.1);
+    assert!(phis.iter().filter(|&&p| p > 2.6).count() > 50);
     // From the last state (the push-up about done) a fresh agent, whose
     // actions are ≈ 0, stands: reference starts put the goal within reach.
     let mut agent = Agent::new(small(1_000), 3).unwrap();
-    let last = recoveries[0].last().unwrap();
+    let last = states.last().unwrap();
     let stats = agent
         .episode(&mut env, |e| Ok(e.reset_to_snapshot(last)?))
         .unwrap();

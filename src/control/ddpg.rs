@@ -105,11 +105,6 @@ pub struct Hyper {
     /// Scripted recoveries whose states serve as reference starts.
     #[arg(long, default_value_t = 10)]
     pub reference_episodes: usize,
-    /// Where along a recovery a reference start lies: 1 − u^k of the way, u
-    /// uniform; k = 1 is uniform, larger k favours the end (the landing and
-    /// push-up), a reverse curriculum.
-    #[arg(long, default_value_t = 2.0)]
-    pub reference_bias: f64,
     /// Environment steps between two evaluations on the validation seeds; the
     /// best evaluated actor is the run's policy.
     #[arg(long, default_value_t = 10_000)]
@@ -156,13 +151,7 @@ impl Hyper {
         if !(self.noise_fade_from < self.noise_fade_to) {
             return bad("--noise-fade-from must be below --noise-fade-to");
         }
-        let positive = [
-            self.actor_lr,
-            self.critic_lr,
-            self.noise_tau_s,
-            self.bn_eps,
-            self.reference_bias,
-        ];
+        let positive = [self.actor_lr, self.critic_lr, self.noise_tau_s, self.bn_eps];
         let non_negative = [
             self.noise_std,
             self.warmup_noise_std,
@@ -177,7 +166,7 @@ impl Hyper {
             || non_negative.iter().any(|v| !(v.is_finite() && *v >= 0.0))
         {
             return bad(
-                "learning rates, noise time, ε and --reference-bias must be positive; noise and start widths non-negative",
+                "learning rates, noise time and ε must be positive; noise and start widths non-negative",
             );
         }
         Ok(())
@@ -330,13 +319,7 @@ impl Net {
     }
 
     /// [`Net::forward`] without the actor's final tanh.
-    pub fn last_linear(
-        &self,
-        s: &Tensor,
-        a: Option<&Tensor>,
-        train: bool,
-        hyper: &Hyper,
-    ) -> Tensor {
+    pub fn last_linear(&self, s: &Tensor, a: Option<&Tensor>, train: bool, hyper: &Hyper) -> Tensor {
         let f = FEAT_DIM as i64;
         let (mean, var) = (self.stats.narrow(0, 0, f), self.stats.narrow(0, f, f));
         let mut h = s.batch_norm(
