@@ -319,7 +319,13 @@ impl Net {
     }
 
     /// [`Net::forward`] without the actor's final tanh.
-    pub fn last_linear(&self, s: &Tensor, a: Option<&Tensor>, train: bool, hyper: &Hyper) -> Tensor {
+    pub fn last_linear(
+        &self,
+        s: &Tensor,
+        a: Option<&Tensor>,
+        train: bool,
+        hyper: &Hyper,
+    ) -> Tensor {
         let f = FEAT_DIM as i64;
         let (mean, var) = (self.stats.narrow(0, 0, f), self.stats.narrow(0, f, f));
         let mut h = s.batch_norm(
