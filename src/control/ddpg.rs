@@ -171,9 +171,7 @@ impl Hyper {
         }
         Ok(())
     }
-}
 
-impl Hyper {
     /// The exploration noise's standard deviation at roll `phi`: `std` up to
     /// `noise_fade_from`, falling linearly to `noise_upright_std` at `noise_fade_to`.
     pub fn noise_scale(&self, std: f64, phi: f64) -> f64 {
@@ -513,7 +511,7 @@ impl Minibatch {
 /// pulled back to 0 with correlation time `tau_s`, stationary std `std`.
 /// Temporally correlated noise moves the position-servoed legs; white noise at
 /// 50 Hz would be averaged away by the servo.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct OuNoise {
     state: f64,
 }
@@ -839,8 +837,8 @@ impl Agent {
         self.critic_opt.step(&self.critic);
 
         // 2. Actor: ascend Q(s, μ(s)) through a fixed critic (no gradient to
-        //    its weights; batch norm on its running statistics), with a small
-        //    penalty on μ's pre-tanh output.
+        //    its weights; batch norm on its running statistics), plus the
+        //    optional penalty on μ's pre-tanh output.
         let _ = self.critic.params.set_requires_grad(false);
         let pre = self.actor.last_linear(&s, None, true, h);
         let actor_loss = -self
