@@ -400,6 +400,19 @@ impl<'m> Env<'m> {
         self.begin()
     }
 
+    /// Makes this environment an exact copy of `other`'s episode so far: the
+    /// full MuJoCo state (`mj_copyData`), the last observation, the recovered
+    /// clock and the warning baseline. Both must share one model. The
+    /// configuration (push, time limit) stays this environment's own, so a
+    /// planner can look ahead from a live episode without its future push.
+    pub fn copy_state_from(&mut self, other: &Env<'_>) {
+        self.data.copy_from(&other.data);
+        self.obs = other.obs;
+        self.recovered_since = other.recovered_since;
+        self.over = other.over;
+        self.warnings = other.warnings;
+    }
+
     /// Starts an episode from keyframe `key` as it is (e.g. `standing`, for tests
     /// of the recovered criterion).
     pub fn reset_keyframe(&mut self, key: usize) -> Result<Observation, SimError> {

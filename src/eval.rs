@@ -3,6 +3,7 @@
 //! Episode `i` of a batch always uses seed `episode_seed(seed, i)` and lands
 //! at index `i`, so results do not depend on the number of threads.
 
+use crate::control::mpc::MpcConfig;
 use crate::control::Controller;
 use crate::env::{Env, EnvConfig, Push};
 use crate::error::Result;
@@ -15,7 +16,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// Builds a fresh controller; called once per worker thread.
-pub type Factory<'a> = dyn Fn() -> Result<Box<dyn Controller>> + Sync + 'a;
+pub type Factory<'a> = dyn Fn() -> Result<Box<dyn Controller + 'a>> + Sync + 'a;
 
 /// The reset seed of episode `i` of a batch seeded with `seed`.
 pub fn episode_seed(seed: u64, i: usize) -> u64 {
@@ -207,17 +208,165 @@ pub fn push_tolerance(
     if tolerated(TOLERANCE_MAX_N)? {
         return Ok(TOLERANCE_MAX_N);
     }
-    // Bisect on whole steps of the resolution: lo tolerated, hi not.
-    let (mut lo, mut hi) = (0u32, (TOLERANCE_MAX_N / TOLERANCE_RESOLUTION_N) as u32);
+    largest_tolerated(
+        TOLERANCE_MAX_N / TOLERANCE_RESOLUTION_N,
+        TOLERANCE_RESOLUTION_N,
+        tolerated,
+    )
+}
+
+/// Bisection on whole steps of `resolution`: 0 is known tolerated, `steps`
+/// steps is known not (or is the largest force tried); returns the largest
+/// tolerated multiple of `resolution` found.
+fn largest_tolerated(
+    steps: f64,
+    resolution: f64,
+    mut tolerated: impl FnMut(f64) -> Result<bool>,
+) -> Result<f64> {
+    let (mut lo, mut hi) = (0u32, steps.round() as u32);
     while hi - lo > 1 {
         let mid = (lo + hi) / 2;
-        if tolerated(mid as f64 * TOLERANCE_RESOLUTION_N)? {
+        if tolerated(mid as f64 * resolution)? {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    Ok(lo as f64 * TOLERANCE_RESOLUTION_N)
+    Ok(lo as f64 * resolution)
+}
+
+/// The worst-case disturbance search's settings (`eval --tolerance worst`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct WorstSearch {
+    /// Push start times are 0, step, 2·step, ... while a push can still act (s).
+    pub step_s: f64,
+    /// Bisection resolution of every point of the curve (N).
+    pub resolution_n: f64,
+    /// Largest force tried (N).
+    pub max_n: f64,
+}
+
+impl Default for WorstSearch {
+    fn default() -> Self {
+        WorstSearch {
+            step_s: 0.25,
+            resolution_n: 5.0,
+            max_n: TOLERANCE_MAX_N,
+        }
+    }
+}
+
+/// The tolerated force of one push start time, for both directions (N).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TolerancePoint {
+    /// Push start (s).
+    pub t_s: f64,
+    /// Largest tolerated push along +y (N).
+    pub positive_n: f64,
+    /// Largest tolerated push along −y (N, as a magnitude).
+    pub negative_n: f64,
+}
+
+/// The result of the worst-case search: the tolerated force at the worst push
+/// time and direction, and the whole curve.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WorstTolerance {
+    /// The smallest tolerated force over all push times and both directions (N).
+    pub force_n: f64,
+    /// When that push starts (s).
+    pub time_s: f64,
+    /// +1 for a push along +y, −1 along −y.
+    pub direction: f64,
+    /// Tolerated force per push time.
+    pub curve: Vec<TolerancePoint>,
+}
+
+/// The worst-case search on any tolerance test: `tolerated(force, t)` says
+/// whether a push of `force` N (signed: the direction) starting at `t` s is
+/// survived. For every time of `times` and both directions it bisects the
+/// largest tolerated force (to `search.resolution_n`, up to `search.max_n`);
+/// the worst is the smallest of them (ties: the earliest time, + before −).
+/// `tolerated(0, _)` is assumed true (the caller checks the unpushed case).
+pub fn worst_case(
+    times: &[f64],
+    search: &WorstSearch,
+    mut tolerated: impl FnMut(f64, f64) -> Result<bool>,
+) -> Result<WorstTolerance> {
+    let steps = (search.max_n / search.resolution_n).floor();
+    let mut curve = Vec::with_capacity(times.len());
+    let mut worst = (f64::INFINITY, 0.0, 1.0);
+    for &t in times {
+        let mut side = |dir: f64| -> Result<f64> {
+            if tolerated(dir * steps * search.resolution_n, t)? {
+                return Ok(steps * search.resolution_n);
+            }
+            largest_tolerated(steps, search.resolution_n, |f| tolerated(dir * f, t))
+        };
+        let positive_n = side(1.0)?;
+        let negative_n = side(-1.0)?;
+        for (f, dir) in [(positive_n, 1.0), (negative_n, -1.0)] {
+            if f < worst.0 {
+                worst = (f, t, dir);
+            }
+        }
+        curve.push(TolerancePoint {
+            t_s: t,
+            positive_n,
+            negative_n,
+        });
+    }
+    Ok(WorstTolerance {
+        force_n: if times.is_empty() { 0.0 } else { worst.0 },
+        time_s: worst.1,
+        direction: worst.2,
+        curve,
+    })
+}
+
+/// `eval --tolerance worst` on the real model: push times every
+/// `search.step_s` from 0 while a push can still act on one of the
+/// [`TOLERANCE_EPISODES`] starts (before the last of them ends unpushed), a
+/// force tolerated when ≥ [`TOLERANCE_SUCCESS`] of those starts still recover.
+/// `None` when even the unpushed starts do not recover often enough.
+pub fn worst_tolerance(
+    batch: &Batch<'_>,
+    factory: &Factory<'_>,
+    seed: u64,
+    search: &WorstSearch,
+) -> Result<Option<WorstTolerance>> {
+    let quiet = Batch {
+        record_poses: false,
+        ..*batch
+    };
+    let survived = |traces: &[Trace]| {
+        let ok = traces
+            .iter()
+            .filter(|t| t.recovered_since().is_some())
+            .count();
+        ok as f64 >= TOLERANCE_SUCCESS * TOLERANCE_EPISODES as f64 - 1e-9
+    };
+    let plain = quiet
+        .with_push(None)
+        .run(factory, seed, TOLERANCE_EPISODES, 0)?;
+    if !survived(&plain) {
+        return Ok(None);
+    }
+    let end = plain
+        .iter()
+        .filter_map(|t| t.samples.last().map(|s| s.t))
+        .fold(0.0, f64::max);
+    let times: Vec<f64> = (0..)
+        .map(|k| k as f64 * search.step_s)
+        .take_while(|&t| t < end)
+        .collect();
+    worst_case(&times, search, |force, t| {
+        let traces =
+            quiet
+                .with_push(Some(Push::at(force, t)))
+                .run(factory, seed, TOLERANCE_EPISODES, 0)?;
+        Ok(survived(&traces))
+    })
+    .map(Some)
 }
 
 /// Arguments of `shellflip eval`.
@@ -240,9 +389,35 @@ pub struct Args {
     /// Also run every episode with a push of F newtons at T s (default 1.0): F[@T].
     #[arg(long, value_parser = parse_push)]
     pub push: Option<Push>,
-    /// Search the largest tolerated push (bisection, 0.5 N).
-    #[arg(long)]
-    pub tolerance: bool,
+    /// Search the largest tolerated push: `paper` (the default without a value:
+    /// a push at the --push time, 1.0 s without it, along +y, bisection to 0.5 N)
+    /// or `worst` (every push time and both directions; the force tolerated at the worst one).
+    #[arg(long, value_enum, num_args = 0..=1, default_missing_value = "paper")]
+    pub tolerance: Option<ToleranceKind>,
+    /// Push-time step of `--tolerance worst` (s).
+    #[arg(long, default_value_t = WorstSearch::default().step_s)]
+    pub tolerance_step: f64,
+    /// Force resolution of `--tolerance worst` (N).
+    #[arg(long, default_value_t = WorstSearch::default().resolution_n)]
+    pub tolerance_resolution: f64,
+    /// MPC: action sequences rolled out per re-plan.
+    #[arg(long, default_value_t = MpcConfig::default().samples)]
+    pub mpc_samples: usize,
+    /// MPC: look-ahead horizon (s).
+    #[arg(long, default_value_t = MpcConfig::default().horizon_s)]
+    pub mpc_horizon: f64,
+    /// MPC: re-plan every this many control steps.
+    #[arg(long, default_value_t = MpcConfig::default().replan_every)]
+    pub mpc_replan: usize,
+    /// MPC: spline knots over the horizon.
+    #[arg(long, default_value_t = MpcConfig::default().knots)]
+    pub mpc_knots: usize,
+    /// MPC: standard deviation of the knot perturbations (action units).
+    #[arg(long, default_value_t = MpcConfig::default().noise)]
+    pub mpc_noise: f64,
+    /// MPC: threads per episode for the rollouts (on top of --threads episodes at once).
+    #[arg(long, default_value_t = MpcConfig::default().threads)]
+    pub mpc_threads: usize,
     /// Worker threads (default: all cores); results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -252,6 +427,15 @@ pub struct Args {
     /// Write every episode (state, events, 3D) to this MCAP file, for Foxglove and `compare`.
     #[arg(long)]
     pub log: Option<std::path::PathBuf>,
+}
+
+/// Which push tolerance `eval --tolerance` searches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ToleranceKind {
+    /// The paper's: one push time, one direction.
+    Paper,
+    /// The worst case over push times and directions.
+    Worst,
 }
 
 /// Parses `F` or `F@T` (newtons, seconds) into a standard-length push.
@@ -302,6 +486,17 @@ pub fn print_row(row: &Table2) {
         Some(f) => println!("push tolerance          {f:.1} N"),
         None => println!("push tolerance          not run (use --tolerance)"),
     }
+    if let Some(w) = &row.worst_tolerance {
+        println!(
+            "worst-case tolerance    {:.1} N, push at {:.2} s along {}y",
+            w.force_n,
+            w.time_s,
+            if w.direction > 0.0 { "+" } else { "−" }
+        );
+    }
+    if let Some(r) = row.real_time_factor {
+        println!("real-time factor        {r:.2} (simulated s per wall s, per episode)");
+    }
 }
 
 /// Runs `shellflip eval`.
@@ -311,8 +506,37 @@ pub fn run(args: Args) -> Result<()> {
     }
     let model = Model::from_xml_file(&args.mjcf)?;
     let robot = Robot::new(&model)?;
-    let factory =
-        crate::control::factory(&args.controller, args.policy.as_deref(), &model, &robot)?;
+    let mpc = MpcConfig {
+        samples: args.mpc_samples,
+        horizon_s: args.mpc_horizon,
+        replan_every: args.mpc_replan,
+        knots: args.mpc_knots,
+        noise: args.mpc_noise,
+        threads: args.mpc_threads,
+        seed: args.seed,
+    };
+    let search = WorstSearch {
+        step_s: args.tolerance_step,
+        resolution_n: args.tolerance_resolution,
+        ..WorstSearch::default()
+    };
+    if !(search.step_s.is_finite() && search.step_s > 0.0) {
+        return Err(crate::error::Error::new(
+            "--tolerance-step must be a positive number of seconds",
+        ));
+    }
+    if !(search.resolution_n.is_finite() && search.resolution_n > 0.0) {
+        return Err(crate::error::Error::new(
+            "--tolerance-resolution must be a positive number of newtons",
+        ));
+    }
+    let factory = crate::control::factory_with(
+        &args.controller,
+        args.policy.as_deref(),
+        &model,
+        &robot,
+        mpc,
+    )?;
     let batch = Batch {
         model: &model,
         robot: &robot,
@@ -324,7 +548,7 @@ pub fn run(args: Args) -> Result<()> {
         episodes: args.episodes,
         seed: args.seed,
         push: args.push,
-        tolerance: args.tolerance,
+        tolerance: args.tolerance == Some(ToleranceKind::Paper),
     };
     let mut log = match &args.log {
         Some(path) => {
@@ -352,8 +576,25 @@ pub fn run(args: Args) -> Result<()> {
         Some(log) => log.trace(trace),
         None => Ok(()),
     };
-    let (mut row, _traces) =
+    let started = std::time::Instant::now();
+    let (mut row, traces) =
         evaluate_with(&batch, &args.controller, factory.as_ref(), &plan, &mut sink)?;
+    if !plan.tolerance {
+        // Simulated seconds per wall-clock second, per episode running at once.
+        let simulated: f64 = traces
+            .iter()
+            .filter_map(|t| {
+                t.samples
+                    .last()
+                    .map(|s| s.t - t.samples[0].t + 1.0 / batch.cfg.control_hz)
+            })
+            .sum();
+        let at_once = batch.threads.clamp(1, traces.len().max(1)) as f64;
+        row.real_time_factor = Some(simulated / started.elapsed().as_secs_f64() / at_once);
+    }
+    if args.tolerance == Some(ToleranceKind::Worst) {
+        row.worst_tolerance = worst_tolerance(&batch, factory.as_ref(), args.seed, &search)?;
+    }
     if args.controller == "ddpg" {
         row.push_tolerance_rel = row.push_tolerance_n.map(|_| 1.0);
     }

@@ -109,6 +109,12 @@ pub struct Table2 {
     pub push_success_rate: Option<f64>,
     pub push_tolerance_n: Option<f64>,
     pub push_tolerance_rel: Option<f64>,
+    /// The worst-case push tolerance (`eval --tolerance worst`), with its curve over push time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worst_tolerance: Option<crate::eval::WorstTolerance>,
+    /// Simulated seconds per wall-clock second per episode running at once (live `eval` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub real_time_factor: Option<f64>,
 }
 
 /// Table 2 from a batch of traces: the unpushed ones give the times, pairs of
@@ -143,6 +149,8 @@ pub fn table2(controller: &str, traces: &[Trace], push_tolerance_n: Option<f64>)
         push_success_rate: (!pushed.is_empty()).then(|| rate(&pushed)),
         push_tolerance_n,
         push_tolerance_rel: None,
+        worst_tolerance: None,
+        real_time_factor: None,
     }
 }
 

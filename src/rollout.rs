@@ -119,7 +119,7 @@ pub fn run_episode_with(
     let mut t = env.data().time();
     let mut was_pushing = false;
     loop {
-        let action = ctrl.act(&obs, dt);
+        let action = ctrl.act_in(env, &obs, dt);
         if record_poses {
             push_poses(env, &mut trace.poses);
         }

@@ -3,12 +3,13 @@
 //! One trait serves the classical baselines, the scripted swing and the trained
 //! DDPG policy, so [`crate::rollout`] runs them all the same way.
 
-use crate::env::Observation;
+use crate::env::{Env, Observation};
 
 pub mod ddpg;
 pub mod energy;
 pub mod finisher;
 pub mod lqr;
+pub mod mpc;
 pub mod pid;
 pub mod swing;
 
@@ -20,15 +21,37 @@ pub trait Controller {
     fn reset(&mut self);
     /// The action a ∈ [−1, 1] for observation `obs`; called once per control step of `dt` s.
     fn act(&mut self, obs: &Observation, dt: f64) -> f64;
+    /// The action with the environment's full simulator state at hand as well.
+    /// [`crate::rollout`] calls this; only a planner that simulates ahead
+    /// (the MPC oracle) reads `env`, every other controller acts on `obs` alone.
+    fn act_in(&mut self, env: &Env<'_>, obs: &Observation, dt: f64) -> f64 {
+        let _ = env;
+        self.act(obs, dt)
+    }
 }
 
+/// Every controller name the command line accepts.
+pub const NAMES: &str = "pid, lqr, energy, swing, bangbang, mpc, ddpg";
+
 /// A factory for the controller named `name` (as on the command line);
-/// `policy` is the run directory of a trained DDPG policy.
+/// `policy` is the run directory of a trained DDPG policy. `mpc` gets the
+/// default planner sizes ([`factory_with`] sets them).
 pub fn factory<'a>(
     name: &str,
     policy: Option<&std::path::Path>,
     model: &'a crate::sim::Model,
     robot: &'a crate::robot::Robot,
+) -> crate::error::Result<Box<crate::eval::Factory<'a>>> {
+    factory_with(name, policy, model, robot, mpc::MpcConfig::default())
+}
+
+/// [`factory`] with the MPC planner's sizes `mpc` (used by `mpc` only).
+pub fn factory_with<'a>(
+    name: &str,
+    policy: Option<&std::path::Path>,
+    model: &'a crate::sim::Model,
+    robot: &'a crate::robot::Robot,
+    mpc: mpc::MpcConfig,
 ) -> crate::error::Result<Box<crate::eval::Factory<'a>>> {
     use crate::error::Error;
     if name != "ddpg" && policy.is_some() {
@@ -40,6 +63,23 @@ pub fn factory<'a>(
         "swing" => Ok(Box::new(|| {
             Ok(Box::new(swing::Swing::new(swing::SwingGains::default())) as Box<dyn Controller>)
         })),
+        "bangbang" => Ok(Box::new(|| {
+            Ok(Box::new(swing::Swing::named(
+                "bangbang",
+                swing::SwingGains::bangbang(),
+            )) as Box<dyn Controller>)
+        })),
+        "mpc" => {
+            mpc.validate()?;
+            Ok(Box::new(move || {
+                Ok(Box::new(mpc::Mpc::new(
+                    mpc,
+                    model,
+                    robot,
+                    crate::env::EnvConfig::default(),
+                )?) as Box<dyn Controller + 'a>)
+            }))
+        }
         "pid" => Ok(Box::new(|| {
             Ok(Box::new(pid::Pid::new(pid::PidGains::default())) as Box<dyn Controller>)
         })),
@@ -72,7 +112,7 @@ pub fn factory<'a>(
             }))
         }
         other => Err(Error::new(format!(
-            "unknown controller '{other}': expected one of pid, lqr, energy, swing, ddpg"
+            "unknown controller '{other}': expected one of {NAMES}"
         ))),
     }
 }

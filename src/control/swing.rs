@@ -1,7 +1,9 @@
 //! The scripted swing: no learning, no model — the proof that the task needs resonance.
 //!
 //! Bang-bang pumping, `a = gain·sign φ̇` (debounced, [`RateSign`]), then the
-//! shared kick/fold/push-up tail ([`Finisher`]).
+//! shared kick/fold/push-up tail ([`Finisher`]). With full effort, an early
+//! kick and a quick push-up ([`SwingGains::bangbang`]) the same law is
+//! `bangbang`, the strongest simple classical controller we found.
 
 use super::finisher::{Finisher, FinisherGains, RateSign};
 use super::Controller;
@@ -27,17 +29,43 @@ impl Default for SwingGains {
     }
 }
 
+impl SwingGains {
+    /// `bangbang`: full effort in phase with the roll rate, the kick at 0.4 rad,
+    /// a short fold and a fast push-up — tuned by the sweep of `shellflip tune`
+    /// (`docs/controllers.md`).
+    pub fn bangbang() -> SwingGains {
+        SwingGains {
+            gain: 1.0,
+            min_switch_s: 0.3,
+            finisher: FinisherGains {
+                kick_at: 0.4,
+                upright_at: 2.6,
+                fold_hold_s: 0.1,
+                push_rate: 1.0,
+            },
+        }
+    }
+}
+
 /// Bang-bang roll-rate feedback plus the kick/fold/push-up tail.
 #[derive(Debug, Clone)]
 pub struct Swing {
+    name: &'static str,
     gains: SwingGains,
     finisher: Finisher,
     sign: RateSign,
 }
 
 impl Swing {
+    /// The scripted swing (`swing`) with `gains`.
     pub fn new(gains: SwingGains) -> Swing {
+        Swing::named("swing", gains)
+    }
+
+    /// The same law under another controller name (`bangbang`).
+    pub fn named(name: &'static str, gains: SwingGains) -> Swing {
         Swing {
+            name,
             gains,
             finisher: Finisher::new(gains.finisher),
             sign: RateSign::new(gains.min_switch_s),
@@ -47,7 +75,7 @@ impl Swing {
 
 impl Controller for Swing {
     fn name(&self) -> &'static str {
-        "swing"
+        self.name
     }
 
     fn reset(&mut self) {
