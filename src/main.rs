@@ -24,6 +24,10 @@ enum Command {
     Compare(shellflip::compare::Args),
     /// Write a trained actor's weights to an .npz file for the Python scripts.
     Export(shellflip::export::Args),
+    /// Offline time-optimal open-loop search (bang-bang switching times) for the nominal start.
+    Optimum(shellflip::optimum::Args),
+    /// The sweep that tunes the bangbang controller.
+    Tune(shellflip::tune::Args),
     /// Measure speed ratios (env vs raw MuJoCo, logging overhead, training throughput).
     Bench(shellflip::bench::Args),
 }
@@ -37,6 +41,8 @@ fn main() -> ExitCode {
         Command::Compare(a) => shellflip::compare::run(a),
         Command::Export(a) => shellflip::export::run(a),
         Command::Bench(a) => shellflip::bench::run(a),
+        Command::Optimum(a) => shellflip::optimum::run(a),
+        Command::Tune(a) => shellflip::tune::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

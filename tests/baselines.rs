@@ -135,7 +135,7 @@ fn eval_json_has_every_spec_key() {
 #[test]
 fn eval_refuses_bad_arguments_in_one_line() {
     for (args, needle) in [
-        (vec!["--controller", "mpc"], "unknown controller 'mpc'"),
+        (vec!["--controller", "bogus"], "unknown controller 'bogus'"),
         (vec!["--controller", "pid", "--push", "ten"], "--push"),
         (vec!["--controller", "pid", "--push", "10@soon"], "--push"),
         (
