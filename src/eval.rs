@@ -334,21 +334,14 @@ pub fn worst_tolerance(
     seed: u64,
     search: &WorstSearch,
 ) -> Result<Option<WorstTolerance>> {
-    let quiet = Batch {
-        record_poses: false,
-        ..*batch
-    };
-    let survived = |traces: &[Trace]| {
-        let ok = traces
-            .iter()
-            .filter(|t| t.recovered_since().is_some())
-            .count();
-        ok as f64 >= TOLERANCE_SUCCESS * TOLERANCE_EPISODES as f64 - 1e-9
-    };
-    let plain = quiet
+    let plain = batch
         .with_push(None)
         .run(factory, seed, TOLERANCE_EPISODES, 0)?;
-    if !survived(&plain) {
+    let recovered = plain
+        .iter()
+        .filter(|t| t.recovered_since().is_some())
+        .count();
+    if (recovered as f64) < TOLERANCE_SUCCESS * TOLERANCE_EPISODES as f64 - 1e-9 {
         return Ok(None);
     }
     let end = plain
@@ -360,13 +353,66 @@ pub fn worst_tolerance(
         .take_while(|&t| t < end)
         .collect();
     worst_case(&times, search, |force, t| {
-        let traces =
-            quiet
-                .with_push(Some(Push::at(force, t)))
-                .run(factory, seed, TOLERANCE_EPISODES, 0)?;
-        Ok(survived(&traces))
+        survives(batch, factory, seed, Push::at(force, t))
     })
     .map(Some)
+}
+
+/// Whether ≥ [`TOLERANCE_SUCCESS`] of the [`TOLERANCE_EPISODES`] seeded starts
+/// recover with `push`. Stops as soon as the answer is certain (enough
+/// failures, or enough recoveries), which does not change it: each episode's
+/// outcome depends on its seed only.
+fn survives(batch: &Batch<'_>, factory: &Factory<'_>, seed: u64, push: Push) -> Result<bool> {
+    let n = TOLERANCE_EPISODES;
+    let need = (TOLERANCE_SUCCESS * n as f64 - 1e-9).ceil() as usize;
+    let (next, ok, failed) = (
+        AtomicUsize::new(0),
+        AtomicUsize::new(0),
+        AtomicUsize::new(0),
+    );
+    let first_error = Mutex::new(None);
+    let cfg = EnvConfig {
+        push: Some(push),
+        ..batch.cfg
+    };
+    std::thread::scope(|scope| {
+        for _ in 0..batch.threads.clamp(1, n) {
+            let (next, ok, failed, first_error) = (&next, &ok, &failed, &first_error);
+            scope.spawn(move || {
+                let work = || -> Result<()> {
+                    let mut env = Env::new(batch.model, batch.robot, cfg)?;
+                    let mut ctrl = factory()?;
+                    loop {
+                        let decided = ok.load(Ordering::Relaxed) >= need
+                            || failed.load(Ordering::Relaxed) > n - need;
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        if decided || i >= n {
+                            return Ok(());
+                        }
+                        let trace = crate::rollout::run_episode(
+                            &mut env,
+                            ctrl.as_mut(),
+                            i,
+                            episode_seed(seed, i),
+                        )?;
+                        if trace.recovered_since().is_some() {
+                            ok.fetch_add(1, Ordering::Relaxed);
+                        } else {
+                            failed.fetch_add(1, Ordering::Relaxed);
+                        }
+                    }
+                };
+                if let Err(e) = work() {
+                    next.store(n, Ordering::Relaxed);
+                    first_error.lock().unwrap().get_or_insert(e);
+                }
+            });
+        }
+    });
+    if let Some(e) = first_error.into_inner().unwrap() {
+        return Err(e);
+    }
+    Ok(ok.into_inner() >= need)
 }
 
 /// Arguments of `shellflip eval`.

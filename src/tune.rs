@@ -16,10 +16,10 @@ use crate::robot::Robot;
 use crate::sim::Model;
 
 /// The grid of the sweep.
-pub const KICK_AT: [f64; 5] = [0.3, 0.4, 0.5, 0.6, 0.8];
+pub const KICK_AT: [f64; 5] = [0.2, 0.25, 0.3, 0.4, 0.6];
 pub const MIN_SWITCH_S: [f64; 3] = [0.2, 0.3, 0.4];
-pub const FOLD_HOLD_S: [f64; 3] = [0.0, 0.1, 0.3];
-pub const PUSH_RATE: [f64; 3] = [1.0, 1.5, 2.0];
+pub const FOLD_HOLD_S: [f64; 3] = [0.0, 0.1, 0.2];
+pub const PUSH_RATE: [f64; 4] = [0.5, 0.75, 1.0, 1.5];
 
 /// One point of the sweep and how it did.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]

@@ -1,0 +1,94 @@
+#!/usr/bin/env python3
+"""Figure: the tolerated push force against the push's start time, one line per controller.
+
+Reads the JSON rows that ``shellflip eval --controller C --tolerance worst --json`` prints
+(one file per controller) and draws, for each, the largest force survived by ≥ 9 of 10
+seeded starts at each push time — the smaller of the two directions solid, both
+directions as a shaded band — and marks the worst time (the worst-case tolerance).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+from matplotlib.figure import Figure  # noqa: E402
+
+from shellflip_mcap import LogError, run_cli  # noqa: E402
+
+
+def read_row(path: Path) -> dict:
+    """One controller's eval row with its worst-case curve; LogError if it has none."""
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise LogError(f"{path}: no such file") from None
+    except OSError as e:
+        raise LogError(f"{path}: {e.strerror}") from None
+    try:
+        row = json.loads(text.strip().splitlines()[-1] if text.strip() else "")
+    except json.JSONDecodeError:
+        raise LogError(f"{path}: not the JSON of `shellflip eval --json`") from None
+    worst = row.get("worst_tolerance") if isinstance(row, dict) else None
+    if not isinstance(worst, dict) or not worst.get("curve"):
+        raise LogError(f"{path}: no worst-case curve (run eval with --tolerance worst --json)")
+    for p in worst["curve"]:
+        if not all(isinstance(p.get(k), (int, float)) for k in ("t_s", "positive_n", "negative_n")):
+            raise LogError(f"{path}: a curve point lacks t_s, positive_n or negative_n")
+    return row
+
+
+def plot(rows: list[dict]) -> Figure:
+    """The figure: tolerated force (N) against push time (s), one line per controller."""
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for row in rows:
+        curve = row["worst_tolerance"]["curve"]
+        t = [p["t_s"] for p in curve]
+        pos = [p["positive_n"] for p in curve]
+        neg = [p["negative_n"] for p in curve]
+        low = [min(a, b) for a, b in zip(pos, neg)]
+        high = [max(a, b) for a, b in zip(pos, neg)]
+        (line,) = ax.plot(t, low, marker=".", label=row["controller"])
+        ax.fill_between(t, low, high, color=line.get_color(), alpha=0.15, linewidth=0)
+        w = row["worst_tolerance"]
+        ax.plot([w["time_s"]], [w["force_n"]], marker="v", markersize=9, color=line.get_color(),
+                linestyle="none")
+    ax.set_xlabel("push start time (s)")
+    ax.set_ylabel("tolerated force (N, 0.2 s push, ≥ 9/10 starts)")
+    ax.set_title("Worst-case push tolerance: smaller direction (line), both (band), worst (▼)")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    return fig
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("rows", nargs="+", type=Path, metavar="ROW.json",
+                        help="output of shellflip eval --tolerance worst --json, one file per controller")
+    parser.add_argument("--out", required=True, type=Path, metavar="FILE.png", help="the figure to write")
+    parser.add_argument("--dpi", type=int, default=100, help="resolution (default 100)")
+    args = parser.parse_args()
+    rows = [read_row(p) for p in args.rows]
+    fig = plot(rows)
+    # Written next to the target and renamed: a failed write leaves no half figure.
+    tmp = args.out.with_name(args.out.name + ".tmp")
+    try:
+        fig.savefig(tmp, dpi=args.dpi, format="png")
+        tmp.replace(args.out)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise LogError(f"{args.out}: {e.strerror}") from None
+    plt.close(fig)
+    print(args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    run_cli(main)
