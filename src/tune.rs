@@ -15,11 +15,31 @@ use crate::metrics::table2;
 use crate::robot::Robot;
 use crate::sim::Model;
 
-/// The grid of the sweep.
-pub const KICK_AT: [f64; 5] = [0.2, 0.25, 0.3, 0.4, 0.6];
+/// The default grid of the sweep (`--kick-at`, `--min-switch`, `--fold-hold`, `--push-rate`).
+pub const KICK_AT: [f64; 5] = [0.3, 0.4, 0.5, 0.6, 0.8];
 pub const MIN_SWITCH_S: [f64; 3] = [0.2, 0.3, 0.4];
-pub const FOLD_HOLD_S: [f64; 3] = [0.0, 0.1, 0.2];
-pub const PUSH_RATE: [f64; 4] = [0.5, 0.75, 1.0, 1.5];
+pub const FOLD_HOLD_S: [f64; 3] = [0.0, 0.1, 0.3];
+pub const PUSH_RATE: [f64; 3] = [1.0, 1.5, 2.0];
+
+/// The values of each gain the sweep combines.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid {
+    pub kick_at: Vec<f64>,
+    pub min_switch_s: Vec<f64>,
+    pub fold_hold_s: Vec<f64>,
+    pub push_rate: Vec<f64>,
+}
+
+impl Default for Grid {
+    fn default() -> Self {
+        Grid {
+            kick_at: KICK_AT.to_vec(),
+            min_switch_s: MIN_SWITCH_S.to_vec(),
+            fold_hold_s: FOLD_HOLD_S.to_vec(),
+            push_rate: PUSH_RATE.to_vec(),
+        }
+    }
+}
 
 /// One point of the sweep and how it did.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -51,12 +71,12 @@ impl Point {
 }
 
 /// Runs the whole grid, `episodes` seeded episodes per point; best first.
-pub fn sweep(batch: &Batch<'_>, seed: u64, episodes: usize) -> Result<Vec<Point>> {
+pub fn sweep(batch: &Batch<'_>, grid: &Grid, seed: u64, episodes: usize) -> Result<Vec<Point>> {
     let mut points = Vec::new();
-    for kick_at in KICK_AT {
-        for min_switch_s in MIN_SWITCH_S {
-            for fold_hold_s in FOLD_HOLD_S {
-                for push_rate in PUSH_RATE {
+    for &kick_at in &grid.kick_at {
+        for &min_switch_s in &grid.min_switch_s {
+            for &fold_hold_s in &grid.fold_hold_s {
+                for &push_rate in &grid.push_rate {
                     let mut p = Point {
                         kick_at,
                         min_switch_s,
@@ -104,6 +124,18 @@ pub struct Args {
     /// Worker threads (default: all cores); results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Kick angles to try (rad, comma-separated).
+    #[arg(long, value_delimiter = ',', default_values_t = KICK_AT)]
+    pub kick_at: Vec<f64>,
+    /// Debounce times of the roll-rate sign to try (s).
+    #[arg(long, value_delimiter = ',', default_values_t = MIN_SWITCH_S)]
+    pub min_switch: Vec<f64>,
+    /// Fold holds to try (s).
+    #[arg(long, value_delimiter = ',', default_values_t = FOLD_HOLD_S)]
+    pub fold_hold: Vec<f64>,
+    /// Push-up rates to try (fraction of the fold undone per second).
+    #[arg(long, value_delimiter = ',', default_values_t = PUSH_RATE)]
+    pub push_rate: Vec<f64>,
     /// Rows of the ranking to print.
     #[arg(long, default_value_t = 10)]
     pub top: usize,
@@ -126,7 +158,23 @@ pub fn run(args: Args) -> Result<()> {
         threads: args.threads.unwrap_or_else(default_threads),
         record_poses: false,
     };
-    let points = sweep(&batch, args.seed, args.episodes)?;
+    let grid = Grid {
+        kick_at: args.kick_at,
+        min_switch_s: args.min_switch,
+        fold_hold_s: args.fold_hold,
+        push_rate: args.push_rate,
+    };
+    let bad = |v: &[f64]| v.is_empty() || v.iter().any(|x| !x.is_finite() || *x < 0.0);
+    if bad(&grid.kick_at)
+        || bad(&grid.min_switch_s)
+        || bad(&grid.fold_hold_s)
+        || bad(&grid.push_rate)
+    {
+        return Err(Error::new(
+            "--kick-at, --min-switch, --fold-hold and --push-rate take finite values ≥ 0",
+        ));
+    }
+    let points = sweep(&batch, &grid, args.seed, args.episodes)?;
     if args.json {
         println!("{}", serde_json::to_string(&points)?);
         return Ok(());

@@ -30,15 +30,15 @@ impl Default for SwingGains {
 }
 
 impl SwingGains {
-    /// `bangbang`: full effort in phase with the roll rate, the kick at 0.4 rad,
-    /// a short fold and a fast push-up — tuned by the sweep of `shellflip tune`
-    /// (`docs/controllers.md`).
+    /// `bangbang`: full effort in phase with the roll rate, the kick at 0.3 rad,
+    /// a short fold and a fast push-up — the best point of the sweep of
+    /// `shellflip tune` (`docs/controllers.md`).
     pub fn bangbang() -> SwingGains {
         SwingGains {
             gain: 1.0,
             min_switch_s: 0.3,
             finisher: FinisherGains {
-                kick_at: 0.4,
+                kick_at: 0.3,
                 upright_at: 2.6,
                 fold_hold_s: 0.1,
                 push_rate: 1.0,
