@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs everything shellflip needs on a fresh Debian 12 machine:
 # MuJoCo and libclang (apt), libtorch (.libtorch, from the PyPI torch wheel),
-# and the Python scripts' .venv. Idempotent: a second run checks and returns.
+# the Python scripts' .venv (with Gymnasium, Stable-Baselines3 and the `shellflip`
+# Python module). Idempotent: a second run checks and returns.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -31,12 +32,39 @@ if [ ! -f .libtorch/.installed-$TORCH_VERSION ]; then
   touch .libtorch/.installed-$TORCH_VERSION
 fi
 
-# 3. The Python scripts' virtual environment.
+# 3. The Python scripts' virtual environment. Every package is pinned in
+#    requirements.txt, so it installs without dependency resolution: that keeps
+#    pip from fetching torch's CUDA wheels. Python's torch is the one in
+#    .libtorch (a .pth file puts it on the path), with stand-ins for the CUDA
+#    libraries it links (scripts/cuda_stubs.py), loaded at start-up.
+
 if [ ! -x .venv/bin/python ] || ! cmp -s scripts/requirements.txt .venv/.requirements; then
   echo "setup: creating .venv from scripts/requirements.txt"
   python3 -m venv .venv
-  .venv/bin/pip install --quiet --disable-pip-version-check -r scripts/requirements.txt
+  .venv/bin/pip install --quiet --disable-pip-version-check --no-deps -r scripts/requirements.txt
   cp scripts/requirements.txt .venv/.requirements
+fi
+SITE=$(.venv/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
+if [ ! -f "$SITE/shellflip-cuda-stubs/.torch-$TORCH_VERSION" ] || ! cmp -s scripts/shellflip_cuda_stubs.py "$SITE/shellflip_cuda_stubs.py"; then
+  echo "setup: making .libtorch's torch importable from .venv"
+  rm -rf "$SITE/shellflip-cuda-stubs"
+  python3 scripts/cuda_stubs.py .libtorch/torch "$SITE/shellflip-cuda-stubs" >/dev/null
+  touch "$SITE/shellflip-cuda-stubs/.torch-$TORCH_VERSION"
+  cp scripts/shellflip_cuda_stubs.py "$SITE/shellflip_cuda_stubs.py"
+  printf '%s\nimport shellflip_cuda_stubs\n' "$PWD/.libtorch" > "$SITE/shellflip-torch.pth"
+fi
+
+# 4. The `shellflip` Python module (python/, PyO3 + maturin) in .venv, rebuilt
+#    only when a source it is built from changed.
+ext_hash=$(cat Cargo.toml Cargo.lock build.rs python/Cargo.toml python/pyproject.toml \
+  $(find src python/src python/shellflip -type f \( -name '*.rs' -o -name '*.py' \) | sort) | sha256sum | cut -d' ' -f1)
+if [ "$(cat .venv/.shellflip-module 2>/dev/null)" != "$ext_hash" ]; then
+  echo "setup: building the shellflip Python module"
+  rm -rf target/wheels
+  .venv/bin/maturin build --quiet --release --manifest-path python/Cargo.toml \
+    --interpreter .venv/bin/python --auditwheel skip --strip --out target/wheels
+  .venv/bin/pip install --quiet --disable-pip-version-check --no-deps --force-reinstall target/wheels/shellflip-*.whl
+  echo "$ext_hash" > .venv/.shellflip-module
 fi
 
 echo "setup: ok (MuJoCo $(dpkg-query -W -f='${Version}' libmujoco-dev), torch $TORCH_VERSION, $(.venv/bin/python --version))"

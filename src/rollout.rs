@@ -4,7 +4,7 @@
 //! Table 2 from it, [`crate::log`] writes it to MCAP and reads it back.
 
 use crate::control::Controller;
-use crate::env::{Env, EnvError, Observation, Push};
+use crate::env::{Env, EnvError, Observation, Push, Step};
 use serde::{Deserialize, Serialize};
 
 /// One control step: the observation the controller saw, what it did, what it got.
@@ -95,43 +95,50 @@ impl Trace {
     }
 }
 
-/// Runs `ctrl` on `env` for one episode from `seed`; with `record_poses` the
-/// trace also holds every body's pose at each sample (for the 3D log).
-pub fn run_episode_with(
-    env: &mut Env<'_>,
-    ctrl: &mut dyn Controller,
-    episode: usize,
-    seed: u64,
-    record_poses: bool,
-) -> Result<Trace, EnvError> {
-    ctrl.reset();
-    let mut obs = env.reset(seed)?;
-    let dt = env.dt();
-    let mut trace = Trace {
-        episode,
-        seed,
-        edge_angle: env.robot().edge_angle,
-        push: env.config().push,
-        samples: Vec::with_capacity((env.config().time_limit_s / dt).ceil() as usize + 1),
-        events: Vec::new(),
-        poses: Vec::new(),
-    };
-    let mut t = env.data().time();
-    let mut was_pushing = false;
-    loop {
-        let action = ctrl.act(&obs, dt);
-        if record_poses {
-            push_poses(env, &mut trace.poses);
+/// Builds the [`Trace`] of an episode from the steps of an [`Env`] as they
+/// happen, whoever chooses the actions (a [`Controller`] in [`run_episode_with`],
+/// a Python agent through the Gymnasium binding).
+#[derive(Debug, Clone)]
+pub struct Recorder {
+    trace: Trace,
+    /// Sim time of the observation the next action answers.
+    t: f64,
+    was_pushing: bool,
+}
+
+impl Recorder {
+    /// Starts the trace of episode `episode`, reset from `seed`, on `env`
+    /// (call right after the reset).
+    pub fn new(env: &Env<'_>, episode: usize, seed: u64) -> Recorder {
+        Recorder {
+            trace: Trace {
+                episode,
+                seed,
+                edge_angle: env.robot().edge_angle,
+                push: env.config().push,
+                samples: Vec::with_capacity(
+                    (env.config().time_limit_s / env.dt()).ceil().min(1e5) as usize + 1,
+                ),
+                events: Vec::new(),
+                poses: Vec::new(),
+            },
+            t: env.data().time(),
+            was_pushing: false,
         }
-        let step = env.step(action)?;
-        let sample = Sample {
-            t,
+    }
+
+    /// Records that `action` answered observation `obs` and `env` returned
+    /// `step`; returns true when the step ended the episode (its end event is
+    /// then recorded).
+    pub fn record(&mut self, env: &Env<'_>, obs: Observation, action: f64, step: &Step) -> bool {
+        let trace = &mut self.trace;
+        trace.samples.push(Sample {
+            t: self.t,
             obs,
             action: action.clamp(-1.0, 1.0),
             reward: step.reward,
-        };
-        trace.samples.push(sample);
-        if step.info.pushing != was_pushing {
+        });
+        if step.info.pushing != self.was_pushing {
             let push = env.config().push.expect("pushing without a push");
             trace.events.push(if step.info.pushing {
                 Event::PushStart {
@@ -143,10 +150,10 @@ pub fn run_episode_with(
                     t: push.start_s + push.duration_s,
                 }
             });
-            was_pushing = step.info.pushing;
+            self.was_pushing = step.info.pushing;
         }
-        t = step.info.t;
-        obs = step.obs;
+        let t = step.info.t;
+        self.t = t;
         if step.info.unstable {
             let detail = env
                 .data()
@@ -161,17 +168,59 @@ pub fn run_episode_with(
                 detail
             };
             trace.events.push(Event::Unstable { t, detail });
-            return Ok(trace);
+            return true;
         }
         if step.terminated {
             let since = step.info.recovered_since.unwrap_or(t);
             trace.events.push(Event::Recovered { t, since });
-            return Ok(trace);
+            return true;
         }
         if step.truncated {
             trace.events.push(Event::Truncated { t });
-            return Ok(trace);
+            return true;
         }
+        false
+    }
+
+    /// The trace so far.
+    pub fn trace(&self) -> &Trace {
+        &self.trace
+    }
+
+    /// The trace's pose buffer, which [`run_episode_with`] fills.
+    fn poses_mut(&mut self) -> &mut Vec<f64> {
+        &mut self.trace.poses
+    }
+
+    /// The finished trace.
+    pub fn into_trace(self) -> Trace {
+        self.trace
+    }
+}
+
+/// Runs `ctrl` on `env` for one episode from `seed`; with `record_poses` the
+/// trace also holds every body's pose at each sample (for the 3D log).
+pub fn run_episode_with(
+    env: &mut Env<'_>,
+    ctrl: &mut dyn Controller,
+    episode: usize,
+    seed: u64,
+    record_poses: bool,
+) -> Result<Trace, EnvError> {
+    ctrl.reset();
+    let mut obs = env.reset(seed)?;
+    let dt = env.dt();
+    let mut rec = Recorder::new(env, episode, seed);
+    loop {
+        let action = ctrl.act(&obs, dt);
+        if record_poses {
+            push_poses(env, rec.poses_mut());
+        }
+        let step = env.step(action)?;
+        if rec.record(env, obs, action, &step) {
+            return Ok(rec.into_trace());
+        }
+        obs = step.obs;
     }
 }
 

@@ -1,0 +1,489 @@
+//! `shellflip._core`: the Rust recovery environment ([`shellflip::env::Env`])
+//! and the MCAP eval log, for the Gymnasium environment in `shellflip/env.py`.
+//!
+//! Everything the task defines — reset, physics, reward, termination, push,
+//! the recovered criterion — runs here in Rust, exactly as in the `shellflip`
+//! binary; Python only wraps it. Physics runs with the GIL released, and every
+//! Rust error becomes a `shellflip.ShellflipError` with the binary's one-line
+//! message.
+
+use numpy::PyArray1;
+use pyo3::create_exception;
+use pyo3::exceptions::PyException;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use serde_json::Value;
+use shellflip::env::{Env, EnvConfig, Observation, Push, Step, OBS_DIM};
+use shellflip::error::Error;
+use shellflip::log::{EvalLog, RunInfo};
+use shellflip::metrics::table2;
+use shellflip::robot::Robot;
+use shellflip::rollout::{Recorder, Trace};
+use shellflip::sim::Model;
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::time::Instant;
+
+create_exception!(
+    _core,
+    ShellflipError,
+    PyException,
+    "An error of the shellflip task (bad model, config, action or log), with the binary's one-line message."
+);
+
+/// `e` as a Python exception, its message on one line as the binary prints it.
+fn py_err(e: impl Into<Error>) -> PyErr {
+    ShellflipError::new_err(e.into().to_string())
+}
+
+/// A loaded model and the robot's parts in it: what an [`Env`] borrows.
+struct World {
+    model: Model,
+    robot: Robot,
+}
+
+impl World {
+    fn load(mjcf: &str) -> Result<World, Error> {
+        let model = Model::from_xml_file(mjcf)?;
+        let robot = Robot::new(&model)?;
+        Ok(World { model, robot })
+    }
+}
+
+self_cell::self_cell!(
+    /// A [`World`] together with the [`Env`] that borrows it.
+    struct Sim {
+        owner: World,
+        #[covariant]
+        dependent: Env,
+    }
+);
+
+/// The environment config: the defaults with the keys of the JSON object
+/// `overrides` replaced (nested objects merge; an unknown key is an error).
+fn config_from_json(overrides: &str) -> Result<EnvConfig, Error> {
+    let user: Value = serde_json::from_str(overrides)
+        .map_err(|e| Error::new(format!("env config is not valid JSON: {e}")))?;
+    let mut base = serde_json::to_value(EnvConfig::default())?;
+    merge(&mut base, &user, "")?;
+    let cfg: EnvConfig =
+        serde_json::from_value(base).map_err(|e| Error::new(format!("bad env config: {e}")))?;
+    validate(&cfg)?;
+    Ok(cfg)
+}
+
+/// Writes `user`'s keys into `base`, recursively; `path` names the object for errors.
+fn merge(base: &mut Value, user: &Value, path: &str) -> Result<(), Error> {
+    let (Value::Object(b), Value::Object(u)) = (&mut *base, user) else {
+        *base = user.clone();
+        return Ok(());
+    };
+    for (k, v) in u {
+        let name = format!("{path}{k}");
+        match b.get_mut(k) {
+            Some(slot) if slot.is_object() && v.is_object() => merge(slot, v, &format!("{name}."))?,
+            Some(slot) => *slot = v.clone(),
+            None => return Err(Error::new(format!("unknown env config key '{name}'"))),
+        }
+    }
+    Ok(())
+}
+
+/// Rejects configs the environment cannot run.
+fn validate(cfg: &EnvConfig) -> Result<(), Error> {
+    let bad = |what: &str, v: f64| {
+        Error::new(format!(
+            "bad env config: {what} must be positive and finite, got {v}"
+        ))
+    };
+    if !(cfg.control_hz.is_finite() && cfg.control_hz > 0.0) {
+        return Err(bad("control_hz", cfg.control_hz));
+    }
+    if !(cfg.time_limit_s.is_finite() && cfg.time_limit_s > 0.0) {
+        return Err(bad("time_limit_s", cfg.time_limit_s));
+    }
+    if let Some(p) = cfg.push {
+        validate_push(&p)?;
+    }
+    Ok(())
+}
+
+/// Rejects pushes with non-finite or negative times.
+fn validate_push(p: &Push) -> Result<(), Error> {
+    let ok = p.force_n.is_finite()
+        && p.start_s.is_finite()
+        && p.start_s >= 0.0
+        && p.duration_s.is_finite()
+        && p.duration_s >= 0.0;
+    if !ok {
+        return Err(Error::new(format!(
+            "bad push: force must be finite and start, duration finite and ≥ 0, got {} N from {} s for {} s",
+            p.force_n, p.start_s, p.duration_s
+        )));
+    }
+    Ok(())
+}
+
+/// The observation as a float64 array in the networks' order.
+fn obs_array<'py>(py: Python<'py>, obs: &Observation) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, &obs.to_array())
+}
+
+/// The paper's state by name (and the contact force), into `info`.
+fn put_state(info: &Bound<'_, PyDict>, obs: &Observation) -> PyResult<()> {
+    info.set_item("x", obs.x)?;
+    info.set_item("x_dot", obs.x_dot)?;
+    info.set_item("theta", obs.theta)?;
+    info.set_item("theta_dot", obs.theta_dot)?;
+    info.set_item("phi", obs.phi)?;
+    info.set_item("phi_dot", obs.phi_dot)?;
+    info.set_item("contact_force", obs.contact_force)?;
+    Ok(())
+}
+
+/// The action as one float: a Python number or a one-element array.
+fn action_value(action: &Bound<'_, PyAny>) -> PyResult<f64> {
+    if let Ok(a) = action.extract::<f64>() {
+        return Ok(a);
+    }
+    let values: Vec<f64> = action
+        .call_method0("__array__")
+        .and_then(|a| a.call_method0("ravel"))
+        .and_then(|a| a.call_method0("tolist"))
+        .and_then(|a| a.extract())
+        .map_err(|_| {
+            ShellflipError::new_err("action must be a number or an array of one number")
+        })?;
+    match values[..] {
+        [a] => Ok(a),
+        _ => Err(ShellflipError::new_err(format!(
+            "action must hold exactly one number, got {}",
+            values.len()
+        ))),
+    }
+}
+
+/// One recovery environment: the Rust `Env` on its own model.
+#[pyclass(module = "shellflip._core", name = "Env")]
+struct PyEnv {
+    /// The environment; only ever used through `&mut self` (`Mutex::get_mut`,
+    /// no locking): the mutex makes the class `Sync` as PyO3 requires.
+    sim: Mutex<Sim>,
+    /// The trace of the current (or just finished) episode.
+    recorder: Option<Recorder>,
+    /// Episodes started so far (the next one's index).
+    episodes: usize,
+    /// The current episode has ended.
+    ended: bool,
+}
+
+impl PyEnv {
+    /// The environment (exclusive through `&mut self`).
+    fn sim(&mut self) -> &mut Sim {
+        self.sim
+            .get_mut()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// Starts the trace of an episode just reset from `seed`.
+    fn begin_trace(&mut self, seed: u64) {
+        let episode = self.episodes;
+        let recorder = Recorder::new(self.sim().borrow_dependent(), episode, seed);
+        self.recorder = Some(recorder);
+        self.episodes += 1;
+        self.ended = false;
+    }
+
+    /// The observation and `info` of a reset.
+    fn reset_result<'py>(
+        &mut self,
+        py: Python<'py>,
+        obs: &Observation,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let info = PyDict::new(py);
+        info.set_item("t", self.sim().borrow_dependent().data().time())?;
+        put_state(&info, obs)?;
+        Ok((obs_array(py, obs), info))
+    }
+}
+
+#[pymethods]
+impl PyEnv {
+    /// Loads `mjcf` and builds the environment with `config_json` (a JSON
+    /// object of overrides of the default env config).
+    #[new]
+    fn new(py: Python<'_>, mjcf: &str, config_json: &str) -> PyResult<PyEnv> {
+        let cfg = config_from_json(config_json).map_err(py_err)?;
+        let world = py.detach(|| World::load(mjcf)).map_err(py_err)?;
+        let sim = Sim::try_new(world, |w| Env::new(&w.model, &w.robot, cfg)).map_err(py_err)?;
+        Ok(PyEnv {
+            sim: Mutex::new(sim),
+            recorder: None,
+            episodes: 0,
+            ended: false,
+        })
+    }
+
+    /// Starts an episode from `seed` (the Rust `Env::reset`).
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: u64,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let sim = self
+            .sim
+            .get_mut()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        let obs = py
+            .detach(|| sim.with_dependent_mut(|_, env| env.reset(seed)))
+            .map_err(py_err)?;
+        self.begin_trace(seed);
+        self.reset_result(py, &obs)
+    }
+
+    /// Starts an episode from `inverted` rolled by `roll` (rad) at `roll_rate`
+    /// (rad/s), hips at `legs` (rad); `seed` is only recorded in the trace.
+    fn reset_to<'py>(
+        &mut self,
+        py: Python<'py>,
+        roll: f64,
+        roll_rate: f64,
+        legs: [f64; 4],
+        seed: u64,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        if !(roll.is_finite() && roll_rate.is_finite() && legs.iter().all(|l| l.is_finite())) {
+            return Err(ShellflipError::new_err("start state must be finite"));
+        }
+        let sim = self
+            .sim
+            .get_mut()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        let obs = py
+            .detach(|| sim.with_dependent_mut(|_, env| env.reset_to(roll, roll_rate, legs)))
+            .map_err(py_err)?;
+        self.begin_trace(seed);
+        self.reset_result(py, &obs)
+    }
+
+    /// Sets the push of the next episodes (`None`: no push).
+    #[pyo3(signature = (force_n=None, start_s=1.0, duration_s=0.2))]
+    fn set_push(&mut self, force_n: Option<f64>, start_s: f64, duration_s: f64) -> PyResult<()> {
+        let push = match force_n {
+            Some(force_n) => {
+                let p = Push {
+                    force_n,
+                    start_s,
+                    duration_s,
+                };
+                validate_push(&p).map_err(py_err)?;
+                Some(p)
+            }
+            None => None,
+        };
+        self.sim().with_dependent_mut(|_, env| env.set_push(push));
+        Ok(())
+    }
+
+    /// One control step (the Rust `Env::step`): returns
+    /// `(obs, reward, terminated, truncated, info)`.
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: &Bound<'py, PyAny>,
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f64>>,
+        f64,
+        bool,
+        bool,
+        Bound<'py, PyDict>,
+    )> {
+        let a = action_value(action)?;
+        let sim = self
+            .sim
+            .get_mut()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        let recorder = &mut self.recorder;
+        let ended = &mut self.ended;
+        let step: Step = py
+            .detach(|| {
+                sim.with_dependent_mut(|_, env| {
+                    let before = env.observation();
+                    let step = env.step(a)?;
+                    if let Some(rec) = recorder.as_mut() {
+                        *ended = rec.record(env, before, a, &step);
+                    }
+                    Ok::<Step, shellflip::env::EnvError>(step)
+                })
+            })
+            .map_err(py_err)?;
+        let info = PyDict::new(py);
+        let i = &step.info;
+        info.set_item("t", i.t)?;
+        info.set_item("recovered", step.terminated)?;
+        info.set_item("recovered_since", i.recovered_since)?;
+        info.set_item("unstable", i.unstable)?;
+        info.set_item("pushing", i.pushing)?;
+        info.set_item("feet_down", i.feet_down)?;
+        put_state(&info, &step.obs)?;
+        Ok((
+            obs_array(py, &step.obs),
+            step.reward,
+            step.terminated,
+            step.truncated,
+            info,
+        ))
+    }
+
+    /// Control period (s).
+    #[getter]
+    fn dt(&mut self) -> f64 {
+        self.sim().borrow_dependent().dt()
+    }
+
+    /// Length of the observation.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        OBS_DIM
+    }
+
+    /// The env config in force (push included), as JSON.
+    #[getter]
+    fn config_json(&mut self) -> PyResult<String> {
+        serde_json::to_string(self.sim().borrow_dependent().config()).map_err(py_err)
+    }
+
+    /// The current episode has ended (terminated or truncated).
+    #[getter]
+    fn episode_over(&self) -> bool {
+        self.ended
+    }
+}
+
+/// An `eval`-style MCAP log of episodes run in Python, readable by
+/// `shellflip compare` and the offline scripts; written under `<path>.partial`
+/// and renamed when [`PyLog::finish`] completes it.
+#[pyclass(module = "shellflip._core", name = "Log")]
+struct PyLog {
+    writer: Option<EvalLog>,
+    controller: String,
+    traces: Vec<Trace>,
+    path: PathBuf,
+}
+
+#[pymethods]
+impl PyLog {
+    /// Starts `path` for episodes of `controller` on `mjcf`; `parameters_json`
+    /// (a JSON value) goes into the metadata as the run's parameters.
+    #[new]
+    fn new(
+        mjcf: &str,
+        path: PathBuf,
+        controller: &str,
+        seed: u64,
+        parameters_json: &str,
+    ) -> PyResult<PyLog> {
+        if controller.is_empty()
+            || !controller
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(ShellflipError::new_err(format!(
+                "controller name must be letters, digits, '_' or '-', got '{controller}'"
+            )));
+        }
+        let parameters: Value = serde_json::from_str(parameters_json)
+            .map_err(|e| ShellflipError::new_err(format!("parameters are not valid JSON: {e}")))?;
+        let world = World::load(mjcf).map_err(py_err)?;
+        let mjcf_text = std::fs::read_to_string(mjcf)
+            .map_err(|e| py_err(Error::new(format!("cannot read {mjcf}: {e}"))))?;
+        let info = RunInfo {
+            controller: controller.to_string(),
+            seed,
+            mjcf_text,
+            parameters,
+        };
+        let writer =
+            EvalLog::create(&path, &info, &world.model, world.robot.edge_angle).map_err(py_err)?;
+        Ok(PyLog {
+            writer: Some(writer),
+            controller: controller.to_string(),
+            traces: Vec::new(),
+            path,
+        })
+    }
+
+    /// Appends the episode `env` just finished.
+    fn add(&mut self, env: PyRef<'_, PyEnv>) -> PyResult<()> {
+        let writer = self.writer.as_mut().ok_or_else(|| {
+            ShellflipError::new_err(format!("log {} is already finished", self.path.display()))
+        })?;
+        let trace = match &env.recorder {
+            Some(r) if env.ended => r.trace().clone(),
+            _ => return Err(ShellflipError::new_err(
+                "the environment's episode has not ended: step it until terminated or truncated",
+            )),
+        };
+        writer.trace(&trace).map_err(py_err)?;
+        self.traces.push(trace);
+        Ok(())
+    }
+
+    /// Episodes appended so far.
+    fn __len__(&self) -> usize {
+        self.traces.len()
+    }
+
+    /// Writes the summary, completes the file and gives it its final name.
+    fn finish(&mut self) -> PyResult<()> {
+        let writer = self.writer.take().ok_or_else(|| {
+            ShellflipError::new_err(format!("log {} is already finished", self.path.display()))
+        })?;
+        let row = table2(&self.controller, &self.traces, None);
+        writer.finish(&row).map_err(py_err)
+    }
+}
+
+/// The reset seed of episode `i` of a batch seeded with `seed`, as `shellflip eval` uses it.
+#[pyfunction]
+fn episode_seed(seed: u64, i: usize) -> u64 {
+    shellflip::eval::episode_seed(seed, i)
+}
+
+/// Episode length of the step-rate benchmark (s): long enough never to end.
+const BENCH_TIME_LIMIT_S: f64 = 1e9;
+
+/// `Env::step` calls per second in Rust alone on `mjcf` with the default
+/// config (a time limit of 1e9 s), over `steps` steps of the same square-wave actions
+/// as `shellflip bench`: the reference for the Python binding's rate.
+#[pyfunction]
+fn rust_step_rate(py: Python<'_>, mjcf: &str, steps: usize) -> PyResult<f64> {
+    py.detach(|| {
+        let world = World::load(mjcf)?;
+        let cfg = EnvConfig {
+            time_limit_s: BENCH_TIME_LIMIT_S,
+            ..EnvConfig::default()
+        };
+        let mut env = Env::new(&world.model, &world.robot, cfg)?;
+        env.reset(0)?;
+        let start = Instant::now();
+        for i in 0..steps {
+            let a = if (i / 50) % 2 == 0 { 0.3 } else { -0.3 };
+            env.step(a)?;
+        }
+        Ok::<f64, Error>(steps as f64 / start.elapsed().as_secs_f64())
+    })
+    .map_err(py_err)
+}
+
+/// The extension module.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ShellflipError", m.py().get_type::<ShellflipError>())?;
+    m.add_class::<PyEnv>()?;
+    m.add_class::<PyLog>()?;
+    m.add_function(wrap_pyfunction!(episode_seed, m)?)?;
+    m.add_function(wrap_pyfunction!(rust_step_rate, m)?)?;
+    m.add("OBS_DIM", OBS_DIM)?;
+    Ok(())
+}
