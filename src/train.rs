@@ -7,7 +7,7 @@
 //! (the final Table 2 row). A run stops only at episode boundaries, so a
 //! checkpoint never holds half an episode and resuming replays nothing.
 
-use crate::control::ddpg::{Agent, Ddpg, Hyper, Policy};
+use crate::control::ddpg::{Agent, Counters, Ddpg, Hyper, Policy};
 use crate::control::Controller;
 use crate::env::{Env, EnvConfig, ResetNoise, Snapshot};
 use crate::error::{Context, Error, Result};
@@ -144,6 +144,95 @@ struct Progress {
     best: Option<(f64, f64, f64)>,
     /// Success rate of the latest validation.
     last_eval: Option<f64>,
+    /// Every validation so far, also written to `validation.json`.
+    #[serde(default)]
+    validations: Vec<Validation>,
+    /// Every restart so far, also written to `validation.json`.
+    #[serde(default)]
+    restarts: Vec<Restart>,
+    /// Wall-clock seconds of training (episodes and validations) before this
+    /// process took the run over (the sum over earlier processes of a resumed run).
+    #[serde(default)]
+    wall_s: f64,
+}
+
+/// One validation of a run: the current actor on the validation seeds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Validation {
+    /// Env steps trained when it was made (all attempts together).
+    pub env_steps: u64,
+    /// Restarts made before it (0: the first attempt).
+    pub attempt: u64,
+    pub success_rate: f64,
+    /// Median adjustment time of the recovered episodes (s), if any recovered.
+    pub median_s: Option<f64>,
+    /// Wall-clock seconds of training so far (not reproducible: a timing).
+    pub wall_s: f64,
+}
+
+/// A restart of a run that had found no recovery (see `Hyper::restart_after`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Restart {
+    /// Env steps at which the new attempt began.
+    pub env_steps: u64,
+    /// Recovered training episodes of the attempt given up.
+    pub recovered_episodes: usize,
+    /// Seed of the new attempt's agent (`ddpg::restart_seed`).
+    pub seed: u64,
+}
+
+/// What `validation.json` holds: a run's learning curve on the validation
+/// seeds, its restarts, and when it first validated at ≥ [`SOLVED`].
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ValidationFile {
+    pub validations: Vec<Validation>,
+    pub restarts: Vec<Restart>,
+    /// Env steps of the first validation with success ≥ [`SOLVED`] (time to solve).
+    pub solved_at_env_steps: Option<u64>,
+    /// Wall-clock seconds of training at that validation.
+    pub solved_at_wall_s: Option<f64>,
+    /// Wall-clock seconds of the run so far, all processes of a resumed run
+    /// together (at the end: training, validations and the final evaluation).
+    pub wall_s: f64,
+}
+
+/// Validation success rate from which a run counts as solved (usable).
+pub const SOLVED: f64 = 0.95;
+
+impl Progress {
+    /// The contents of `validation.json`.
+    fn validation_file(&self) -> ValidationFile {
+        let solved = self.validations.iter().find(|v| v.success_rate >= SOLVED);
+        ValidationFile {
+            validations: self.validations.clone(),
+            restarts: self.restarts.clone(),
+            solved_at_env_steps: solved.map(|v| v.env_steps),
+            solved_at_wall_s: solved.map(|v| v.wall_s),
+            wall_s: self.wall_s,
+        }
+    }
+
+    /// Whether the current attempt has found nothing by `h.restart_after`
+    /// steps and may be restarted: the episode that just ended (from
+    /// `before` to `after` env steps) crossed that mark, no validation of the
+    /// attempt succeeded and fewer than `h.restart_min_recovered` of its
+    /// training episodes after its warm-up recovered (a noise-only warm-up
+    /// episode from a reference start near upright can recover by luck).
+    /// Returns that count.
+    fn should_restart(&self, h: &Hyper, c: &Counters, before: u64) -> Option<usize> {
+        let mark = c.attempt_start + h.restart_after;
+        if h.restart_after == 0 || c.restarts >= h.max_restarts || before >= mark || c.env_steps < mark
+        {
+            return None;
+        }
+        let validated = self.best.is_some_and(|b| b.0 > 0.0);
+        let recovered = self
+            .history
+            .iter()
+            .filter(|e| e.env_steps > c.attempt_start + h.warmup_steps && e.recovered)
+            .count();
+        (!validated && recovered < h.restart_min_recovered).then_some(recovered)
+    }
 }
 
 /// A [`TrainEpisode`] as JSON can hold it: losses are `None` before learning starts.
@@ -328,7 +417,7 @@ fn run_loop(
                 .stop_after_steps
                 .is_some_and(|n| agent.counters.env_steps >= n);
         if stop_now {
-            agent.save(&checkpoint_path(dir), &serde_json::to_value(&progress)?)?;
+            save(dir, &agent, &progress, started)?;
             log.finish()?;
             bar.abandon();
             return Ok(Outcome::Interrupted {
@@ -381,6 +470,13 @@ fn run_loop(
                 agent.keep_as_best();
             }
             progress.last_eval = Some(row.success_rate);
+            progress.validations.push(Validation {
+                env_steps: agent.counters.env_steps,
+                attempt: agent.counters.restarts,
+                success_rate: row.success_rate,
+                median_s: row.adjustment_time_s.map(|s| s.median),
+                wall_s: progress.wall_s + started.elapsed().as_secs_f64(),
+            });
             if opts.verbose {
                 let median = row
                     .adjustment_time_s
@@ -396,7 +492,26 @@ fn run_loop(
             for t in &traces {
                 log.rollout(t)?;
             }
-            agent.save(&checkpoint_path(dir), &serde_json::to_value(&progress)?)?;
+            save(dir, &agent, &progress, started)?;
+        }
+        if let Some(recovered) = progress.should_restart(&h, &agent.counters, before) {
+            agent.restart(config.seed)?;
+            progress.best = None;
+            progress.last_eval = None;
+            progress.restarts.push(Restart {
+                env_steps: agent.counters.env_steps,
+                recovered_episodes: recovered,
+                seed: crate::control::ddpg::restart_seed(config.seed, agent.counters.restarts),
+            });
+            if opts.verbose {
+                bar.suspend(|| {
+                    eprintln!(
+                        "restart {} at {} env steps: {recovered} recovered training episodes and no successful validation in {} steps; new weights, replay and warm-up",
+                        agent.counters.restarts, agent.counters.env_steps, h.restart_after
+                    )
+                });
+            }
+            save(dir, &agent, &progress, started)?;
         }
         bar.set_position(agent.counters.env_steps);
         bar.set_message(status(&progress, agent.counters.episodes));
@@ -410,7 +525,7 @@ fn run_loop(
         &dir.join("eval.json"),
         serde_json::to_string_pretty(&row)?.as_bytes(),
     )?;
-    agent.save(&checkpoint_path(dir), &serde_json::to_value(&progress)?)?;
+    save(dir, &agent, &progress, started)?;
     log.finish()?;
     if opts.verbose {
         let done = agent.counters.env_steps - steps_at_start;
@@ -430,6 +545,18 @@ fn run_loop(
         crate::eval::print_row(&row);
     }
     Ok(Outcome::Finished(row))
+}
+
+/// Writes the checkpoint and `validation.json` of the run in `dir`; this
+/// process has trained since `started`.
+fn save(dir: &Path, agent: &Agent, progress: &Progress, started: Instant) -> Result<()> {
+    let mut p = progress.clone();
+    p.wall_s += started.elapsed().as_secs_f64();
+    agent.save(&checkpoint_path(dir), &serde_json::to_value(&p)?)?;
+    write_atomic(
+        &dir.join("validation.json"),
+        serde_json::to_string_pretty(&p.validation_file())?.as_bytes(),
+    )
 }
 
 /// Start states for reference state initialization (Peng et al. 2018): every

@@ -112,6 +112,21 @@ pub struct Hyper {
     /// Episodes per validation evaluation (seeds disjoint from training and from eval.json's).
     #[arg(long, default_value_t = 20)]
     pub eval_episodes: usize,
+    /// Environment steps into an attempt after which a run that has found no
+    /// recovery (no validation succeeded and fewer than `restart_min_recovered`
+    /// training episodes after the warm-up recovered) starts afresh: new
+    /// weights, empty replay, a new warm-up, all from a seed derived from the
+    /// run's seed and the restart's number. The step budget (`steps`) is
+    /// shared by all attempts. 0: never restart.
+    #[arg(long, default_value_t = 50_000)]
+    pub restart_after: u64,
+    /// Recovered training episodes (after the warm-up) an attempt needs by
+    /// `restart_after` steps, unless a validation succeeded, to be kept.
+    #[arg(long, default_value_t = 2)]
+    pub restart_min_recovered: usize,
+    /// Most restarts a run makes.
+    #[arg(long, default_value_t = 3)]
+    pub max_restarts: u64,
 }
 
 impl Hyper {
@@ -144,6 +159,9 @@ impl Hyper {
             || self.wide_start_fraction + self.reference_start_fraction > 1.0
         {
             return bad("--wide-start-fraction and --reference-start-fraction must be in [0, 1] and sum to at most 1");
+        }
+        if self.restart_after > 0 && self.restart_after <= self.warmup_steps {
+            return bad("--restart-after must be 0 (never) or more than --warmup-steps");
         }
         if self.reference_start_fraction > 0.0 && self.reference_episodes == 0 {
             return bad("--reference-start-fraction needs --reference-episodes of at least 1");
@@ -646,6 +664,11 @@ impl Controller for Ddpg {
     }
 }
 
+/// The seed of restart number `restart` (1, 2, …) of the run seeded `run_seed`.
+pub fn restart_seed(run_seed: u64, restart: u64) -> u64 {
+    Rng::derive(run_seed, 100 + restart).next_u64()
+}
+
 /// What one training episode did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EpisodeStats {
@@ -667,6 +690,12 @@ pub struct Counters {
     pub env_steps: u64,
     pub episodes: u64,
     pub updates: u64,
+    /// Restarts made so far (see `Hyper::restart_after`).
+    #[serde(default)]
+    pub restarts: u64,
+    /// Env steps at which the current attempt began (0 for the first).
+    #[serde(default)]
+    pub attempt_start: u64,
 }
 
 /// The DDPG learner: networks, targets, optimizers, replay, noise, RNG.
@@ -715,6 +744,18 @@ impl Agent {
         })
     }
 
+    /// Starts the run afresh (see `Hyper::restart_after`): a new agent from
+    /// the seed that [`restart_seed`] derives from `run_seed` and the
+    /// restart's number, keeping only the counters (the step budget is shared).
+    pub fn restart(&mut self, run_seed: u64) -> Result<()> {
+        let mut counters = self.counters;
+        counters.restarts += 1;
+        counters.attempt_start = counters.env_steps;
+        *self = Agent::new(self.hyper.clone(), restart_seed(run_seed, counters.restarts))?;
+        self.counters = counters;
+        Ok(())
+    }
+
     /// The current actor as a thread-shareable policy.
     pub fn policy(&self) -> &Policy {
         &self.policy
@@ -752,7 +793,7 @@ impl Agent {
         let mut s = features(&obs);
         self.noise.reset();
         loop {
-            let warm = self.counters.env_steps < h.warmup_steps;
+            let warm = self.counters.env_steps - self.counters.attempt_start < h.warmup_steps;
             let std = if warm {
                 h.warmup_noise_std
             } else {
