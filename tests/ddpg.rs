@@ -444,3 +444,83 @@ fn reference_starts_span_a_whole_scripted_recovery() {
         .unwrap();
     assert!(stats.recovered, "{stats:?}");
 }
+
+#[test]
+fn a_run_that_finds_nothing_restarts_seeded_and_resumes_exactly() {
+    let stop = AtomicBool::new(false);
+    // No attempt can have 1 000 recovered episodes by 1 500 steps: one restart.
+    let hyper = Hyper {
+        restart_after: 1_500,
+        restart_min_recovered: 1_000,
+        max_restarts: 1,
+        ..small(5_000)
+    };
+    let straight = scratch("restart-straight");
+    let broken = scratch("restart-broken");
+    let opts = options(&stop, None);
+    start(Path::new(MJCF), &straight, 7, 1, hyper.clone(), &opts).unwrap();
+    let file: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(straight.join("validation.json")).unwrap()).unwrap();
+    let restarts = file["restarts"].as_array().unwrap();
+    assert_eq!(restarts.len(), 1, "{file}");
+    let at = restarts[0]["env_steps"].as_u64().unwrap();
+    assert!((1_500..2_600).contains(&at), "restarted at {at}");
+    assert_eq!(
+        restarts[0]["seed"].as_u64().unwrap(),
+        shellflip::control::ddpg::restart_seed(7, 1)
+    );
+    let attempts: Vec<(u64, u64)> = file["validations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| {
+            (
+                v["env_steps"].as_u64().unwrap(),
+                v["attempt"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    assert!(attempts.iter().all(|&(s, a)| a == u64::from(s > at)));
+    assert!(attempts.iter().any(|&(_, a)| a == 1), "{attempts:?}");
+    let a = agent_of(&straight, &hyper);
+    assert_eq!((a.counters.restarts, a.counters.attempt_start), (1, at));
+    // The new attempt warmed up again: no updates during either warm-up.
+    let learning_steps = a.counters.env_steps - 2 * hyper.warmup_steps;
+    assert!(
+        a.counters.updates <= learning_steps / hyper.update_every + 1,
+        "{:?}",
+        a.counters
+    );
+    // Interrupted before the restart and resumed: the same run, bit for bit.
+    let first = start(
+        Path::new(MJCF),
+        &broken,
+        7,
+        1,
+        hyper.clone(),
+        &options(&stop, Some(1_000)),
+    )
+    .unwrap();
+    assert!(matches!(first, Outcome::Interrupted { .. }));
+    resume(Path::new(MJCF), &broken, &opts).unwrap();
+    let b = agent_of(&broken, &hyper);
+    assert_eq!(a.counters, b.counters);
+    assert_eq!(weight_bits(&a), weight_bits(&b));
+    assert_eq!(
+        std::fs::read(straight.join("eval.json")).unwrap(),
+        std::fs::read(broken.join("eval.json")).unwrap()
+    );
+    // Without restarts the same seed never restarts.
+    let never = scratch("restart-never");
+    let off = Hyper {
+        restart_after: 0,
+        ..hyper.clone()
+    };
+    start(Path::new(MJCF), &never, 7, 1, off.clone(), &opts).unwrap();
+    let c = agent_of(&never, &off);
+    assert_eq!((c.counters.restarts, c.counters.attempt_start), (0, 0));
+    assert!(c.counters.updates > learning_steps / hyper.update_every + 1);
+    for d in [&straight, &broken, &never] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
