@@ -175,8 +175,8 @@ pub struct Validation {
 pub struct Restart {
     /// Env steps at which the new attempt began.
     pub env_steps: u64,
-    /// Recovered training episodes of the attempt given up.
-    pub recovered_episodes: usize,
+    /// Why the attempt was given up.
+    pub why: String,
     /// Seed of the new attempt's agent (`ddpg::restart_seed`).
     pub seed: u64,
 }
@@ -212,26 +212,54 @@ impl Progress {
         }
     }
 
-    /// Whether the current attempt has found nothing by `h.restart_after`
-    /// steps and may be restarted: the episode that just ended (from
-    /// `before` to `after` env steps) crossed that mark, no validation of the
-    /// attempt succeeded and fewer than `h.restart_min_recovered` of its
-    /// training episodes after its warm-up recovered (a noise-only warm-up
-    /// episode from a reference start near upright can recover by luck).
-    /// Returns that count.
-    fn should_restart(&self, h: &Hyper, c: &Counters, before: u64) -> Option<usize> {
-        let mark = c.attempt_start + h.restart_after;
-        if h.restart_after == 0 || c.restarts >= h.max_restarts || before >= mark || c.env_steps < mark
+    /// Why the current attempt should be given up, if it should (see
+    /// `Hyper::restart_after`). Checked when the episode that just ended (from
+    /// `before` to `c.env_steps` env steps) crossed a multiple k of
+    /// `h.restart_after` steps into the attempt, and only while another
+    /// attempt would still get `h.restart_after` steps. At k = 1: no
+    /// validation of the attempt recovered anything and fewer than
+    /// `h.restart_min_recovered` of its training episodes after its warm-up
+    /// recovered (a noise-only warm-up episode from a reference start near
+    /// upright can recover by luck). At k ≥ 2: no validation of the attempt
+    /// reached `h.restart_min_success`.
+    fn should_restart(&self, h: &Hyper, c: &Counters, before: u64) -> Option<String> {
+        if h.restart_after == 0
+            || c.restarts >= h.max_restarts
+            || h.steps.saturating_sub(c.env_steps) < h.restart_after
         {
             return None;
         }
-        let validated = self.best.is_some_and(|b| b.0 > 0.0);
+        let k = (c.env_steps - c.attempt_start) / h.restart_after;
+        if k == 0 || k == before.saturating_sub(c.attempt_start) / h.restart_after {
+            return None;
+        }
+        let best = self
+            .validations
+            .iter()
+            .filter(|v| v.attempt == c.restarts)
+            .map(|v| v.success_rate)
+            .fold(0.0, f64::max);
+        if k >= 2 {
+            return (best < h.restart_min_success).then(|| {
+                format!(
+                    "its best validation recovered {:.0} % (< {:.0} %) in {} steps",
+                    100.0 * best,
+                    100.0 * h.restart_min_success,
+                    c.env_steps - c.attempt_start
+                )
+            });
+        }
         let recovered = self
             .history
             .iter()
             .filter(|e| e.env_steps > c.attempt_start + h.warmup_steps && e.recovered)
             .count();
-        (!validated && recovered < h.restart_min_recovered).then_some(recovered)
+        (best == 0.0 && recovered < h.restart_min_recovered).then(|| {
+            format!(
+                "{recovered} recovered training episodes after the warm-up and no successful validation in {} steps",
+                c.env_steps - c.attempt_start
+            )
+        })
     }
 }
 
@@ -494,20 +522,19 @@ fn run_loop(
             }
             save(dir, &agent, &progress, started)?;
         }
-        if let Some(recovered) = progress.should_restart(&h, &agent.counters, before) {
+        if let Some(why) = progress.should_restart(&h, &agent.counters, before) {
             agent.restart(config.seed)?;
-            progress.best = None;
             progress.last_eval = None;
             progress.restarts.push(Restart {
                 env_steps: agent.counters.env_steps,
-                recovered_episodes: recovered,
+                why: why.clone(),
                 seed: crate::control::ddpg::restart_seed(config.seed, agent.counters.restarts),
             });
             if opts.verbose {
                 bar.suspend(|| {
                     eprintln!(
-                        "restart {} at {} env steps: {recovered} recovered training episodes and no successful validation in {} steps; new weights, replay and warm-up",
-                        agent.counters.restarts, agent.counters.env_steps, h.restart_after
+                        "restart {} at {} env steps: {why}; new weights, replay and warm-up",
+                        agent.counters.restarts, agent.counters.env_steps
                     )
                 });
             }

@@ -469,6 +469,13 @@ fn a_run_that_finds_nothing_restarts_seeded_and_resumes_exactly() {
         restarts[0]["seed"].as_u64().unwrap(),
         shellflip::control::ddpg::restart_seed(7, 1)
     );
+    assert!(
+        restarts[0]["why"]
+            .as_str()
+            .unwrap()
+            .contains("recovered training episodes after the warm-up"),
+        "{file}"
+    );
     let attempts: Vec<(u64, u64)> = file["validations"]
         .as_array()
         .unwrap()
@@ -520,7 +527,31 @@ fn a_run_that_finds_nothing_restarts_seeded_and_resumes_exactly() {
     let c = agent_of(&never, &off);
     assert_eq!((c.counters.restarts, c.counters.attempt_start), (0, 0));
     assert!(c.counters.updates > learning_steps / hyper.update_every + 1);
-    for d in [&straight, &broken, &never] {
+    // Later checks ask for a validation success: with 100 % asked, one more
+    // restart comes 2 × 1 500 steps into the first attempt, not at 1 500.
+    let strict = scratch("restart-strict");
+    let want_success = Hyper {
+        restart_min_recovered: 0,
+        restart_min_success: 1.0,
+        ..small(6_000)
+    };
+    let want_success = Hyper {
+        restart_after: 1_500,
+        max_restarts: 1,
+        ..want_success
+    };
+    start(Path::new(MJCF), &strict, 7, 1, want_success, &opts).unwrap();
+    let file: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(strict.join("validation.json")).unwrap()).unwrap();
+    let restarts = file["restarts"].as_array().unwrap();
+    assert_eq!(restarts.len(), 1, "{file}");
+    let at = restarts[0]["env_steps"].as_u64().unwrap();
+    assert!((3_000..4_100).contains(&at), "restarted at {at}");
+    assert!(restarts[0]["why"]
+        .as_str()
+        .unwrap()
+        .contains("best validation recovered"));
+    for d in [&straight, &broken, &never, &strict] {
         std::fs::remove_dir_all(d).unwrap();
     }
 }

@@ -116,14 +116,21 @@ pub struct Hyper {
     /// recovery (no validation succeeded and fewer than `restart_min_recovered`
     /// training episodes after the warm-up recovered) starts afresh: new
     /// weights, empty replay, a new warm-up, all from a seed derived from the
-    /// run's seed and the restart's number. The step budget (`steps`) is
-    /// shared by all attempts. 0: never restart.
+    /// run's seed and the restart's number; at every further multiple of it,
+    /// an attempt none of whose validations reached `restart_min_success`
+    /// starts afresh too. The step budget (`steps`) is shared by all attempts,
+    /// and the run's policy is the best validated actor of any attempt.
+    /// 0: never restart.
     #[arg(long, default_value_t = 50_000)]
     pub restart_after: u64,
     /// Recovered training episodes (after the warm-up) an attempt needs by
     /// `restart_after` steps, unless a validation succeeded, to be kept.
     #[arg(long, default_value_t = 2)]
     pub restart_min_recovered: usize,
+    /// Validation success an attempt must have reached by each further
+    /// multiple of `restart_after` steps to be kept.
+    #[arg(long, default_value_t = 0.5)]
+    pub restart_min_success: f64,
     /// Most restarts a run makes.
     #[arg(long, default_value_t = 3)]
     pub max_restarts: u64,
@@ -159,6 +166,9 @@ impl Hyper {
             || self.wide_start_fraction + self.reference_start_fraction > 1.0
         {
             return bad("--wide-start-fraction and --reference-start-fraction must be in [0, 1] and sum to at most 1");
+        }
+        if !(0.0..=1.0).contains(&self.restart_min_success) {
+            return bad("--restart-min-success must be in [0, 1]");
         }
         if self.restart_after > 0 && self.restart_after <= self.warmup_steps {
             return bad("--restart-after must be 0 (never) or more than --warmup-steps");
@@ -746,13 +756,19 @@ impl Agent {
 
     /// Starts the run afresh (see `Hyper::restart_after`): a new agent from
     /// the seed that [`restart_seed`] derives from `run_seed` and the
-    /// restart's number, keeping only the counters (the step budget is shared).
+    /// restart's number, keeping only the counters (the step budget is
+    /// shared) and the best validated actor (the run's policy so far).
     pub fn restart(&mut self, run_seed: u64) -> Result<()> {
         let mut counters = self.counters;
         counters.restarts += 1;
         counters.attempt_start = counters.env_steps;
-        *self = Agent::new(self.hyper.clone(), restart_seed(run_seed, counters.restarts))?;
+        let best = self.best.take();
+        *self = Agent::new(
+            self.hyper.clone(),
+            restart_seed(run_seed, counters.restarts),
+        )?;
         self.counters = counters;
+        self.best = best;
         Ok(())
     }
 
