@@ -216,7 +216,7 @@ impl Progress {
     /// `Hyper::restart_after`). Checked when the episode that just ended (from
     /// `before` to `c.env_steps` env steps) crossed a multiple k of
     /// `h.restart_after` steps into the attempt, and only while another
-    /// attempt would still get `h.restart_after` steps. At k = 1: no
+    /// attempt would get past its warm-up. At k = 1: no
     /// validation of the attempt recovered anything and fewer than
     /// `h.restart_min_recovered` of its training episodes after its warm-up
     /// recovered (a noise-only warm-up episode from a reference start near
@@ -225,7 +225,7 @@ impl Progress {
     fn should_restart(&self, h: &Hyper, c: &Counters, before: u64) -> Option<String> {
         if h.restart_after == 0
             || c.restarts >= h.max_restarts
-            || h.steps.saturating_sub(c.env_steps) < h.restart_after
+            || h.steps.saturating_sub(c.env_steps) <= h.warmup_steps
         {
             return None;
         }
