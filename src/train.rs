@@ -240,7 +240,7 @@ impl Progress {
             .map(|v| v.success_rate)
             .fold(0.0, f64::max);
         if k >= 2 {
-            return (best < h.restart_min_success).then(|| {
+            return (h.restart_min_success > 0.0 && best < h.restart_min_success).then(|| {
                 format!(
                     "its best validation recovered {:.0} % (< {:.0} %) in {} steps",
                     100.0 * best,

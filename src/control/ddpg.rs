@@ -118,7 +118,7 @@ pub struct Hyper {
     /// weights, empty replay, a new warm-up, all from a seed derived from the
     /// run's seed and the restart's number; at every further multiple of it,
     /// an attempt none of whose validations reached `restart_min_success`
-    /// starts afresh too. The step budget (`steps`) is shared by all attempts,
+    /// (if above 0) starts afresh too. The step budget (`steps`) is shared by all attempts,
     /// and the run's policy is the best validated actor of any attempt.
     /// 0: never restart.
     #[arg(long, default_value_t = 50_000)]
@@ -128,8 +128,8 @@ pub struct Hyper {
     #[arg(long, default_value_t = 2)]
     pub restart_min_recovered: usize,
     /// Validation success an attempt must have reached by each further
-    /// multiple of `restart_after` steps to be kept.
-    #[arg(long, default_value_t = 0.5)]
+    /// multiple of `restart_after` steps to be kept (0: no further checks).
+    #[arg(long, default_value_t = 0.0)]
     pub restart_min_success: f64,
     /// Most restarts a run makes.
     #[arg(long, default_value_t = 3)]
