@@ -70,7 +70,7 @@ def transitions(ep: Episode) -> Transitions | None:
     A recovered episode's last step is terminal (done, s' unused); a truncated
     episode's last step has no logged s' and is dropped, so the step before it
     bootstraps as through any time limit. None for an unstable episode, which
-    is never used as data (SPEC.md), or one too short to give a transition.
+    is never used as data (docs/task.md), or one too short to give a transition.
     """
     if ep.unstable:
         return None

@@ -2,7 +2,7 @@
 
 One sequential pass over the file (no index needed), so a log cut off mid-way
 (a crashed or interrupted run) still yields every episode that completed
-before the cut. The layout read here is SPEC.md's "MCAP layout":
+before the cut. The layout read here is docs/foxglove.md's:
 
 - metadata ``shellflip`` (controller, seed, model_sha256, program_version,
   mujoco_version, edge_angle, parameters as JSON) and, in eval files, a final

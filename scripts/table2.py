@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Table 2 of the paper recomputed from shellflip MCAP logs, independently of the Rust code.
 
-The metrics follow SPEC.md ("Table 2 metrics") and ``src/metrics.rs`` exactly,
+The metrics follow docs/task.md ("Table 2 metrics") and ``src/metrics.rs`` exactly,
 so ``table2.py --json`` prints what ``shellflip compare --json`` prints:
 
 - adjustment time: sim time from an episode's first step to the start of its

@@ -59,7 +59,7 @@ pub struct Push {
 }
 
 impl Push {
-    /// SPEC's standard push: F newtons for 0.2 s from t = 1.0 s.
+    /// The standard push (`docs/task.md`): F newtons for 0.2 s from t = 1.0 s.
     pub fn at(force_n: f64, start_s: f64) -> Push {
         Push {
             force_n,
@@ -72,7 +72,7 @@ impl Push {
     /// by Table 2's push adjustment time (N).
     pub const STANDARD_FORCE_N: f64 = 10.0;
 
-    /// SPEC's standard push.
+    /// The standard push (`docs/task.md`).
     pub fn standard() -> Push {
         Push::at(Push::STANDARD_FORCE_N, 1.0)
     }
@@ -142,7 +142,7 @@ impl Default for RewardWeights {
     }
 }
 
-/// SPEC's "recovered": upright, on its feet, standing tall, still — for a while.
+/// "Recovered" (`docs/task.md`): upright, on its feet, standing tall, still — for a while.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RecoveryCriterion {
     /// Largest angle between body up and world up (rad).

@@ -246,7 +246,7 @@ pub struct Args {
     /// Worker threads (default: all cores); results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Print one JSON object with SPEC's keys instead of a table.
+    /// Print one JSON object with the metric names of `docs/task.md` as keys instead of a table.
     #[arg(long)]
     pub json: bool,
     /// Write every episode (state, events, 3D) to this MCAP file, for Foxglove and `compare`.

@@ -1,8 +1,7 @@
 //! Table 2 of the paper, computed from traces alone.
 //!
 //! The same functions serve live `eval` runs and traces read back from MCAP
-//! (`compare`), so both always agree. Definitions: SPEC.md, and
-//! `docs/metrics.md` for the choices SPEC leaves open.
+//! (`compare`), so both always agree. Definitions: `docs/task.md`.
 
 use crate::rollout::Trace;
 use serde::{Deserialize, Serialize};

@@ -1,5 +1,5 @@
 //! The robot, the simulator wrapper and the environment, with headless MuJoCo:
-//! the properties SPEC.md requires of the model, and the environment's contract.
+//! the properties docs/task.md requires of the model, and the environment's contract.
 
 use shellflip::control::finisher::FinisherGains;
 use shellflip::control::swing::{Swing, SwingGains};
