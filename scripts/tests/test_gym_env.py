@@ -222,7 +222,9 @@ def test_the_gil_is_released_while_stepping():
         sys.setswitchinterval(1000.0)
         state["phase"] = "stepping"
         woke.set()
-        for _ in range(20_000):
+        # Ends as soon as the other thread has run (within a few steps when
+        # the GIL is released); the bound only stops a failing test.
+        for _ in range(200_000):
             if seen:
                 break
             env.step(np.array([0.2]))
