@@ -59,10 +59,18 @@ pub fn env_vs_raw(model: &Model, robot: &Robot, steps: usize) -> Result<(f64, f6
 
 /// Runs `shellflip bench`.
 pub fn run(args: Args) -> Result<()> {
+    let bad = |what: &str| Err(crate::error::Error::new(what.to_string()));
+    if args.steps == 0 || args.steps > 1_000_000_000 || args.train_steps > 1_000_000_000 {
+        return bad("--steps must be in 1..=1000000000 and --train-steps at most 1000000000");
+    }
+    if args.log_episodes == 0 || args.log_episodes > crate::rundir::MAX_EPISODES {
+        return bad("--log-episodes must be in 1..=10000");
+    }
+    crate::rundir::check_threads(args.threads.unwrap_or(1), "--threads")?;
     let model = Model::from_xml_file(&args.mjcf)?;
     let robot = Robot::new(&model)?;
     let (raw, env) = env_vs_raw(&model, &robot, args.steps)?;
-    println!("physics: raw mj_step {raw:.0} steps/s, Env::step {env:.0} physics steps/s, ratio env/raw {:.3}", env / raw);
+    crate::outln!("physics: raw mj_step {raw:.0} steps/s, Env::step {env:.0} physics steps/s, ratio env/raw {:.3}", env / raw)?;
 
     let mjcf_text = std::fs::read_to_string(&args.mjcf)?;
     let log = crate::log::bench_logging(
@@ -74,21 +82,21 @@ pub fn run(args: Args) -> Result<()> {
         3,
         &std::env::temp_dir(),
     )?;
-    println!(
+    crate::outln!(
         "logging: eval batch of {} episodes {:.3} s plain, {:.3} s with --log, ratio {:.3}; {:.1} kB per simulated second",
         args.log_episodes,
         log.plain_s,
         log.logged_s,
         log.ratio(),
         log.bytes_per_sim_s() / 1e3
-    );
+    )?;
 
     let threads = args.threads.unwrap_or(1);
     let (learning, acting) =
         crate::train::bench_training(&model, &robot, args.train_steps, threads)?;
-    println!(
+    crate::outln!(
         "training: {learning:.0} env steps/s with DDPG updates, {acting:.0} acting only ({threads} torch threads), ratio {:.3}",
         learning / acting
-    );
+    )?;
     Ok(())
 }

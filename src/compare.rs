@@ -52,7 +52,7 @@ fn paper(controller: &str) -> Option<[f64; 4]> {
 
 /// Prints the rows as a table: one column per run, with the paper's figure and
 /// the difference under each metric the paper reports.
-fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) {
+fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) -> Result<()> {
     let name = |p: &PathBuf| {
         p.file_name().map_or_else(
             || p.display().to_string(),
@@ -72,62 +72,63 @@ fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) {
         for c in cells {
             s.push_str(&format!("{c:>width$}"));
         }
-        println!("{}", s.trim_end());
+        crate::outln!("{}", s.trim_end())
     };
     let num = |v: Option<f64>, prec: usize| {
         v.map_or_else(|| "n/a".to_string(), |v| format!("{v:.prec$}"))
     };
     let median = |s: &Option<Stats>| s.map(|s| s.median);
-    let with_paper = |label: &str, values: Vec<Option<f64>>, which: usize, prec: usize| {
-        line(label, values.iter().map(|v| num(*v, prec)).collect());
-        let refs: Vec<Option<f64>> = rows
-            .iter()
-            .map(|r| paper(&r.controller).map(|p| p[which]))
-            .collect();
-        line(
-            "  paper",
-            refs.iter()
-                .map(|p| p.map_or_else(|| "-".into(), |p| format!("{p:.prec$}")))
-                .collect(),
-        );
-        line(
-            "  difference",
-            values
+    let with_paper =
+        |label: &str, values: Vec<Option<f64>>, which: usize, prec: usize| -> Result<()> {
+            line(label, values.iter().map(|v| num(*v, prec)).collect())?;
+            let refs: Vec<Option<f64>> = rows
                 .iter()
-                .zip(&refs)
-                .map(|(v, p)| match (v, p) {
-                    (Some(v), Some(p)) => format!("{:+.prec$}", v - p),
-                    _ => "-".into(),
-                })
-                .collect(),
-        );
-    };
-    line("", rows.iter().map(|r| r.controller.clone()).collect());
-    line("file", files.iter().map(name).collect());
+                .map(|r| paper(&r.controller).map(|p| p[which]))
+                .collect();
+            line(
+                "  paper",
+                refs.iter()
+                    .map(|p| p.map_or_else(|| "-".into(), |p| format!("{p:.prec$}")))
+                    .collect(),
+            )?;
+            line(
+                "  difference",
+                values
+                    .iter()
+                    .zip(&refs)
+                    .map(|(v, p)| match (v, p) {
+                        (Some(v), Some(p)) => format!("{:+.prec$}", v - p),
+                        _ => "-".into(),
+                    })
+                    .collect(),
+            )
+        };
+    line("", rows.iter().map(|r| r.controller.clone()).collect())?;
+    line("file", files.iter().map(name).collect())?;
     line(
         "episodes (unstable)",
         rows.iter()
             .map(|r| format!("{} ({})", r.episodes, r.unstable_episodes))
             .collect(),
-    );
+    )?;
     line(
         "complete file",
         runs.iter()
             .map(|r| if r.complete { "yes" } else { "cut short" }.to_string())
             .collect(),
-    );
+    )?;
     line(
         "success rate (%)",
         rows.iter()
             .map(|r| format!("{:.1}", 100.0 * r.success_rate))
             .collect(),
-    );
+    )?;
     with_paper(
         "adjustment time, median (s)",
         rows.iter().map(|r| median(&r.adjustment_time_s)).collect(),
         0,
         2,
-    );
+    )?;
     line(
         "  mean / p90 (s)",
         rows.iter()
@@ -136,13 +137,13 @@ fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) {
                     .map_or_else(|| "n/a".into(), |s| format!("{:.2} / {:.2}", s.mean, s.p90))
             })
             .collect(),
-    );
+    )?;
     with_paper(
         "swing periods, median",
         rows.iter().map(|r| median(&r.swing_periods)).collect(),
         1,
         1,
-    );
+    )?;
     with_paper(
         "push adjustment, median (s)",
         rows.iter()
@@ -150,23 +151,24 @@ fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) {
             .collect(),
         2,
         2,
-    );
+    )?;
     line(
         "success rate, pushed (%)",
         rows.iter()
             .map(|r| num(r.push_success_rate.map(|v| 100.0 * v), 1))
             .collect(),
-    );
+    )?;
     line(
         "push tolerance (N)",
         rows.iter().map(|r| num(r.push_tolerance_n, 1)).collect(),
-    );
+    )?;
     with_paper(
         "push tolerance (rel. DDPG)",
         rows.iter().map(|r| r.push_tolerance_rel).collect(),
         3,
         2,
-    );
+    )?;
+    Ok(())
 }
 
 /// Runs `shellflip compare`.
@@ -177,15 +179,37 @@ pub fn run(args: Args) -> Result<()> {
         .map(|f| read_run(f))
         .collect::<Result<Vec<_>>>()?;
     let rows = rows(&runs);
+    let cut: Vec<&PathBuf> = args
+        .files
+        .iter()
+        .zip(&runs)
+        .filter(|(_, r)| !r.complete)
+        .map(|(f, _)| f)
+        .collect();
+    for f in &cut {
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "warning: {} is cut short (a killed run?): only its complete episodes are used",
+            f.display()
+        );
+    }
     if args.json {
-        // Each row serialized exactly as `eval --json` prints it (field order included).
+        // Each row serialized exactly as `eval --json` prints it (field order
+        // included); files cut short are named under "cut_short".
         let rows = rows
             .iter()
             .map(serde_json::to_string)
             .collect::<std::result::Result<Vec<_>, _>>()?;
-        println!("{{\"runs\":[{}]}}", rows.join(","));
+        let cut_short = if cut.is_empty() {
+            String::new()
+        } else {
+            let names: Vec<String> = cut.iter().map(|f| f.display().to_string()).collect();
+            format!(",\"cut_short\":{}", serde_json::to_string(&names)?)
+        };
+        crate::outln!("{{\"runs\":[{}]{cut_short}}}", rows.join(","))?;
     } else {
-        print_table(&args.files, &runs, &rows);
+        print_table(&args.files, &runs, &rows)?;
     }
     Ok(())
 }

@@ -195,6 +195,108 @@ impl Default for EnvConfig {
     }
 }
 
+/// Longest episode any configuration may ask for (s of sim time).
+pub const MAX_TIME_LIMIT_S: f64 = 3600.0;
+/// Most physics steps per control step.
+pub const MAX_SUBSTEPS: f64 = 10_000.0;
+/// Largest push force accepted (N); far beyond what any controller survives.
+pub const MAX_PUSH_N: f64 = 1e5;
+
+impl EnvConfig {
+    /// A one-line error unless every value is finite and in its range, for a
+    /// model of physics timestep `timestep` (s): the control period must be at
+    /// least one and at most [`MAX_SUBSTEPS`] physics steps, an episode at
+    /// most [`MAX_TIME_LIMIT_S`], a push must start within the episode.
+    pub fn validate(&self, timestep: f64) -> Result<(), String> {
+        let bad = |what: String| Err(format!("invalid environment setting: {what}"));
+        if !(self.control_hz.is_finite() && self.control_hz > 0.0) {
+            return bad(format!(
+                "control_hz must be positive, got {}",
+                self.control_hz
+            ));
+        }
+        let ratio = 1.0 / self.control_hz / timestep;
+        if !(ratio >= 0.5 && ratio <= MAX_SUBSTEPS) {
+            return bad(format!(
+                "control_hz {} needs {ratio:.3} physics steps of {timestep} s per control step; 1 to {MAX_SUBSTEPS} are possible",
+                self.control_hz
+            ));
+        }
+        if !(self.time_limit_s.is_finite()
+            && self.time_limit_s > 0.0
+            && self.time_limit_s <= MAX_TIME_LIMIT_S)
+        {
+            return bad(format!(
+                "time_limit_s must be in (0, {MAX_TIME_LIMIT_S}], got {}",
+                self.time_limit_s
+            ));
+        }
+        let n = &self.reset_noise;
+        if [n.roll, n.roll_rate, n.leg]
+            .iter()
+            .any(|v| !(v.is_finite() && *v >= 0.0 && *v <= 10.0))
+        {
+            return bad("reset_noise values must be in [0, 10]".into());
+        }
+        if let Some(p) = self.push {
+            p.validate(self.time_limit_s)
+                .map_err(|e| format!("invalid environment setting: {e}"))?;
+        }
+        let w = &self.reward;
+        if [
+            w.leg_angle,
+            w.angular_velocity,
+            w.foot_position,
+            w.recovery_bonus,
+            w.energy_shaping,
+            w.shaping_discount,
+        ]
+        .iter()
+        .any(|v| !v.is_finite())
+        {
+            return bad("reward weights must be finite".into());
+        }
+        let c = &self.recovery;
+        if !(c.max_tilt.is_finite() && c.max_tilt >= 0.0)
+            || !(c.min_height_frac.is_finite())
+            || !(c.max_angular_speed.is_finite() && c.max_angular_speed >= 0.0)
+            || !(c.hold_s.is_finite() && c.hold_s >= 0.0)
+            || c.min_feet > 4
+        {
+            return bad(
+                "recovery criterion out of range (finite, non-negative, at most 4 feet)".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+impl Push {
+    /// A one-line error unless the push is finite, at most [`MAX_PUSH_N`],
+    /// and starts within an episode of `time_limit_s`.
+    pub fn validate(&self, time_limit_s: f64) -> Result<(), String> {
+        if !(self.force_n.is_finite() && self.force_n.abs() <= MAX_PUSH_N) {
+            return Err(format!(
+                "push force must be finite and at most {MAX_PUSH_N} N, got {}",
+                self.force_n
+            ));
+        }
+        if !(self.start_s.is_finite() && self.start_s >= 0.0 && self.start_s < time_limit_s) {
+            return Err(format!(
+                "a push at {} s never acts: episodes end at {time_limit_s} s",
+                self.start_s
+            ));
+        }
+        if !(self.duration_s.is_finite() && self.duration_s > 0.0) {
+            return Err(format!(
+                "push duration must be positive, got {}",
+                self.duration_s
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Why `step` refused to run.
 #[derive(Debug, Clone, PartialEq)]
 pub enum EnvError {
@@ -277,6 +379,7 @@ pub struct Env<'m> {
 impl<'m> Env<'m> {
     /// An environment on `model`, whose parts `robot` names.
     pub fn new(model: &'m Model, robot: &'m Robot, cfg: EnvConfig) -> Result<Env<'m>, SimError> {
+        cfg.validate(model.timestep()).map_err(SimError::Invalid)?;
         let substeps = ((1.0 / cfg.control_hz) / model.timestep()).round().max(1.0) as usize;
         Ok(Env {
             model,
@@ -443,6 +546,10 @@ impl<'m> Env<'m> {
         }
         let mut pushing = false;
         let mut unstable = false;
+        // Sim time kept here too: MuJoCo resets its state (clock included)
+        // when it detects instability, so `data.time()` is then meaningless.
+        let start = self.data.time();
+        let mut done = 0;
         for _ in 0..self.substeps {
             let force = match self.cfg.push {
                 Some(p) if p.active(self.data.time()) => {
@@ -453,12 +560,17 @@ impl<'m> Env<'m> {
             };
             self.data.xfrc_applied_mut()[6 * r.shell + 1] = force;
             self.data.step()?;
+            done += 1;
             if self.data.warning_count() != self.warnings || !self.data.is_finite() {
                 unstable = true;
                 break;
             }
         }
-        let t = self.data.time();
+        let t = if unstable {
+            start + done as f64 * self.model.timestep()
+        } else {
+            self.data.time()
+        };
         if unstable {
             // Keep the last good observation: no NaN leaves the environment.
             self.over = true;

@@ -269,7 +269,7 @@ pub fn parse_push(s: &str) -> std::result::Result<Push, String> {
 }
 
 /// Prints a Table 2 row as a readable table.
-pub fn print_row(row: &Table2) {
+pub fn print_row(row: &Table2) -> Result<()> {
     let stat = |s: &Option<crate::metrics::Stats>, unit: &str| match s {
         Some(s) => format!(
             "median {:.2}{unit}  mean {:.2}{unit}  p90 {:.2}{unit}",
@@ -277,46 +277,73 @@ pub fn print_row(row: &Table2) {
         ),
         None => "n/a (nothing recovered)".into(),
     };
-    println!("controller              {}", row.controller);
-    println!(
+    crate::outln!("controller              {}", row.controller)?;
+    crate::outln!(
         "episodes                {} ({} unstable)",
-        row.episodes, row.unstable_episodes
-    );
-    println!("success rate            {:.1} %", 100.0 * row.success_rate);
-    println!(
+        row.episodes,
+        row.unstable_episodes
+    )?;
+    crate::outln!("success rate            {:.1} %", 100.0 * row.success_rate)?;
+    crate::outln!(
         "adjustment time         {}",
         stat(&row.adjustment_time_s, " s")
-    );
-    println!("swing periods           {}", stat(&row.swing_periods, ""));
+    )?;
+    crate::outln!("swing periods           {}", stat(&row.swing_periods, ""))?;
     match row.push_success_rate {
         Some(r) => {
-            println!(
+            crate::outln!(
                 "push adjustment time    {}",
                 stat(&row.push_adjustment_time_s, " s")
-            );
-            println!("success rate, pushed    {:.1} %", 100.0 * r);
+            )?;
+            crate::outln!("success rate, pushed    {:.1} %", 100.0 * r)?;
         }
-        None => println!("push adjustment time    not run (use --push F[@T])"),
+        None => crate::outln!("push adjustment time    not run (use --push F[@T])")?,
     }
     match row.push_tolerance_n {
-        Some(f) => println!("push tolerance          {f:.1} N"),
-        None => println!("push tolerance          not run (use --tolerance)"),
+        Some(f) => crate::outln!("push tolerance          {f:.1} N")?,
+        None => crate::outln!("push tolerance          not run (use --tolerance)")?,
     }
+    Ok(())
 }
 
 /// Runs `shellflip eval`.
 pub fn run(args: Args) -> Result<()> {
-    if args.episodes == 0 {
-        return Err(crate::error::Error::new("--episodes must be at least 1"));
+    use crate::error::Error;
+    use crate::rundir::MAX_EPISODES;
+    if args.episodes == 0 || args.episodes > MAX_EPISODES {
+        return Err(Error::new(format!(
+            "--episodes must be at least 1 and at most {MAX_EPISODES}, got {}",
+            args.episodes
+        )));
+    }
+    if let Some(n) = args.threads {
+        crate::rundir::check_threads(n, "--threads")?;
+    }
+    let cfg = EnvConfig::default();
+    if let Some(p) = args.push {
+        p.validate(cfg.time_limit_s)
+            .map_err(|e| Error::new(format!("--push: {e}")))?;
     }
     let model = Model::from_xml_file(&args.mjcf)?;
     let robot = Robot::new(&model)?;
     let factory =
         crate::control::factory(&args.controller, args.policy.as_deref(), &model, &robot)?;
+    // Check the output before any work: never replace an input or a non-file.
+    let log_target = match &args.log {
+        Some(path) => {
+            let mut inputs = vec![args.mjcf.clone()];
+            if let Some(dir) = &args.policy {
+                inputs.extend(crate::rundir::run_files(dir));
+            }
+            let inputs: Vec<&std::path::Path> = inputs.iter().map(|p| p.as_path()).collect();
+            Some(crate::log::check_output(path, "--log", &inputs)?)
+        }
+        None => None,
+    };
     let batch = Batch {
         model: &model,
         robot: &robot,
-        cfg: EnvConfig::default(),
+        cfg,
         threads: args.threads.unwrap_or_else(default_threads),
         record_poses: args.log.is_some(),
     };
@@ -326,12 +353,16 @@ pub fn run(args: Args) -> Result<()> {
         push: args.push,
         tolerance: args.tolerance,
     };
-    let mut log = match &args.log {
+    let mut log = match &log_target {
         Some(path) => {
             let info = crate::log::RunInfo {
                 controller: args.controller.clone(),
                 seed: args.seed,
-                mjcf_text: std::fs::read_to_string(&args.mjcf)?,
+                mjcf_text: crate::files::read_text(
+                    &args.mjcf,
+                    "the model",
+                    crate::files::MAX_MJCF_BYTES,
+                )?,
                 parameters: serde_json::json!({
                     "controller": args.controller,
                     "policy": args.policy,
@@ -348,22 +379,48 @@ pub fn run(args: Args) -> Result<()> {
         }
         None => None,
     };
-    let mut sink = |trace: &Trace| match log.as_mut() {
-        Some(log) => log.trace(trace),
-        None => Ok(()),
+    // A failing log (a full disk) does not stop the evaluation: the results
+    // are printed, then the log's error is reported and its partial file removed.
+    let mut log_error: Option<Error> = None;
+    let mut sink = |trace: &Trace| {
+        if let Some(l) = log.as_mut() {
+            if let Err(e) = l.trace(trace) {
+                log_error = Some(e);
+                if let Some(l) = log.take() {
+                    l.abandon();
+                }
+            }
+        }
+        Ok(())
     };
-    let (mut row, _traces) =
-        evaluate_with(&batch, &args.controller, factory.as_ref(), &plan, &mut sink)?;
+    let evaluated = evaluate_with(&batch, &args.controller, factory.as_ref(), &plan, &mut sink);
+    let (mut row, _traces) = match evaluated {
+        Ok(r) => r,
+        Err(e) => {
+            if let Some(l) = log.take() {
+                l.abandon();
+            }
+            return Err(e);
+        }
+    };
     if args.controller == "ddpg" {
         row.push_tolerance_rel = row.push_tolerance_n.map(|_| 1.0);
     }
-    if let Some(log) = log {
-        log.finish(&row)?;
+    if let Some(l) = log {
+        if let Err(e) = l.finish(&row) {
+            if let Some(target) = &log_target {
+                let _ = std::fs::remove_file(crate::log::writer::partial_path(target));
+            }
+            log_error = Some(e);
+        }
     }
     if args.json {
-        println!("{}", serde_json::to_string(&row)?);
+        crate::outln!("{}", serde_json::to_string(&row)?)?;
     } else {
-        print_row(&row);
+        print_row(&row)?;
     }
-    Ok(())
+    match log_error {
+        Some(e) => Err(e.context("the results above are complete, but the log was not written")),
+        None => Ok(()),
+    }
 }

@@ -6,7 +6,7 @@
 //! `float32`, plus `features` — the input featurization as a string array.
 
 use crate::control::ddpg::actor_tensors;
-use crate::error::{Context, Error, Result};
+use crate::error::{Error, Result};
 use std::path::PathBuf;
 use tch::Tensor;
 
@@ -40,18 +40,23 @@ pub fn run(args: Args) -> Result<()> {
             args.dir.display()
         )));
     }
-    let mut tensors = actor_tensors(&crate::train::checkpoint_path(&args.dir))?;
+    let inputs = crate::rundir::run_files(&args.dir);
+    let inputs: Vec<&std::path::Path> = inputs.iter().map(|p| p.as_path()).collect();
+    let target = crate::files::output_target(&args.npz, "--npz", &inputs)?;
+    let checkpoint = crate::rundir::checkpoint_path(&args.dir);
+    // The checkpoint must be the network its config.json describes.
+    let config = crate::rundir::read_config(&args.dir)?;
+    crate::control::ddpg::Policy::load_for(&checkpoint, &config.hyper)?;
+    let mut tensors = actor_tensors(&checkpoint)?;
     // numpy has no string tensors through tch: the feature names go in as
     // their UTF-8 bytes joined by commas (`bytes(a).decode().split(',')`).
     tensors.push((
         "features".into(),
         Tensor::from_slice(FEATURES.join(",").as_bytes()),
     ));
-    let tmp = args.npz.with_extension("npz.tmp");
-    Tensor::write_npz(&tensors, &tmp)
-        .map_err(Error::from)
-        .and_then(|_| std::fs::rename(&tmp, &args.npz).map_err(Error::from))
-        .context(format!("writing {}", args.npz.display()))?;
-    println!("wrote {} ({} arrays)", args.npz.display(), tensors.len());
+    crate::files::write_via_temp(&target, |tmp| {
+        Tensor::write_npz(&tensors, tmp).map_err(Error::from)
+    })?;
+    crate::outln!("wrote {} ({} arrays)", args.npz.display(), tensors.len())?;
     Ok(())
 }

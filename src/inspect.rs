@@ -118,35 +118,40 @@ pub fn run(args: Args) -> Result<()> {
     let robot = Robot::new(&model)?;
     let r = report(&model, &robot)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
+        crate::outln!("{}", serde_json::to_string_pretty(&r)?)?;
         return Ok(());
     }
-    println!(
+    crate::outln!(
         "model            {} (MuJoCo {})",
         args.mjcf.display(),
         r.mujoco_version
-    );
-    println!("total mass       {:.3} kg", r.total_mass_kg);
-    println!(
+    )?;
+    crate::outln!("total mass       {:.3} kg", r.total_mass_kg)?;
+    crate::outln!(
         "standing height  {:.3} m (ground to top of shell, settled)",
         r.standing_height_m
-    );
-    println!("body length      {:.3} m", r.body_length_m);
-    println!("nq / nv / nu     {} / {} / {}", r.nq, r.nv, r.nu);
-    println!("actuators");
+    )?;
+    crate::outln!("body length      {:.3} m", r.body_length_m)?;
+    crate::outln!("nq / nv / nu     {} / {} / {}", r.nq, r.nv, r.nu)?;
+    crate::outln!("actuators")?;
     for a in &r.actuators {
-        println!(
+        crate::outln!(
             "  {:<8} ctrl [{:+.2}, {:+.2}]  force [{:+.1}, {:+.1}]",
-            a.name, a.ctrl_range[0], a.ctrl_range[1], a.force_range[0], a.force_range[1]
-        );
+            a.name,
+            a.ctrl_range[0],
+            a.ctrl_range[1],
+            a.force_range[0],
+            a.force_range[1]
+        )?;
     }
-    println!("arc radius       {:.3} m", r.arc_radius_m);
-    println!("edge angle       {:.1} deg", r.edge_angle_deg);
-    println!("COM below centre {:.3} m (inverted)", r.com_below_centre_m);
-    println!("I about contact  {:.3} kg m^2", r.inertia_contact_kgm2);
-    println!(
+    crate::outln!("arc radius       {:.3} m", r.arc_radius_m)?;
+    crate::outln!("edge angle       {:.1} deg", r.edge_angle_deg)?;
+    crate::outln!("COM below centre {:.3} m (inverted)", r.com_below_centre_m)?;
+    crate::outln!("I about contact  {:.3} kg m^2", r.inertia_contact_kgm2)?;
+    crate::outln!(
         "rocking period   {:.2} s measured (5 deg release), {:.2} s rigid rolling-shell formula",
-        r.period_measured_s, r.period_formula_s
-    );
+        r.period_measured_s,
+        r.period_formula_s
+    )?;
     Ok(())
 }

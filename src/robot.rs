@@ -77,6 +77,16 @@ impl Robot {
             }
             out
         };
+        check_model(model, root, &hips, &knees, gyro_sensor)?;
+        for leg in LEGS {
+            let sensor = id(ObjType::Sensor, &format!("foot_{leg}_touch"))?;
+            if model.sensor_span(sensor).1 != 1 {
+                return Err(SimError::Invalid(format!(
+                    "sensor 'foot_{leg}_touch' must be a touch sensor (1 value), it has {}",
+                    model.sensor_span(sensor).1
+                )));
+            }
+        }
         let shell_geom = id(ObjType::Geom, "shell")?;
         let GeomKind::Mesh(mesh) = model.geom(shell_geom).kind else {
             return Err(SimError::Missing {
@@ -84,6 +94,16 @@ impl Robot {
                 name: "shell".into(),
             });
         };
+        if model.geom(shell_geom).body != shell {
+            return Err(SimError::Invalid(
+                "geom 'shell' must belong to body 'shell'".into(),
+            ));
+        }
+        if model.mesh_vertices(mesh).len() < 3 {
+            return Err(SimError::Invalid(
+                "mesh of geom 'shell' has no vertices".into(),
+            ));
+        }
         // MuJoCo re-centres meshes on their own frame and stores that frame as
         // the geom's pos/quat: bring the vertices back into the shell's frame.
         let g = model.geom(shell_geom);
@@ -198,6 +218,54 @@ impl Robot {
     pub fn total_mass(model: &Model) -> f64 {
         model.body_mass().iter().sum()
     }
+}
+
+/// Smallest and largest physics timestep accepted (s): below, measuring the
+/// model alone takes minutes of steps; above, contacts are not resolved.
+pub const TIMESTEP_RANGE: (f64, f64) = (1e-4, 0.05);
+
+/// Checks the model properties [`Robot`] and the environment index with:
+/// the timestep, a free root joint, hinge hips and knees, a 3-axis gyro.
+fn check_model(
+    model: &Model,
+    root: usize,
+    hips: &[usize; 4],
+    knees: &[usize; 4],
+    gyro: usize,
+) -> Result<(), SimError> {
+    let (lo, hi) = TIMESTEP_RANGE;
+    let dt = model.timestep();
+    if !(dt.is_finite() && (lo..=hi).contains(&dt)) {
+        return Err(SimError::Invalid(format!(
+            "the model's timestep {dt} s is outside [{lo}, {hi}] s"
+        )));
+    }
+    if !model.jnt_is_free(root) {
+        return Err(SimError::Invalid(
+            "joint 'root' must be a free joint".into(),
+        ));
+    }
+    for (j, leg) in hips.iter().zip(LEGS) {
+        if !model.jnt_is_hinge(*j) {
+            return Err(SimError::Invalid(format!(
+                "joint 'hip_{leg}' must be a hinge"
+            )));
+        }
+    }
+    for (j, leg) in knees.iter().zip(LEGS) {
+        if !model.jnt_is_hinge(*j) {
+            return Err(SimError::Invalid(format!(
+                "joint 'knee_{leg}' must be a hinge"
+            )));
+        }
+    }
+    let dim = model.sensor_span(gyro).1;
+    if dim != 3 {
+        return Err(SimError::Invalid(format!(
+            "sensor 'body_gyro' must be a gyro (3 values), it has {dim}"
+        )));
+    }
+    Ok(())
 }
 
 /// Rotates `v` by the unit quaternion `q` (w, x, y, z).

@@ -1,39 +1,33 @@
-//! `shellflip train`: a DDPG run — run directory, progress bar, validation,
-//! checkpoints, Ctrl-C and exact resume. The algorithm is in [`crate::control::ddpg`].
+//! `shellflip train`: a DDPG run — progress bar, validation, checkpoints,
+//! Ctrl-C (and SIGTERM) and exact resume. The algorithm is in
+//! [`crate::control::ddpg`]; the run directory's files, lock and rules in
+//! [`crate::rundir`].
 //!
-//! A run directory holds `config.json` (seed, threads, every hyperparameter),
-//! `checkpoint.bin` (the whole training state, written atomically),
-//! `train.mcap` (the training curve and validation rollouts) and `eval.json`
-//! (the final Table 2 row). A run stops only at episode boundaries, so a
-//! checkpoint never holds half an episode and resuming replays nothing.
+//! A run stops only at episode boundaries, so a checkpoint never holds half
+//! an episode and resuming replays nothing.
 
 use crate::control::ddpg::{Agent, Ddpg, Hyper, Policy};
 use crate::control::Controller;
-use crate::env::{Env, EnvConfig, ResetNoise, Snapshot};
+use crate::env::{Env, EnvConfig, Snapshot};
 use crate::error::{Context, Error, Result};
 use crate::eval::{Batch, EvalPlan, Factory};
 use crate::log::{RunInfo, TrainEpisode, TrainLog};
 use crate::metrics::Table2;
 use crate::robot::Robot;
+use crate::rundir::{check_threads, RunDir, State, MAX_EPISODES};
 use crate::sim::Model;
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-/// File name of the checkpoint in a run directory.
-pub const CHECKPOINT: &str = "checkpoint.bin";
+pub use crate::rundir::{checkpoint_path, default_run_dir, utc_stamp, Config, CHECKPOINT};
+
 /// Episodes of the final evaluation (`eval.json`).
 pub const FINAL_EPISODES: usize = 100;
 /// Batch seed of the final evaluation: the same seeds as `shellflip eval --seed 0`,
 /// which training never resets from (its seeds come from the run's RNG).
 pub const FINAL_SEED: u64 = 0;
-
-/// The checkpoint of the run in `dir`.
-pub fn checkpoint_path(dir: &Path) -> PathBuf {
-    dir.join(CHECKPOINT)
-}
 
 /// Arguments of `shellflip train`.
 #[derive(clap::Args, Debug)]
@@ -46,8 +40,10 @@ pub struct Args {
     /// Seed of everything random in the run (weights, noise, minibatches, starts).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Continue the run in DIR from its checkpoint; seed, threads and
-    /// hyperparameters then come from DIR/config.json.
+    /// Continue the run in DIR from its checkpoint (from step 0 if it has
+    /// none yet); seed, threads and hyperparameters come from DIR/config.json:
+    /// a flag that contradicts it is an error, except a larger --steps, which
+    /// extends the run.
     #[arg(long, conflicts_with = "out")]
     pub resume: Option<PathBuf>,
     /// Torch threads for the network updates (default 1: the networks are
@@ -55,61 +51,15 @@ pub struct Args {
     /// docs/ddpg.md). Same seed and thread count give the same run.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Episodes of the final evaluation (eval.json), on the seeds of `eval --seed 0`.
+    #[arg(long, default_value_t = FINAL_EPISODES)]
+    pub final_episodes: usize,
     #[command(flatten)]
     pub hyper: Hyper,
-}
-
-/// What defines a run besides the model: written to `config.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Config {
-    /// `shellflip` version that made the run.
-    pub program: String,
-    pub mjcf: PathBuf,
-    pub mjcf_sha256: String,
-    pub seed: u64,
-    /// Torch intra-op threads of the updates.
-    pub threads: usize,
-    pub hyper: Hyper,
-    /// Environment of the plain training episodes and of every evaluation.
-    pub env: EnvConfig,
-    /// Environment of the wide-start training episodes (only the reset noise differs).
-    pub env_wide: EnvConfig,
-    pub final_episodes: usize,
-    pub final_seed: u64,
-}
-
-impl Config {
-    /// The configuration of a new run.
-    pub fn new(
-        mjcf: &Path,
-        mjcf_text: &str,
-        seed: u64,
-        threads: usize,
-        hyper: Hyper,
-        final_episodes: usize,
-    ) -> Config {
-        let env = EnvConfig::default();
-        let env_wide = EnvConfig {
-            reset_noise: ResetNoise {
-                roll: hyper.wide_roll,
-                roll_rate: hyper.wide_roll_rate,
-                leg: hyper.wide_leg,
-            },
-            ..env
-        };
-        Config {
-            program: format!("shellflip {}", env!("CARGO_PKG_VERSION")),
-            mjcf: mjcf.to_path_buf(),
-            mjcf_sha256: sha256_hex(mjcf_text.as_bytes()),
-            seed,
-            threads,
-            hyper,
-            env,
-            env_wide,
-            final_episodes,
-            final_seed: FINAL_SEED,
-        }
-    }
+    /// The flags given on the command line (clap's ids) with their values,
+    /// filled by the command line: checked against config.json on resume.
+    #[arg(skip)]
+    pub given: Vec<(String, serde_json::Value)>,
 }
 
 /// How a call to [`train`] ended.
@@ -144,6 +94,14 @@ struct Progress {
     best: Option<(f64, f64, f64)>,
     /// Success rate of the latest validation.
     last_eval: Option<f64>,
+    /// The configuration the checkpoint was made under (to notice an edited
+    /// config.json on resume).
+    #[serde(default)]
+    config: Option<Config>,
+    /// Validation rollouts in train.mcap at the checkpoint, and the log time
+    /// (ns) where the next one goes: a resumed log copies those.
+    #[serde(default)]
+    log_rollouts: Option<(usize, u64)>,
 }
 
 /// A [`TrainEpisode`] as JSON can hold it: losses are `None` before learning starts.
@@ -188,7 +146,7 @@ impl Episode {
     }
 }
 
-/// Starts a new run in `dir` (created; it must not hold a run already).
+/// Starts a new run in `dir` (created, or empty; see [`RunDir::create`]).
 pub fn start(
     mjcf: &Path,
     dir: &Path,
@@ -198,24 +156,15 @@ pub fn start(
     opts: &Options<'_>,
 ) -> Result<Outcome> {
     hyper.validate()?;
-    if threads == 0 {
-        return Err(Error::new("--threads must be at least 1"));
-    }
-    if dir.join("config.json").exists() || checkpoint_path(dir).exists() {
+    check_threads(threads, "--threads")?;
+    if opts.final_episodes == 0 || opts.final_episodes > MAX_EPISODES {
         return Err(Error::new(format!(
-            "{} already holds a run: continue it with --resume {0} or choose another --out",
-            dir.display()
+            "the final evaluation needs 1 to {MAX_EPISODES} episodes"
         )));
     }
-    let text = std::fs::read_to_string(mjcf).context(format!("reading {}", mjcf.display()))?;
     let model = Model::from_xml_file(mjcf)?;
+    let text = crate::files::read_text(mjcf, "the model", crate::files::MAX_MJCF_BYTES)?;
     let robot = Robot::new(&model)?;
-    std::fs::create_dir_all(dir).context(format!("creating run directory {}", dir.display()))?;
-    if opts.final_episodes == 0 {
-        return Err(Error::new(
-            "the final evaluation needs at least one episode",
-        ));
-    }
     let config = Config::new(
         mjcf,
         &text,
@@ -223,53 +172,122 @@ pub fn start(
         threads,
         hyper.clone(),
         opts.final_episodes,
+        FINAL_SEED,
     );
-    write_atomic(
-        &dir.join("config.json"),
-        serde_json::to_string_pretty(&config)?.as_bytes(),
-    )?;
+    config.validate(model.timestep())?;
+    let run = RunDir::create(dir)?;
+    run.write_config(&config)?;
     tch::set_num_threads(threads as i32);
     let agent = Agent::new(hyper, seed)?;
     run_loop(
         &model,
         &robot,
         &text,
-        dir,
+        &run,
         &config,
         agent,
         Progress::default(),
+        None,
         opts,
     )
 }
 
-/// Continues the run in `dir` from its checkpoint.
+/// Continues the run in `dir` from its checkpoint (see [`resume_with`]).
 pub fn resume(mjcf: &Path, dir: &Path, opts: &Options<'_>) -> Result<Outcome> {
-    if !dir.is_dir() {
-        return Err(Error::new(format!(
-            "run directory {} does not exist",
-            dir.display()
-        )));
-    }
-    let cfg_path = dir.join("config.json");
-    let cfg_text =
-        std::fs::read_to_string(&cfg_path).context(format!("reading {}", cfg_path.display()))?;
-    let config: Config =
-        serde_json::from_str(&cfg_text).context(format!("parsing {}", cfg_path.display()))?;
-    let text = std::fs::read_to_string(mjcf).context(format!("reading {}", mjcf.display()))?;
-    if sha256_hex(text.as_bytes()) != config.mjcf_sha256 {
+    resume_with(mjcf, dir, &[], opts)
+}
+
+/// Continues the run in `dir` from its checkpoint, or from step 0 when it
+/// has none yet; `given` are the flags of the command line (see
+/// [`crate::rundir::apply_resume_flags`]): a larger `steps` extends the run.
+pub fn resume_with(
+    mjcf: &Path,
+    dir: &Path,
+    given: &[(String, serde_json::Value)],
+    opts: &Options<'_>,
+) -> Result<Outcome> {
+    let (run, state) = RunDir::open(dir)?;
+    let mut config = run.read_config()?;
+    let model = Model::from_xml_file(mjcf)?;
+    let text = crate::files::read_text(mjcf, "the model", crate::files::MAX_MJCF_BYTES)?;
+    if crate::rundir::sha256_hex(text.as_bytes()) != config.mjcf_sha256 {
         return Err(Error::new(format!(
             "{} is not the model the run in {} was trained on (sha256 differs)",
             mjcf.display(),
             dir.display()
         )));
     }
-    let model = Model::from_xml_file(mjcf)?;
     let robot = Robot::new(&model)?;
+    let extended = crate::rundir::apply_resume_flags(&mut config, given)?;
+    let shown = run.config();
+    config
+        .validate(model.timestep())
+        .map_err(|e| e.context(shown.display()))?;
     tch::set_num_threads(config.threads as i32);
-    let (agent, extra) = Agent::load(&checkpoint_path(dir), &config.hyper)?;
-    let progress: Progress =
-        serde_json::from_value(extra).context("reading the checkpoint's progress")?;
-    run_loop(&model, &robot, &text, dir, &config, agent, progress, opts)
+    let (agent, progress, old_log) = match state {
+        State::Configured => (
+            Agent::new(config.hyper.clone(), config.seed)?,
+            Progress::default(),
+            None,
+        ),
+        State::Checkpointed => {
+            let (agent, extra) = Agent::load(&run.checkpoint(), &config.hyper)?;
+            let progress: Progress =
+                serde_json::from_value(extra).context("reading the checkpoint's progress")?;
+            if let Some(made) = &progress.config {
+                if !made.same_run(&config) || made.hyper.steps > config.hyper.steps {
+                    return Err(Error::new(format!(
+                        "{} was edited after the checkpoint was made (seed, environment or settings differ); restore it or start a new run",
+                        shown.display()
+                    )));
+                }
+            }
+            let finished = agent.counters.env_steps >= config.hyper.steps && run.eval().exists();
+            if finished && !extended {
+                return Err(Error::new(format!(
+                    "the run in {} is finished ({} env steps, {} written): give --steps above {} to train on",
+                    dir.display(),
+                    agent.counters.env_steps,
+                    crate::rundir::EVAL,
+                    config.hyper.steps
+                )));
+            }
+            (agent, progress, richest_log(&run)?)
+        }
+    };
+    if extended {
+        run.write_config(&config)?;
+        // The final evaluation of the shorter run no longer describes this one.
+        if run.eval().exists() {
+            std::fs::remove_file(run.eval())
+                .context(format!("removing {}", run.eval().display()))?;
+        }
+    }
+    run_loop(
+        &model, &robot, &text, &run, &config, agent, progress, old_log, opts,
+    )
+}
+
+/// The bytes of the run's earlier training log that hold the most messages:
+/// `train.mcap`, or the `.partial` a killed process left (which may be newer).
+fn richest_log(run: &RunDir) -> Result<Option<Vec<u8>>> {
+    let done = run.train_log();
+    let partial = crate::log::writer::partial_path(&done);
+    let mut best: Option<(usize, Vec<u8>)> = None;
+    for path in [done, partial] {
+        if !path.exists() {
+            continue;
+        }
+        let bytes = crate::log::reader::read_log_bytes(&path)?;
+        let n = crate::log::reader::records(&bytes)
+            .map_while(|r| r.ok())
+            .filter(|r| matches!(r, mcap::records::Record::Message { .. }))
+            .count();
+        if best.as_ref().is_none_or(|(m, _)| n > *m) {
+            best = Some((n, bytes));
+        }
+    }
+    Ok(best.map(|(_, b)| b))
 }
 
 /// Trains until `config.hyper.steps`, validating and checkpointing on the way,
@@ -279,12 +297,15 @@ fn run_loop(
     model: &Model,
     robot: &Robot,
     mjcf_text: &str,
-    dir: &Path,
+    run: &RunDir,
     config: &Config,
     mut agent: Agent,
     mut progress: Progress,
+    old_log: Option<Vec<u8>>,
     opts: &Options<'_>,
 ) -> Result<Outcome> {
+    let dir = run.path();
+    progress.config = Some(config.clone());
     let h = config.hyper.clone();
     let mut env = Env::new(model, robot, config.env)?;
     let mut env_wide = Env::new(model, robot, config.env_wide)?;
@@ -303,7 +324,7 @@ fn run_loop(
     } else {
         Vec::new()
     };
-    let mut log = open_log(dir, model, mjcf_text, config, &progress.history)?;
+    let mut log = open_log(run, model, mjcf_text, config, &progress, old_log.as_deref())?;
 
     let bar = if opts.verbose {
         indicatif::ProgressBar::new(h.steps)
@@ -328,6 +349,7 @@ fn run_loop(
                 .stop_after_steps
                 .is_some_and(|n| agent.counters.env_steps >= n);
         if stop_now {
+            progress.log_rollouts = Some((log.rollouts(), log.next_slot_ns()));
             agent.save(&checkpoint_path(dir), &serde_json::to_value(&progress)?)?;
             log.finish()?;
             bar.abandon();
@@ -386,16 +408,20 @@ fn run_loop(
                     .adjustment_time_s
                     .map_or("-".into(), |s| format!("{:.2} s", s.median));
                 bar.suspend(|| {
-                    eprintln!(
+                    use std::io::Write;
+                    // A closed stderr must not stop training.
+                    let _ = writeln!(
+                        std::io::stderr(),
                         "validation at {} env steps: recovered {:.0} %, median adjustment {median}",
                         agent.counters.env_steps,
                         100.0 * row.success_rate
-                    )
+                    );
                 });
             }
             for t in &traces {
                 log.rollout(t)?;
             }
+            progress.log_rollouts = Some((log.rollouts(), log.next_slot_ns()));
             agent.save(&checkpoint_path(dir), &serde_json::to_value(&progress)?)?;
         }
         bar.set_position(agent.counters.env_steps);
@@ -406,15 +432,16 @@ fn run_loop(
 
     let policy = agent.best_policy()?;
     let (row, _) = final_eval(&batch, &policy, config.final_episodes)?;
-    write_atomic(
-        &dir.join("eval.json"),
+    run.write(
+        crate::rundir::EVAL,
         serde_json::to_string_pretty(&row)?.as_bytes(),
     )?;
+    progress.log_rollouts = Some((log.rollouts(), log.next_slot_ns()));
     agent.save(&checkpoint_path(dir), &serde_json::to_value(&progress)?)?;
     log.finish()?;
     if opts.verbose {
         let done = agent.counters.env_steps - steps_at_start;
-        println!(
+        crate::outln!(
             "trained {} episodes, {} env steps ({} updates) in {:.0} s: {:.0} env steps/s with learning; run in {}",
             agent.counters.episodes,
             agent.counters.env_steps,
@@ -422,12 +449,12 @@ fn run_loop(
             wall,
             done as f64 / wall.max(1e-9),
             dir.display()
-        );
-        println!(
+        )?;
+        crate::outln!(
             "final evaluation, {} held-out seeds (eval --seed {FINAL_SEED}):",
             config.final_episodes
-        );
-        crate::eval::print_row(&row);
+        )?;
+        crate::eval::print_row(&row)?;
     }
     Ok(Outcome::Finished(row))
 }
@@ -500,14 +527,17 @@ fn status(p: &Progress, episodes: u64) -> String {
     )
 }
 
-/// Opens `train.mcap` in `dir` and writes the episodes already trained
-/// (all of them again on a resume, so the file is always complete).
+/// Opens `train.mcap` in the run directory: copies from `old` (the earlier
+/// log of a resumed run) the training episodes and validation rollouts the
+/// checkpoint has seen, and logs any trained episode the old log lacked (it
+/// may have been cut short by a kill) from the checkpoint's history.
 fn open_log(
-    dir: &Path,
+    run: &RunDir,
     model: &Model,
     mjcf_text: &str,
     config: &Config,
-    history: &[Episode],
+    progress: &Progress,
+    old: Option<&[u8]>,
 ) -> Result<TrainLog> {
     let info = RunInfo {
         controller: "ddpg".into(),
@@ -515,57 +545,19 @@ fn open_log(
         mjcf_text: mjcf_text.to_string(),
         parameters: serde_json::to_value(config)?,
     };
-    let mut log = TrainLog::create(&dir.join("train.mcap"), &info, model)?;
-    for e in history {
+    let history = &progress.history;
+    let (mut log, copied) = TrainLog::resume(
+        &run.train_log(),
+        &info,
+        model,
+        old,
+        history.len(),
+        progress.log_rollouts,
+    )?;
+    for e in &history[copied.min(history.len())..] {
         log.episode(&e.record())?;
     }
     Ok(log)
-}
-
-/// Writes `bytes` to `path` through a temporary file and a rename.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .context(format!("writing {}", path.display()))
-}
-
-/// Lower-case hex SHA-256.
-fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
-}
-
-/// `runs/<UTC time>` for the current time, e.g. `runs/20261214T055600Z`.
-pub fn default_run_dir() -> PathBuf {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    PathBuf::from("runs").join(utc_stamp(secs))
-}
-
-/// `YYYYMMDDTHHMMSSZ` for `secs` since the Unix epoch (proleptic Gregorian).
-pub fn utc_stamp(secs: u64) -> String {
-    let days = (secs / 86_400) as i64;
-    let rem = secs % 86_400;
-    // Howard Hinnant's civil_from_days.
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z",
-        rem / 3600,
-        rem / 60 % 60,
-        rem % 60
-    )
 }
 
 /// Set by the Ctrl-C handler.
@@ -579,10 +571,13 @@ pub fn run(args: Args) -> Result<()> {
         stop: &STOP,
         stop_after_steps: None,
         verbose: true,
-        final_episodes: FINAL_EPISODES,
+        final_episodes: args.final_episodes,
     };
     let (dir, outcome) = match &args.resume {
-        Some(dir) => (dir.clone(), resume(&args.mjcf, dir, &opts)?),
+        Some(dir) => (
+            dir.clone(),
+            resume_with(&args.mjcf, dir, &args.given, &opts)?,
+        ),
         None => {
             let dir = args.out.clone().unwrap_or_else(default_run_dir);
             let threads = args.threads.unwrap_or(1);
@@ -593,11 +588,11 @@ pub fn run(args: Args) -> Result<()> {
         }
     };
     if let Outcome::Interrupted { env_steps } = outcome {
-        println!(
+        crate::outln!(
             "interrupted after {env_steps} env steps; checkpoint saved. Continue with: shellflip train {} --resume {}",
             args.mjcf.display(),
             dir.display()
-        );
+        )?;
     }
     Ok(())
 }
@@ -612,9 +607,7 @@ pub fn bench_training(
     steps: u64,
     threads: usize,
 ) -> Result<(f64, f64)> {
-    if threads == 0 {
-        return Err(Error::new("--threads must be at least 1"));
-    }
+    check_threads(threads, "--threads")?;
     tch::set_num_threads(threads as i32);
     let measure = |update_every: u64| -> Result<f64> {
         let hyper = Hyper {

@@ -362,7 +362,12 @@ fn a_file_cut_short_gives_its_complete_episodes_or_a_clear_refusal() {
         d.join(format!("cut{}.mcap", n - 1)).to_str().unwrap(),
         "--json",
     ]);
-    assert_eq!(serde_json::from_slice::<Value>(&last.stdout).unwrap(), full);
+    let last: Value = serde_json::from_slice(&last.stdout).unwrap();
+    assert_eq!(last["runs"], full["runs"]);
+    assert!(
+        last["cut_short"].is_array(),
+        "a file cut short is named: {last}"
+    );
     // Cut in the metadata, or before the first episode ended: refused, saying why.
     let refused = |cut: usize, says: &str| {
         let path = d.join(format!("cut{cut}.mcap"));

@@ -118,6 +118,25 @@ impl Hyper {
     /// A one-line error if the values cannot train.
     pub fn validate(&self) -> Result<()> {
         let bad = |what: &str| Err(Error::new(format!("invalid hyperparameter: {what}")));
+        // Sizes first: each bounds an allocation or a loop.
+        let widths = self.actor_hidden.iter().chain(&self.critic_hidden);
+        if self.actor_hidden.len() > 8
+            || self.critic_hidden.len() > 8
+            || widths.clone().any(|&w| w > 4096)
+        {
+            return bad("at most 8 hidden layers of at most 4096 units each");
+        }
+        if self.steps > 1_000_000_000 || self.warmup_steps > 1_000_000_000 {
+            return bad("--steps and --warmup-steps must be at most 1000000000");
+        }
+        if self.batch_size > 65_536 || self.buffer_size > 10_000_000 {
+            return bad("--batch-size must be at most 65536 and --buffer-size at most 10000000");
+        }
+        if self.eval_episodes > crate::rundir::MAX_EPISODES || self.reference_episodes > 1_000 {
+            return bad(
+                "--eval-episodes must be at most 10000 and --reference-episodes at most 1000",
+            );
+        }
         if self.actor_hidden.is_empty() || self.actor_hidden.contains(&0) {
             return bad("--actor-hidden needs at least one non-zero width");
         }
@@ -611,6 +630,26 @@ impl Policy {
         f64::from(self.h[0].tanh())
     }
 
+    /// [`Policy::load`], refusing a checkpoint whose hyperparameters (up to
+    /// the training length) are not `hyper`, its run's `config.json`.
+    pub fn load_for(path: &Path, hyper: &Hyper) -> Result<Policy> {
+        let ck = Checkpoint::read(path)?;
+        let same = Hyper {
+            steps: hyper.steps,
+            ..ck.header.hyper.clone()
+        } == *hyper;
+        if !same {
+            return Err(Error::new(format!(
+                "checkpoint {}: its network or hyperparameters differ from the run's config.json",
+                path.display()
+            )));
+        }
+        let actor = ck
+            .net(ck.policy_prefix(), Role::Actor, &hyper.actor_hidden)
+            .context(format!("checkpoint {}", path.display()))?;
+        Policy::from_actor(&actor, hyper.bn_eps)
+    }
+
     /// The run's policy from the checkpoint at `path`: the best validated
     /// actor if the run evaluated one, else the current actor.
     pub fn load(path: &Path) -> Result<Policy> {
@@ -941,7 +980,12 @@ impl Agent {
                     .detached_copy(),
             );
         }
-        if ck.header.hyper != *hyper {
+        // The training length is the one setting a resumed run may extend.
+        let same = Hyper {
+            steps: hyper.steps,
+            ..ck.header.hyper.clone()
+        } == *hyper;
+        if !same {
             return Err(Error::new(format!(
                 "{}: its hyperparameters differ from the run's config.json",
                 what()
@@ -1052,12 +1096,21 @@ impl Checkpoint {
             f.sync_all()?;
             std::fs::rename(&tmp, path)
         };
-        write().context(format!("writing checkpoint {}", path.display()))
+        write()
+            .inspect_err(|_| {
+                let _ = std::fs::remove_file(&tmp);
+            })
+            .context(format!("writing checkpoint {}", path.display()))
     }
 
     fn read(path: &Path) -> Result<Checkpoint> {
         let what = || format!("checkpoint {}", path.display());
-        let bytes = std::fs::read(path).context(what())?;
+        let bytes = crate::files::read_limited(
+            path,
+            "checkpoint",
+            crate::files::MAX_CHECKPOINT_BYTES,
+            Some(MAGIC),
+        )?;
         let corrupt = |why: &str| Error::new(format!("{}: corrupt ({why})", what()));
         if bytes.len() < MAGIC.len() + 8 + 32 || !bytes.starts_with(MAGIC) {
             return Err(corrupt("not a shellflip checkpoint"));

@@ -66,7 +66,15 @@ pub fn factory<'a>(
                 Error::new("--controller ddpg needs --policy DIR (a train run directory)")
             })?;
             // Loaded once; each worker thread gets its own copy (plain numbers, no torch).
-            let policy = ddpg::Policy::load(&crate::train::checkpoint_path(dir))?;
+            if !dir.is_dir() {
+                return Err(Error::new(format!(
+                    "--policy {} is not a run directory",
+                    dir.display()
+                )));
+            }
+            let config = crate::rundir::read_config(dir)?;
+            let policy =
+                ddpg::Policy::load_for(&crate::rundir::checkpoint_path(dir), &config.hyper)?;
             Ok(Box::new(move || {
                 Ok(Box::new(ddpg::Ddpg::new(policy.clone())) as Box<dyn Controller>)
             }))

@@ -78,6 +78,20 @@ impl EvalLog {
         self.writer.summary(row.push_tolerance_n)?;
         self.writer.finish()
     }
+
+    /// Gives the file up after an error: the partial file is removed.
+    pub fn abandon(self) {
+        self.writer.abandon()
+    }
+}
+
+/// Checks `path` as the output of `flag` under the rule of
+/// [`crate::files::output_target`], its `.partial` name included; returns
+/// the path to write.
+pub fn check_output(path: &Path, flag: &str, inputs: &[&Path]) -> Result<std::path::PathBuf> {
+    let target = crate::files::output_target(path, flag, inputs)?;
+    crate::files::output_target(&writer::partial_path(&target), flag, inputs)?;
+    Ok(target)
 }
 
 /// Writes an `eval` batch (every trace, 3D included when the traces hold poses)
@@ -107,6 +121,8 @@ const TRAIN_FLUSH_EVERY: usize = 50;
 pub struct TrainLog {
     writer: LogWriter,
     episodes: usize,
+    /// Rollouts in the file (copied ones included).
+    rollouts: usize,
 }
 
 impl TrainLog {
@@ -116,8 +132,46 @@ impl TrainLog {
         Ok(TrainLog {
             writer: LogWriter::create(path, info, model, edge_angle, true)?,
             episodes: 0,
+            rollouts: 0,
         })
     }
+    /// Starts `path` for a resumed run: copies from `old` (the bytes of the
+    /// run's earlier log, if any) the first `train_episodes` training
+    /// episodes and the first `rollouts.0` rollouts, the next going at log
+    /// time `rollouts.1` (all rollouts if `None`); returns the log and how
+    /// many training episodes it copied.
+    pub fn resume(
+        path: &Path,
+        info: &RunInfo,
+        model: &Model,
+        old: Option<&[u8]>,
+        train_episodes: usize,
+        rollouts: Option<(usize, u64)>,
+    ) -> Result<(TrainLog, usize)> {
+        let mut log = TrainLog::create(path, info, model)?;
+        let copied = match old {
+            Some(bytes) => {
+                log.writer
+                    .copy_from(bytes, &info.controller, train_episodes, rollouts)?
+            }
+            None => 0,
+        };
+        log.episodes = copied;
+        log.rollouts = rollouts.map_or(0, |r| r.0);
+        Ok((log, copied))
+    }
+
+    /// Log time (ns) at which the next rollout will start: kept in the
+    /// checkpoint, so a resumed log knows which rollouts belong to it.
+    pub fn next_slot_ns(&self) -> u64 {
+        self.writer.next_slot_ns()
+    }
+
+    /// Rollouts written so far (a resumed log's copied ones included).
+    pub fn rollouts(&self) -> usize {
+        self.rollouts
+    }
+
     /// Appends one training episode (log time: episode index × 20 s).
     pub fn episode(&mut self, e: &TrainEpisode) -> Result<()> {
         self.writer
@@ -131,6 +185,7 @@ impl TrainLog {
     /// Appends one evaluation rollout of the current policy (in the next 20 s slot).
     pub fn rollout(&mut self, trace: &Trace) -> Result<()> {
         self.writer.trace(trace)?;
+        self.rollouts += 1;
         self.writer.flush()
     }
     /// Completes the file and moves it to its final name.

@@ -9,8 +9,8 @@ use super::messages::{EventKind, EventMsg, StateMsg};
 use super::writer::{METADATA, SUMMARY};
 use crate::error::{Error, Result};
 use crate::rollout::Trace;
-use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
@@ -150,12 +150,62 @@ impl State {
     }
 }
 
-/// Reads `path`; refuses (one-line error) a file that is not MCAP, has no
+/// Largest record (or decompressed chunk) the reader accepts: far above what
+/// the writer makes, so a corrupt size field cannot make it allocate gigabytes.
+pub const MAX_RECORD_BYTES: usize = 256 << 20;
+
+/// The records of an MCAP file in file order, chunks unpacked, end magic not
+/// required, each record and chunk at most [`MAX_RECORD_BYTES`].
+pub struct Records<'a> {
+    buf: &'a [u8],
+    reader: LinearReader,
+}
+
+/// [`Records`] of `bytes`.
+pub fn records(bytes: &[u8]) -> Records<'_> {
+    Records {
+        buf: bytes,
+        reader: LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_skip_end_magic(true)
+                .with_record_length_limit(MAX_RECORD_BYTES),
+        ),
+    }
+}
+
+impl Iterator for Records<'_> {
+    type Item = mcap::McapResult<Record<'static>>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        while let Some(event) = self.reader.next_event() {
+            match event {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    let len = need.min(self.buf.len());
+                    self.reader.insert(len).copy_from_slice(&self.buf[..len]);
+                    self.reader.notify_read(len);
+                    self.buf = &self.buf[len..];
+                }
+                Ok(LinearReadEvent::Record { data, opcode }) => {
+                    return Some(mcap::parse_record(opcode, data).map(|r| r.into_owned()))
+                }
+                Err(e) => return Some(Err(e)),
+            }
+        }
+        None
+    }
+}
+
+/// Reads `path`; refuses (one-line error) a file that is not MCAP, is not
+/// a regular file, is larger than [`crate::files::MAX_LOG_BYTES`], has no
 /// `shellflip` metadata, or holds no complete episode.
 pub fn read_run(path: &Path) -> Result<Run> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| Error::new(format!("cannot read {}: {e}", path.display())))?;
+    let bytes = read_log_bytes(path)?;
     read_bytes(&bytes).map_err(|e| e.context(path.display()))
+}
+
+/// The bytes of the log at `path`, bounded (see [`read_run`]).
+pub fn read_log_bytes(path: &Path) -> Result<Vec<u8>> {
+    crate::files::read_limited(path, "log", crate::files::MAX_LOG_BYTES, Some(mcap::MAGIC))
 }
 
 /// [`read_run`] on the bytes of a file.
@@ -163,7 +213,7 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Run> {
     if bytes.len() < mcap::MAGIC.len() || !bytes.starts_with(mcap::MAGIC) {
         return Err(Error::new("not an MCAP file"));
     }
-    let records = ChunkFlattener::new_with_options(bytes, Options::IgnoreEndMagic.into())?;
+    let records = records(bytes);
     let mut st = State {
         metadata: None,
         summary: None,

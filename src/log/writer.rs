@@ -86,8 +86,20 @@ impl LogWriter {
         train: bool,
     ) -> Result<LogWriter> {
         let partial = partial_path(path);
-        let file =
-            File::create(&partial).context(format!("cannot create {}", partial.display()))?;
+        LogWriter::start(path, &partial, info, model, edge_angle, train)
+            .map_err(|e| e.context(format!("cannot write {}", partial.display())))
+    }
+
+    fn start(
+        path: &Path,
+        partial: &Path,
+        info: &RunInfo,
+        model: &Model,
+        edge_angle: f64,
+        train: bool,
+    ) -> Result<LogWriter> {
+        let partial = partial.to_path_buf();
+        let file = File::create(&partial).map_err(|e| Error::new(crate::files::io_cause(&e)))?;
         let options = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(ZSTD_LEVEL)
@@ -161,8 +173,96 @@ impl LogWriter {
         Ok(self.mcap.write_to_known_channel(&header, &self.buf)?)
     }
 
+    /// The temporary name the file is written under until [`LogWriter::finish`].
+    pub fn partial(&self) -> &Path {
+        &self.partial
+    }
+
+    /// Log time (ns) at which the next rollout starts.
+    pub fn next_slot_ns(&self) -> u64 {
+        self.next_slot_ns
+    }
+
+    /// Names the file in an error of a write.
+    fn named<T>(&self, r: Result<T>) -> Result<T> {
+        r.map_err(|e| e.context(format!("cannot write {}", self.partial.display())))
+    }
+
+    /// Copies into this (new) log the messages of an earlier log of the
+    /// same run held in `bytes`: `/train/episode` of the first
+    /// `train_episodes` episodes and the first `rollouts.0` rollouts (all of
+    /// them if `None`), in their file order and byte for byte; the next
+    /// rollout then goes at log time `rollouts.1`. Returns the number of
+    /// training episodes copied. A log cut short gives what it holds.
+    pub fn copy_from(
+        &mut self,
+        bytes: &[u8],
+        controller: &str,
+        train_episodes: usize,
+        rollouts: Option<(usize, u64)>,
+    ) -> Result<usize> {
+        let map: BTreeMap<String, u16> = [
+            (format!("/{controller}/state"), self.channels.state),
+            (format!("/{controller}/event"), self.channels.event),
+            (format!("/{controller}/tf"), self.channels.tf),
+        ]
+        .into_iter()
+        .collect();
+        let mut channels: BTreeMap<u16, (u16, bool)> = BTreeMap::new();
+        let (mut copied, mut ended) = (0, 0);
+        let mut slot_end = 0;
+        let wanted = rollouts.map_or(usize::MAX, |r| r.0);
+        for record in super::reader::records(bytes) {
+            let Ok(record) = record else { break };
+            match record {
+                mcap::records::Record::Channel(c) => {
+                    if c.topic == TRAIN_TOPIC {
+                        if let Some(t) = self.train {
+                            channels.insert(c.id, (t, true));
+                        }
+                    } else if let Some(&to) = map.get(&c.topic) {
+                        channels.insert(c.id, (to, false));
+                    }
+                }
+                mcap::records::Record::Message { header, data } => {
+                    let Some(&(to, is_train)) = channels.get(&header.channel_id) else {
+                        continue;
+                    };
+                    if is_train {
+                        if header.log_time >= train_episodes as u64 * SLOT_NS {
+                            continue;
+                        }
+                        copied += 1;
+                    } else {
+                        if ended >= wanted {
+                            continue;
+                        }
+                        if to == self.channels.event
+                            && serde_json::from_slice::<EventMsg>(&data).is_ok_and(|m| m.terminal())
+                        {
+                            ended += 1;
+                        }
+                        slot_end = slot_end.max(header.log_time.max(1).div_ceil(SLOT_NS) * SLOT_NS);
+                    }
+                    self.buf.clear();
+                    self.buf.extend_from_slice(&data);
+                    let r = self.emit(to, header.log_time);
+                    self.named(r)?;
+                }
+                _ => {}
+            }
+        }
+        self.next_slot_ns = rollouts.map_or(slot_end, |r| r.1).max(self.next_slot_ns);
+        Ok(copied)
+    }
+
     /// Appends one rollout in the next free slot of log time.
     pub fn trace(&mut self, trace: &Trace) -> Result<()> {
+        let r = self.write_trace(trace);
+        self.named(r)
+    }
+
+    fn write_trace(&mut self, trace: &Trace) -> Result<()> {
         let per_sample = self.nbody * 7;
         let poses = !trace.poses.is_empty();
         if poses && trace.poses.len() != trace.samples.len() * per_sample {
@@ -172,6 +272,16 @@ impl LogWriter {
                 trace.poses.len(),
                 trace.samples.len(),
                 self.nbody
+            )));
+        }
+        // The reader ends an episode at its terminal event: one before the
+        // last state would make a file that does not read back.
+        let last = trace.samples.last().map_or(f64::NEG_INFINITY, |s| s.t);
+        if let Some(e) = trace.events.iter().find(|e| is_terminal(e) && e.t() < last) {
+            return Err(Error::new(format!(
+                "episode {}: its end at t = {} s precedes its last state at t = {last} s",
+                trace.episode,
+                e.t()
             )));
         }
         let base = self.next_slot_ns;
@@ -222,43 +332,70 @@ impl LogWriter {
         let channel = self
             .train
             .ok_or_else(|| Error::new("this log has no /train/episode channel"))?;
-        self.message(channel, ns(log_s), e)
+        let r = self.message(channel, ns(log_s), e);
+        self.named(r)
     }
 
     /// Ends the current chunk and flushes it to the file, so a kill after this
     /// loses nothing written so far.
     pub fn flush(&mut self) -> Result<()> {
-        Ok(self.mcap.flush()?)
+        let r = self.mcap.flush().map_err(Error::from);
+        self.named(r)
     }
 
     /// Writes the `shellflip.summary` metadata record.
     pub fn summary(&mut self, push_tolerance_n: Option<f64>) -> Result<()> {
         let value = push_tolerance_n.map_or_else(|| "null".to_string(), |f| format!("{f}"));
         let metadata = BTreeMap::from([("push_tolerance_n".to_string(), value)]);
-        self.mcap.write_metadata(&Metadata {
+        let r = self.mcap.write_metadata(&Metadata {
             name: SUMMARY.into(),
             metadata,
-        })?;
-        Ok(())
+        });
+        self.named(r.map_err(Error::from))
     }
 
     /// Writes the summary section, closes the file and renames it to its final name.
     pub fn finish(mut self) -> Result<()> {
-        self.mcap.finish()?;
+        let r = self.mcap.finish().map_err(Error::from);
+        self.named(r)?;
+        let partial = self.partial.clone();
         let file = self.mcap.into_inner().into_inner().map_err(|e| {
             Error::new(format!(
                 "cannot write {}: {}",
-                self.partial.display(),
-                e.error()
+                partial.display(),
+                crate::files::io_cause(e.error())
             ))
         })?;
-        file.sync_all()?;
+        file.sync_all().map_err(|e| {
+            Error::new(format!(
+                "cannot write {}: {}",
+                partial.display(),
+                crate::files::io_cause(&e)
+            ))
+        })?;
         std::fs::rename(&self.partial, &self.path).context(format!(
             "cannot rename {} to {}",
             self.partial.display(),
             self.path.display()
         ))
     }
+
+    /// Gives up the file: closes and removes the partial file (after an
+    /// error, so no broken file is left behind).
+    pub fn abandon(self) {
+        let partial = self.partial.clone();
+        drop(self);
+        let _ = std::fs::remove_file(partial);
+    }
+}
+
+/// An event that ends its episode (the reader closes the episode there).
+fn is_terminal(e: &crate::rollout::Event) -> bool {
+    use crate::rollout::Event;
+    matches!(
+        e,
+        Event::Recovered { .. } | Event::Truncated { .. } | Event::Unstable { .. }
+    )
 }
 
 /// The `shellflip` metadata record of a run.

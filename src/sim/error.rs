@@ -11,6 +11,9 @@ pub enum SimError {
     Missing { kind: &'static str, name: String },
     /// MuJoCo raised a fatal error (`mju_error`) during a call.
     Mujoco(String),
+    /// A model property or setting the program cannot work with (a sensor of
+    /// the wrong size, a timestep out of range ...), in words.
+    Invalid(String),
 }
 
 impl fmt::Display for SimError {
@@ -19,6 +22,7 @@ impl fmt::Display for SimError {
             SimError::Load { path, message } => write!(f, "cannot load {path}: {message}"),
             SimError::Missing { kind, name } => write!(f, "model has no {kind} named '{name}'"),
             SimError::Mujoco(msg) => write!(f, "MuJoCo error: {msg}"),
+            SimError::Invalid(msg) => write!(f, "{msg}"),
         }
     }
 }

@@ -67,6 +67,9 @@ impl Drop for Model {
     }
 }
 
+/// Largest MJCF file handed to MuJoCo (bytes).
+const MAX_XML_BYTES: u64 = 64 << 20;
+
 /// Size of MuJoCo's error buffer for load errors.
 const ERR_LEN: usize = 1000;
 
@@ -75,10 +78,18 @@ impl Model {
     pub fn from_xml_file(path: impl AsRef<Path>) -> Result<Model, SimError> {
         let path = path.as_ref();
         let shown = path.display().to_string();
-        if !path.is_file() {
+        let problem = match std::fs::metadata(path) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Some("no such file"),
+            Err(_) => Some("cannot be read (permission denied?)"),
+            Ok(m) if m.is_dir() => Some("is a directory, not an MJCF file"),
+            Ok(m) if !m.is_file() => Some("is not a regular file"),
+            Ok(m) if m.len() > MAX_XML_BYTES => Some("is larger than 64 MiB: not an MJCF model"),
+            Ok(_) => None,
+        };
+        if let Some(message) = problem {
             return Err(SimError::Load {
                 path: shown,
-                message: "no such file".into(),
+                message: message.into(),
             });
         }
         let cpath = CString::new(shown.clone()).map_err(|_| SimError::Load {
@@ -240,6 +251,16 @@ impl Model {
     pub fn jnt_dofadr(&self, joint: usize) -> usize {
         self.slice(self.raw().jnt_dofadr, joint, 1)[0] as usize
     }
+    /// Whether joint `joint` is a free joint (7 qpos, 6 dofs).
+    pub fn jnt_is_free(&self, joint: usize) -> bool {
+        self.slice(self.raw().jnt_type, joint, 1)[0] as i64 == ffi::mjtJoint__mjJNT_FREE as i64
+    }
+
+    /// Whether joint `joint` is a hinge (1 qpos, 1 dof).
+    pub fn jnt_is_hinge(&self, joint: usize) -> bool {
+        self.slice(self.raw().jnt_type, joint, 1)[0] as i64 == ffi::mjtJoint__mjJNT_HINGE as i64
+    }
+
     /// Address and dimension of sensor `sensor` in `sensordata`.
     pub fn sensor_span(&self, sensor: usize) -> (usize, usize) {
         let adr = self.slice(self.raw().sensor_adr, sensor, 1)[0] as usize;

@@ -1,0 +1,194 @@
+//! Reading and writing files without losing anything: bounded reads of
+//! inputs, and the one rule every output path of every command goes through.
+//!
+//! The output rule (also in `docs/reliability.md`):
+//! - an output that exists must be a regular file: a directory, device, pipe
+//!   or socket is refused, never replaced;
+//! - a symbolic link is followed: the file it points to is replaced and the
+//!   link is kept; a link to nothing is refused;
+//! - an output must not be any input of the same command (the same file, by
+//!   device and inode, whatever the path says);
+//! - the bytes go to a temporary file next to the target (`NAME.PID.tmp`, or
+//!   the log's `NAME.partial`), renamed over the target only when complete;
+//!   a temporary file is removed when writing fails.
+
+use crate::error::{Error, Result};
+use std::io::{Read, Write};
+use std::os::unix::fs::{FileTypeExt, MetadataExt};
+use std::path::{Path, PathBuf};
+
+/// Largest MJCF file read (bytes).
+pub const MAX_MJCF_BYTES: u64 = 64 << 20;
+/// Largest `config.json` read (bytes).
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+/// Largest checkpoint read (bytes): the largest replay buffer allowed fits.
+pub const MAX_CHECKPOINT_BYTES: u64 = 4 << 30;
+/// Largest MCAP log read (bytes).
+pub const MAX_LOG_BYTES: u64 = 2 << 30;
+
+/// A size in bytes as people read it.
+fn human(bytes: u64) -> String {
+    if bytes >= 1 << 30 {
+        format!("{} GiB", bytes >> 30)
+    } else {
+        format!("{} MiB", bytes >> 20)
+    }
+}
+
+/// What kind of thing `meta` describes, for messages.
+fn kind(meta: &std::fs::Metadata) -> &'static str {
+    let t = meta.file_type();
+    if t.is_dir() {
+        "a directory"
+    } else if t.is_char_device() || t.is_block_device() {
+        "a device"
+    } else if t.is_fifo() {
+        "a pipe"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "not a regular file"
+    }
+}
+
+/// Reads at most `limit` bytes of the regular file (or pipe) `path`, `what`
+/// naming it in errors ("the model", "a log", ...). A missing file, a
+/// directory, a device or a file larger than `limit` is a one-line error;
+/// `magic`, when given, must open the file (checked before reading the rest,
+/// so `/dev/zero` or a huge foreign file is refused at once).
+pub fn read_limited(path: &Path, what: &str, limit: u64, magic: Option<&[u8]>) -> Result<Vec<u8>> {
+    let shown = path.display();
+    let meta = std::fs::metadata(path)
+        .map_err(|e| Error::new(format!("cannot read {what} {shown}: {}", io_cause(&e))))?;
+    if !(meta.is_file() || meta.file_type().is_fifo()) {
+        return Err(Error::new(format!(
+            "cannot read {what} {shown}: it is {}",
+            kind(&meta)
+        )));
+    }
+    if meta.is_file() && meta.len() > limit {
+        return Err(Error::new(format!(
+            "cannot read {what} {shown}: {} bytes is more than the {} this program reads",
+            meta.len(),
+            human(limit)
+        )));
+    }
+    let file = std::fs::File::open(path)
+        .map_err(|e| Error::new(format!("cannot read {what} {shown}: {}", io_cause(&e))))?;
+    let mut reader = file.take(limit + 1);
+    let mut bytes = Vec::new();
+    let read = |reader: &mut std::io::Take<std::fs::File>, bytes: &mut Vec<u8>, n: u64| {
+        reader
+            .by_ref()
+            .take(n)
+            .read_to_end(bytes)
+            .map_err(|e| Error::new(format!("cannot read {what} {shown}: {}", io_cause(&e))))
+    };
+    if let Some(magic) = magic {
+        read(&mut reader, &mut bytes, magic.len() as u64)?;
+        if !bytes.starts_with(magic) {
+            return Ok(bytes);
+        }
+    }
+    read(&mut reader, &mut bytes, limit + 1)?;
+    if bytes.len() as u64 > limit {
+        return Err(Error::new(format!(
+            "cannot read {what} {shown}: more than the {} this program reads",
+            human(limit)
+        )));
+    }
+    Ok(bytes)
+}
+
+/// [`read_limited`] as UTF-8 text.
+pub fn read_text(path: &Path, what: &str, limit: u64) -> Result<String> {
+    let bytes = read_limited(path, what, limit, None)?;
+    String::from_utf8(bytes).map_err(|_| {
+        Error::new(format!(
+            "cannot read {what} {}: not UTF-8 text",
+            path.display()
+        ))
+    })
+}
+
+/// An I/O error's cause in words, without Rust's "(os error N)".
+pub fn io_cause(e: &std::io::Error) -> String {
+    let s = e.to_string();
+    match s.find(" (os error") {
+        Some(i) => s[..i].to_string(),
+        None => s,
+    }
+}
+
+/// The same file (device and inode), both existing.
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+/// Checks `path` against the output rule and returns the file to write (the
+/// link's target for a symbolic link). `flag` names the output in errors
+/// ("--log", "--npz", "the run's config.json"); `inputs` are every file the
+/// command reads.
+pub fn output_target(path: &Path, flag: &str, inputs: &[&Path]) -> Result<PathBuf> {
+    let shown = path.display();
+    let target = match std::fs::symlink_metadata(path) {
+        Err(_) => path.to_path_buf(),
+        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path).map_err(|_| {
+            Error::new(format!(
+                "{flag} {shown} is a symbolic link to a missing file; give the path of a file to write"
+            ))
+        })?,
+        Ok(_) => path.to_path_buf(),
+    };
+    if let Ok(meta) = std::fs::metadata(&target) {
+        if !meta.is_file() {
+            return Err(Error::new(format!(
+                "{flag} {shown} is {}; only a regular file is written (or replaced)",
+                kind(&meta)
+            )));
+        }
+        if let Some(input) = inputs.iter().find(|i| same_file(i, &target)) {
+            return Err(Error::new(format!(
+                "{flag} {shown} is {}, an input of this command; it would be destroyed",
+                input.display()
+            )));
+        }
+    }
+    Ok(target)
+}
+
+/// The temporary file next to `target` for this process: `NAME.PID.tmp`.
+pub fn temp_path(target: &Path) -> PathBuf {
+    let mut name = target.file_name().unwrap_or_default().to_os_string();
+    name.push(format!(".{}.tmp", std::process::id()));
+    target.with_file_name(name)
+}
+
+/// Writes `target` (already checked by [`output_target`]) through a
+/// temporary file: `fill` writes the temporary path, which is then synced
+/// and renamed over `target`. On any error the temporary is removed and the
+/// error names `target` and the cause.
+pub fn write_via_temp(target: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let tmp = temp_path(target);
+    let result = fill(&tmp).and_then(|_| {
+        let sync = std::fs::File::open(&tmp).and_then(|f| f.sync_all());
+        sync.and_then(|_| std::fs::rename(&tmp, target))
+            .map_err(|e| Error::new(io_cause(&e)))
+    });
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e.context(format!("cannot write {}", target.display())));
+    }
+    Ok(())
+}
+
+/// [`write_via_temp`] of `bytes`.
+pub fn write_bytes(target: &Path, bytes: &[u8]) -> Result<()> {
+    write_via_temp(target, |tmp| {
+        let mut f = std::fs::File::create(tmp).map_err(|e| Error::new(io_cause(&e)))?;
+        f.write_all(bytes).map_err(|e| Error::new(io_cause(&e)))
+    })
+}

@@ -1,0 +1,388 @@
+//! A run directory of `shellflip train`: its files, its lock and its rules
+//! (`docs/reliability.md` lists what each bad case does).
+//!
+//! - Files: `config.json` (what defines the run), `checkpoint.bin` (the whole
+//!   training state), `train.mcap` (the training curve and validation
+//!   rollouts; `train.mcap.partial` while being written) and `eval.json` (the
+//!   final Table 2 row). Each is written through [`crate::files`]: complete or
+//!   not at all.
+//! - One process at a time: the directory is locked (`flock`) for as long as
+//!   a `train` works in it; a second one is refused.
+//! - A new run goes into a new or empty directory only; a directory that holds
+//!   files but no run is refused, so nothing of the user's is overwritten.
+//! - A directory with `config.json` but no checkpoint yet (killed before the
+//!   first checkpoint) resumes from step 0.
+//! - `--resume` keeps the run's settings: a flag that contradicts
+//!   `config.json` is an error, except a larger `--steps`, which extends the
+//!   run exactly as if it had been the original `--steps`.
+
+use crate::control::ddpg::Hyper;
+use crate::env::{EnvConfig, ResetNoise};
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::fs::{File, TryLockError};
+use std::path::{Path, PathBuf};
+
+/// File name of the run's configuration.
+pub const CONFIG: &str = "config.json";
+/// File name of the checkpoint.
+pub const CHECKPOINT: &str = "checkpoint.bin";
+/// File name of the training log.
+pub const TRAIN_LOG: &str = "train.mcap";
+/// File name of the final evaluation.
+pub const EVAL: &str = "eval.json";
+/// Every file a run directory may hold (the log also as `.partial`).
+pub const FILES: [&str; 5] = [CONFIG, CHECKPOINT, TRAIN_LOG, "train.mcap.partial", EVAL];
+
+/// Most torch or worker threads any command accepts.
+pub const MAX_THREADS: usize = 256;
+/// Most episodes of one evaluation (`eval --episodes`, `final_episodes`).
+pub const MAX_EPISODES: usize = 10_000;
+
+/// The checkpoint of the run in `dir`.
+pub fn checkpoint_path(dir: &Path) -> PathBuf {
+    dir.join(CHECKPOINT)
+}
+
+/// Every file of the run in `dir` that exists: the inputs of `eval --policy`
+/// and `export`, which their outputs must not replace.
+pub fn run_files(dir: &Path) -> Vec<PathBuf> {
+    FILES
+        .iter()
+        .map(|f| dir.join(f))
+        .filter(|p| p.exists())
+        .collect()
+}
+
+/// What defines a run besides the model: written to `config.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Config {
+    /// `shellflip` version that made the run.
+    pub program: String,
+    pub mjcf: PathBuf,
+    pub mjcf_sha256: String,
+    pub seed: u64,
+    /// Torch intra-op threads of the updates.
+    pub threads: usize,
+    pub hyper: Hyper,
+    /// Environment of the plain training episodes and of every evaluation.
+    pub env: EnvConfig,
+    /// Environment of the wide-start training episodes (only the reset noise differs).
+    pub env_wide: EnvConfig,
+    pub final_episodes: usize,
+    pub final_seed: u64,
+}
+
+impl Config {
+    /// The configuration of a new run.
+    pub fn new(
+        mjcf: &Path,
+        mjcf_text: &str,
+        seed: u64,
+        threads: usize,
+        hyper: Hyper,
+        final_episodes: usize,
+        final_seed: u64,
+    ) -> Config {
+        let env = EnvConfig::default();
+        let env_wide = EnvConfig {
+            reset_noise: ResetNoise {
+                roll: hyper.wide_roll,
+                roll_rate: hyper.wide_roll_rate,
+                leg: hyper.wide_leg,
+            },
+            ..env
+        };
+        Config {
+            program: format!("shellflip {}", env!("CARGO_PKG_VERSION")),
+            mjcf: mjcf.to_path_buf(),
+            mjcf_sha256: sha256_hex(mjcf_text.as_bytes()),
+            seed,
+            threads,
+            hyper,
+            env,
+            env_wide,
+            final_episodes,
+            final_seed,
+        }
+    }
+
+    /// A one-line error if any value is out of its range, for a model whose
+    /// physics timestep is `timestep` (s): checked before anything is allocated.
+    pub fn validate(&self, timestep: f64) -> Result<()> {
+        check_threads(self.threads, "threads")?;
+        if self.final_episodes == 0 || self.final_episodes > MAX_EPISODES {
+            return Err(Error::new(format!(
+                "final_episodes must be in 1..={MAX_EPISODES}, got {}",
+                self.final_episodes
+            )));
+        }
+        self.hyper.validate()?;
+        self.env.validate(timestep).map_err(Error::new)?;
+        self.env_wide.validate(timestep).map_err(Error::new)?;
+        Ok(())
+    }
+
+    /// The configuration with the training length left out: what must not
+    /// change between a run and its resumption.
+    fn fixed(&self) -> Config {
+        let mut c = self.clone();
+        c.hyper.steps = 0;
+        c.program = String::new();
+        c
+    }
+
+    /// The configuration that made the checkpoint is this one (up to `--steps`).
+    pub fn same_run(&self, other: &Config) -> bool {
+        self.fixed() == other.fixed()
+    }
+}
+
+/// `n` threads are within 1..=[`MAX_THREADS`]; `what` names the flag or field.
+pub fn check_threads(n: usize, what: &str) -> Result<()> {
+    if n == 0 || n > MAX_THREADS {
+        return Err(Error::new(format!(
+            "{what} must be in 1..={MAX_THREADS}, got {n}"
+        )));
+    }
+    Ok(())
+}
+
+/// Lower-case hex SHA-256.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Where a run directory stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum State {
+    /// `config.json` but no checkpoint: the run resumes from step 0.
+    Configured,
+    /// A checkpoint: the run resumes from it.
+    Checkpointed,
+}
+
+/// A run directory, locked by this process for as long as the value lives.
+#[derive(Debug)]
+pub struct RunDir {
+    path: PathBuf,
+    /// The open directory holding the `flock`; closing it releases the lock.
+    _lock: File,
+}
+
+impl RunDir {
+    /// Creates `path` (or takes it when empty) for a new run and locks it.
+    pub fn create(path: &Path) -> Result<RunDir> {
+        let shown = path.display();
+        if path.exists() && !path.is_dir() {
+            return Err(Error::new(format!("--out {shown} is not a directory")));
+        }
+        std::fs::create_dir_all(path).map_err(|e| {
+            Error::new(format!(
+                "cannot create run directory {shown}: {}",
+                crate::files::io_cause(&e)
+            ))
+        })?;
+        let dir = RunDir::lock(path)?;
+        if dir.config().exists() {
+            return Err(Error::new(format!(
+                "{shown} already holds a run: continue it with --resume {shown} or choose another --out"
+            )));
+        }
+        let mut others: Vec<String> = std::fs::read_dir(path)
+            .map_err(|e| {
+                Error::new(format!(
+                    "cannot list {shown}: {}",
+                    crate::files::io_cause(&e)
+                ))
+            })?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        if !others.is_empty() {
+            others.sort();
+            others.truncate(3);
+            return Err(Error::new(format!(
+                "{shown} is not empty and holds no run (it has {}); choose a new or empty --out",
+                others.join(", ")
+            )));
+        }
+        Ok(dir)
+    }
+
+    /// Opens the run in `path` for `--resume` and locks it.
+    pub fn open(path: &Path) -> Result<(RunDir, State)> {
+        let shown = path.display();
+        if !path.is_dir() {
+            return Err(Error::new(format!("run directory {shown} does not exist")));
+        }
+        let dir = RunDir::lock(path)?;
+        if !dir.config().exists() {
+            return Err(Error::new(format!(
+                "{shown} holds no run (no {CONFIG}); start one with --out {shown}"
+            )));
+        }
+        let state = if dir.checkpoint().exists() {
+            State::Checkpointed
+        } else {
+            State::Configured
+        };
+        Ok((dir, state))
+    }
+
+    /// Takes the directory's lock without waiting.
+    fn lock(path: &Path) -> Result<RunDir> {
+        let shown = path.display();
+        let file = File::open(path).map_err(|e| {
+            Error::new(format!(
+                "cannot open run directory {shown}: {}",
+                crate::files::io_cause(&e)
+            ))
+        })?;
+        match file.try_lock() {
+            Ok(()) => Ok(RunDir {
+                path: path.to_path_buf(),
+                _lock: file,
+            }),
+            Err(TryLockError::WouldBlock) => Err(Error::new(format!(
+                "run directory {shown} is in use by another shellflip train (it is locked)"
+            ))),
+            Err(TryLockError::Error(e)) => Err(Error::new(format!(
+                "cannot lock run directory {shown}: {}",
+                crate::files::io_cause(&e)
+            ))),
+        }
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+    pub fn config(&self) -> PathBuf {
+        self.path.join(CONFIG)
+    }
+    pub fn checkpoint(&self) -> PathBuf {
+        checkpoint_path(&self.path)
+    }
+    pub fn train_log(&self) -> PathBuf {
+        self.path.join(TRAIN_LOG)
+    }
+    pub fn eval(&self) -> PathBuf {
+        self.path.join(EVAL)
+    }
+
+    /// Reads and checks `config.json`.
+    pub fn read_config(&self) -> Result<Config> {
+        read_config(&self.path)
+    }
+
+    /// Writes `name` in the directory atomically (complete or not at all).
+    pub fn write(&self, name: &str, bytes: &[u8]) -> Result<()> {
+        let path = self.path.join(name);
+        let target = crate::files::output_target(&path, "run file", &[])?;
+        crate::files::write_bytes(&target, bytes)
+    }
+
+    /// Writes `config.json`.
+    pub fn write_config(&self, config: &Config) -> Result<()> {
+        self.write(CONFIG, serde_json::to_string_pretty(config)?.as_bytes())
+    }
+}
+
+/// `config.json` of the run in `dir`, parsed (not yet validated against a model).
+pub fn read_config(dir: &Path) -> Result<Config> {
+    let path = dir.join(CONFIG);
+    let text = crate::files::read_text(&path, "the run's config", crate::files::MAX_CONFIG_BYTES)?;
+    serde_json::from_str(&text).map_err(|e| Error::new(format!("parsing {}: {e}", path.display())))
+}
+
+/// Applies the flags given with `--resume` (`given`: each flag's id, as
+/// clap names it, and its value as JSON) to the run's `config`: a flag equal
+/// to the config is fine, a larger `--steps` extends the run (returns true),
+/// anything else that differs is an error.
+pub fn apply_resume_flags(
+    config: &mut Config,
+    given: &[(String, serde_json::Value)],
+) -> Result<bool> {
+    let hyper = serde_json::to_value(&config.hyper)?;
+    let mut extended = false;
+    for (id, value) in given {
+        let flag = format!("--{}", id.replace('_', "-"));
+        let current = match id.as_str() {
+            "seed" => serde_json::json!(config.seed),
+            "threads" => serde_json::json!(config.threads),
+            "final_episodes" => serde_json::json!(config.final_episodes),
+            "steps" => {
+                let want = value.as_u64().unwrap_or(0);
+                if want > config.hyper.steps {
+                    config.hyper.steps = want;
+                    extended = true;
+                    continue;
+                }
+                if want < config.hyper.steps {
+                    return Err(Error::new(format!(
+                        "{flag} {want} is below the run's {} (config.json): a run can be extended, not shortened",
+                        config.hyper.steps
+                    )));
+                }
+                continue;
+            }
+            other => match hyper.get(other) {
+                Some(v) => v.clone(),
+                None => {
+                    return Err(Error::new(format!(
+                        "{flag} cannot be given with --resume: the run's settings come from its config.json"
+                    )))
+                }
+            },
+        };
+        if *value != current {
+            return Err(Error::new(format!(
+                "{flag} {} contradicts the run's config.json ({current}): a resumed run keeps its settings; only a larger --steps extends it",
+                show(value)
+            )));
+        }
+    }
+    Ok(extended)
+}
+
+/// A flag's value as typed (lists comma-separated).
+fn show(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::Array(a) => a.iter().map(show).collect::<Vec<_>>().join(","),
+        other => other.to_string(),
+    }
+}
+
+/// `runs/<UTC time>` for the current time, e.g. `runs/20261214T055600Z`.
+pub fn default_run_dir() -> PathBuf {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    PathBuf::from("runs").join(utc_stamp(secs))
+}
+
+/// `YYYYMMDDTHHMMSSZ` for `secs` since the Unix epoch (proleptic Gregorian).
+pub fn utc_stamp(secs: u64) -> String {
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    // Howard Hinnant's civil_from_days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}
