@@ -6,7 +6,7 @@
 //! broken record.
 
 use super::messages::{EventKind, EventMsg, StateMsg};
-use super::writer::{METADATA, SUMMARY};
+use super::writer::{METADATA, SUMMARY, TRAIN_TOPIC};
 use crate::error::{Error, Result};
 use crate::rollout::Trace;
 use mcap::records::Record;
@@ -43,10 +43,16 @@ struct State {
     pending: Vec<(u16, String)>,
     current: Option<Trace>,
     traces: Vec<Trace>,
+    /// Channel id of `/train/episode`, and its messages seen.
+    train_channel: Option<u16>,
+    train_episodes: usize,
 }
 
 impl State {
     fn classify(&mut self, id: u16, topic: &str) {
+        if topic == TRAIN_TOPIC {
+            self.train_channel = Some(id);
+        }
         if let Some((state, event)) = &self.topics {
             if topic == state {
                 self.channels.insert(id, true);
@@ -96,6 +102,9 @@ impl State {
     }
 
     fn on_message(&mut self, channel: u16, data: &[u8]) -> Result<()> {
+        if self.train_channel == Some(channel) {
+            self.train_episodes += 1;
+        }
         let Some(&is_state) = self.channels.get(&channel) else {
             return Ok(());
         };
@@ -223,6 +232,8 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Run> {
         pending: Vec::new(),
         current: None,
         traces: Vec::new(),
+        train_channel: None,
+        train_episodes: 0,
     };
     let mut complete = false;
     for record in records {
@@ -245,6 +256,12 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Run> {
             "no shellflip metadata: not a shellflip log, or cut short before its metadata"
         })
     })?;
+    if st.traces.is_empty() && st.train_episodes > 0 {
+        return Err(Error::new(format!(
+            "a training log of {} training episodes and no validation rollout yet: nothing for Table 2 yet",
+            st.train_episodes
+        )));
+    }
     if st.traces.is_empty() {
         return Err(Error::new(if complete {
             "the log holds no episode"
