@@ -54,9 +54,23 @@ pub fn run(args: Args) -> Result<()> {
         "features".into(),
         Tensor::from_slice(FEATURES.join(",").as_bytes()),
     ));
-    crate::files::write_via_temp(&target, |tmp| {
-        Tensor::write_npz(&tensors, tmp).map_err(Error::from)
-    })?;
+    // The npz is built in the temporary directory and then written through
+    // the output rule: the zip writer behind `write_npz` prints its own
+    // message when its file cannot be completed (a full disk).
+    let scratch = std::env::temp_dir().join(format!("shellflip-export-{}.npz", std::process::id()));
+    let built = Tensor::write_npz(&tensors, &scratch)
+        .map_err(Error::from)
+        .and_then(|_| {
+            crate::files::read_limited(
+                &scratch,
+                "the npz",
+                crate::files::MAX_CHECKPOINT_BYTES,
+                None,
+            )
+        });
+    let _ = std::fs::remove_file(&scratch);
+    let bytes = built.map_err(|e| e.context(format!("building {}", scratch.display())))?;
+    crate::files::write_bytes(&target, &bytes)?;
     crate::outln!("wrote {} ({} arrays)", args.npz.display(), tensors.len())?;
     Ok(())
 }

@@ -442,7 +442,7 @@ fn extending_a_finished_run_equals_running_it_that_long_and_keeps_every_record()
 fn a_run_directory_in_use_is_locked_and_sigterm_checkpoints_like_ctrl_c() {
     let d = scratch("lock");
     let dir = d.join("run");
-    let mut child = Command::new(BIN)
+    let child = Command::new(BIN)
         .args(["train", MJCF, "--out"])
         .arg(&dir)
         .args(&tiny(200_000))
