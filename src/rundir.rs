@@ -3,8 +3,9 @@
 //!
 //! - Files: `config.json` (what defines the run), `checkpoint.bin` (the whole
 //!   training state), `train.mcap` (the training curve and validation
-//!   rollouts; `train.mcap.partial` while being written) and `eval.json` (the
-//!   final Table 2 row). Each is written through [`crate::files`]: complete or
+//!   rollouts; `train.mcap.partial` while being written), `validation.json`
+//!   (the learning curve on the validation seeds) and `eval.json` (the final
+//!   Table 2 row). Each is written through [`crate::files`]: complete or
 //!   not at all.
 //! - One process at a time: the directory is locked (`flock`) for as long as
 //!   a `train` works in it; a second one is refused.
@@ -32,8 +33,17 @@ pub const CHECKPOINT: &str = "checkpoint.bin";
 pub const TRAIN_LOG: &str = "train.mcap";
 /// File name of the final evaluation.
 pub const EVAL: &str = "eval.json";
+/// File name of the learning curve on the validation seeds (and restarts).
+pub const VALIDATION: &str = "validation.json";
 /// Every file a run directory may hold (the log also as `.partial`).
-pub const FILES: [&str; 5] = [CONFIG, CHECKPOINT, TRAIN_LOG, "train.mcap.partial", EVAL];
+pub const FILES: [&str; 6] = [
+    CONFIG,
+    CHECKPOINT,
+    TRAIN_LOG,
+    "train.mcap.partial",
+    EVAL,
+    VALIDATION,
+];
 
 /// Most torch or worker threads any command accepts.
 pub const MAX_THREADS: usize = 256;

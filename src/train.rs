@@ -6,7 +6,7 @@
 //! A run stops only at episode boundaries, so a checkpoint never holds half
 //! an episode and resuming replays nothing.
 
-use crate::control::ddpg::{Agent, Ddpg, Hyper, Policy};
+use crate::control::ddpg::{Agent, Counters, Ddpg, Hyper, Policy};
 use crate::control::Controller;
 use crate::env::{Env, EnvConfig, Snapshot};
 use crate::error::{Context, Error, Result};
@@ -102,6 +102,123 @@ struct Progress {
     /// (ns) where the next one goes: a resumed log copies those.
     #[serde(default)]
     log_rollouts: Option<(usize, u64)>,
+    /// Every validation so far, also written to `validation.json`.
+    #[serde(default)]
+    validations: Vec<Validation>,
+    /// Every restart so far, also written to `validation.json`.
+    #[serde(default)]
+    restarts: Vec<Restart>,
+    /// Wall-clock seconds of training (episodes and validations) before this
+    /// process took the run over (the sum over earlier processes of a resumed run).
+    #[serde(default)]
+    wall_s: f64,
+}
+
+/// One validation of a run: the current actor on the validation seeds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Validation {
+    /// Env steps trained when it was made (all attempts together).
+    pub env_steps: u64,
+    /// Restarts made before it (0: the first attempt).
+    pub attempt: u64,
+    pub success_rate: f64,
+    /// Median adjustment time of the recovered episodes (s), if any recovered.
+    pub median_s: Option<f64>,
+    /// Wall-clock seconds of training so far (not reproducible: a timing).
+    pub wall_s: f64,
+}
+
+/// A restart of a run that had found no recovery (see `Hyper::restart_after`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Restart {
+    /// Env steps at which the new attempt began.
+    pub env_steps: u64,
+    /// Why the attempt was given up.
+    pub why: String,
+    /// Seed of the new attempt's agent (`ddpg::restart_seed`).
+    pub seed: u64,
+}
+
+/// What `validation.json` holds: a run's learning curve on the validation
+/// seeds, its restarts, and when it first validated at ≥ [`SOLVED`].
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ValidationFile {
+    pub validations: Vec<Validation>,
+    pub restarts: Vec<Restart>,
+    /// Env steps of the first validation with success ≥ [`SOLVED`] (time to solve).
+    pub solved_at_env_steps: Option<u64>,
+    /// Wall-clock seconds of training at that validation.
+    pub solved_at_wall_s: Option<f64>,
+    /// Wall-clock seconds of the run so far, all processes of a resumed run
+    /// together (at the end: training, validations and the final evaluation).
+    pub wall_s: f64,
+}
+
+/// Validation success rate from which a run counts as solved (usable).
+pub const SOLVED: f64 = 0.95;
+
+impl Progress {
+    /// The contents of `validation.json`.
+    fn validation_file(&self) -> ValidationFile {
+        let solved = self.validations.iter().find(|v| v.success_rate >= SOLVED);
+        ValidationFile {
+            validations: self.validations.clone(),
+            restarts: self.restarts.clone(),
+            solved_at_env_steps: solved.map(|v| v.env_steps),
+            solved_at_wall_s: solved.map(|v| v.wall_s),
+            wall_s: self.wall_s,
+        }
+    }
+
+    /// Why the current attempt should be given up, if it should (see
+    /// `Hyper::restart_after`). Checked when the episode that just ended (from
+    /// `before` to `c.env_steps` env steps) crossed a multiple k of
+    /// `h.restart_after` steps into the attempt, and only while another
+    /// attempt would get past its warm-up. At k = 1: no
+    /// validation of the attempt recovered anything and fewer than
+    /// `h.restart_min_recovered` of its training episodes after its warm-up
+    /// recovered (a noise-only warm-up episode from a reference start near
+    /// upright can recover by luck). At k ≥ 2: no validation of the attempt
+    /// reached `h.restart_min_success`.
+    fn should_restart(&self, h: &Hyper, c: &Counters, before: u64) -> Option<String> {
+        if h.restart_after == 0
+            || c.restarts >= h.max_restarts
+            || h.steps.saturating_sub(c.env_steps) <= h.warmup_steps
+        {
+            return None;
+        }
+        let k = (c.env_steps - c.attempt_start) / h.restart_after;
+        if k == 0 || k == before.saturating_sub(c.attempt_start) / h.restart_after {
+            return None;
+        }
+        let best = self
+            .validations
+            .iter()
+            .filter(|v| v.attempt == c.restarts)
+            .map(|v| v.success_rate)
+            .fold(0.0, f64::max);
+        if k >= 2 {
+            return (h.restart_min_success > 0.0 && best < h.restart_min_success).then(|| {
+                format!(
+                    "its best validation recovered {:.0} % (< {:.0} %) in {} steps",
+                    100.0 * best,
+                    100.0 * h.restart_min_success,
+                    c.env_steps - c.attempt_start
+                )
+            });
+        }
+        let recovered = self
+            .history
+            .iter()
+            .filter(|e| e.env_steps > c.attempt_start + h.warmup_steps && e.recovered)
+            .count();
+        (best == 0.0 && recovered < h.restart_min_recovered).then(|| {
+            format!(
+                "{recovered} recovered training episodes after the warm-up and no successful validation in {} steps",
+                c.env_steps - c.attempt_start
+            )
+        })
+    }
 }
 
 /// A [`TrainEpisode`] as JSON can hold it: losses are `None` before learning starts.
@@ -350,7 +467,7 @@ fn run_loop(
                 .is_some_and(|n| agent.counters.env_steps >= n);
         if stop_now {
             progress.log_rollouts = Some((log.rollouts(), log.next_slot_ns()));
-            agent.save(&checkpoint_path(dir), &serde_json::to_value(&progress)?)?;
+            save(run, &agent, &progress, started)?;
             log.finish()?;
             bar.abandon();
             return Ok(Outcome::Interrupted {
@@ -403,6 +520,13 @@ fn run_loop(
                 agent.keep_as_best();
             }
             progress.last_eval = Some(row.success_rate);
+            progress.validations.push(Validation {
+                env_steps: agent.counters.env_steps,
+                attempt: agent.counters.restarts,
+                success_rate: row.success_rate,
+                median_s: row.adjustment_time_s.map(|s| s.median),
+                wall_s: progress.wall_s + started.elapsed().as_secs_f64(),
+            });
             if opts.verbose {
                 let median = row
                     .adjustment_time_s
@@ -422,7 +546,28 @@ fn run_loop(
                 log.rollout(t)?;
             }
             progress.log_rollouts = Some((log.rollouts(), log.next_slot_ns()));
-            agent.save(&checkpoint_path(dir), &serde_json::to_value(&progress)?)?;
+            save(run, &agent, &progress, started)?;
+        }
+        if let Some(why) = progress.should_restart(&h, &agent.counters, before) {
+            agent.restart(config.seed)?;
+            progress.last_eval = None;
+            progress.restarts.push(Restart {
+                env_steps: agent.counters.env_steps,
+                why: why.clone(),
+                seed: crate::control::ddpg::restart_seed(config.seed, agent.counters.restarts),
+            });
+            if opts.verbose {
+                bar.suspend(|| {
+                    use std::io::Write;
+                    let _ = writeln!(
+                        std::io::stderr(),
+                        "restart {} at {} env steps: {why}; new weights, replay and warm-up",
+                        agent.counters.restarts,
+                        agent.counters.env_steps
+                    );
+                });
+            }
+            save(run, &agent, &progress, started)?;
         }
         bar.set_position(agent.counters.env_steps);
         bar.set_message(status(&progress, agent.counters.episodes));
@@ -437,7 +582,7 @@ fn run_loop(
         serde_json::to_string_pretty(&row)?.as_bytes(),
     )?;
     progress.log_rollouts = Some((log.rollouts(), log.next_slot_ns()));
-    agent.save(&checkpoint_path(dir), &serde_json::to_value(&progress)?)?;
+    save(run, &agent, &progress, started)?;
     log.finish()?;
     if opts.verbose {
         let done = agent.counters.env_steps - steps_at_start;
@@ -457,6 +602,18 @@ fn run_loop(
         crate::eval::print_row(&row)?;
     }
     Ok(Outcome::Finished(row))
+}
+
+/// Writes the checkpoint and `validation.json` of the run in `run`; this
+/// process has trained since `started`.
+fn save(run: &RunDir, agent: &Agent, progress: &Progress, started: Instant) -> Result<()> {
+    let mut p = progress.clone();
+    p.wall_s += started.elapsed().as_secs_f64();
+    agent.save(&run.checkpoint(), &serde_json::to_value(&p)?)?;
+    run.write(
+        crate::rundir::VALIDATION,
+        serde_json::to_string_pretty(&p.validation_file())?.as_bytes(),
+    )
 }
 
 /// Start states for reference state initialization (Peng et al. 2018): every
