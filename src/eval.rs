@@ -540,9 +540,6 @@ pub fn print_row(row: &Table2) {
             if w.direction > 0.0 { "+" } else { "−" }
         );
     }
-    if let Some(r) = row.real_time_factor {
-        println!("real-time factor        {r:.2} (simulated s per wall s, per episode)");
-    }
 }
 
 /// Runs `shellflip eval`.
@@ -625,8 +622,9 @@ pub fn run(args: Args) -> Result<()> {
     let started = std::time::Instant::now();
     let (mut row, traces) =
         evaluate_with(&batch, &args.controller, factory.as_ref(), &plan, &mut sink)?;
-    if !plan.tolerance {
-        // Simulated seconds per wall-clock second, per episode running at once.
+    // Simulated seconds per wall-clock second, per episode running at once
+    // (not part of the row: `compare` recomputes rows from logs, which have no clock).
+    let real_time_factor = (!plan.tolerance).then(|| {
         let simulated: f64 = traces
             .iter()
             .filter_map(|t| {
@@ -636,8 +634,8 @@ pub fn run(args: Args) -> Result<()> {
             })
             .sum();
         let at_once = batch.threads.clamp(1, traces.len().max(1)) as f64;
-        row.real_time_factor = Some(simulated / started.elapsed().as_secs_f64() / at_once);
-    }
+        simulated / started.elapsed().as_secs_f64() / at_once
+    });
     if args.tolerance == Some(ToleranceKind::Worst) {
         row.worst_tolerance = worst_tolerance(&batch, factory.as_ref(), args.seed, &search)?;
     }
@@ -651,6 +649,9 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", serde_json::to_string(&row)?);
     } else {
         print_row(&row);
+        if let Some(r) = real_time_factor {
+            println!("real-time factor        {r:.2} (simulated s per wall s, per episode)");
+        }
     }
     Ok(())
 }

@@ -111,9 +111,6 @@ pub struct Table2 {
     /// The worst-case push tolerance (`eval --tolerance worst`), with its curve over push time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub worst_tolerance: Option<crate::eval::WorstTolerance>,
-    /// Simulated seconds per wall-clock second per episode running at once (live `eval` only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub real_time_factor: Option<f64>,
 }
 
 /// Table 2 from a batch of traces: the unpushed ones give the times, pairs of
@@ -149,7 +146,6 @@ pub fn table2(controller: &str, traces: &[Trace], push_tolerance_n: Option<f64>)
         push_tolerance_n,
         push_tolerance_rel: None,
         worst_tolerance: None,
-        real_time_factor: None,
     }
 }
 
