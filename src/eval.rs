@@ -541,9 +541,6 @@ pub fn print_row(row: &Table2) -> Result<()> {
             if w.direction > 0.0 { "+" } else { "−" }
         )?;
     }
-    if let Some(r) = row.real_time_factor {
-        crate::outln!("real-time factor        {r:.2} (simulated s per wall s, per episode)")?;
-    }
     Ok(())
 }
 
@@ -674,8 +671,9 @@ pub fn run(args: Args) -> Result<()> {
             return Err(e);
         }
     };
-    if !plan.tolerance {
-        // Simulated seconds per wall-clock second, per episode running at once.
+    // Simulated seconds per wall-clock second, per episode running at once
+    // (not part of the row: `compare` recomputes rows from logs, which have no clock).
+    let real_time_factor = (!plan.tolerance).then(|| {
         let simulated: f64 = traces
             .iter()
             .filter_map(|t| {
@@ -685,8 +683,8 @@ pub fn run(args: Args) -> Result<()> {
             })
             .sum();
         let at_once = batch.threads.clamp(1, traces.len().max(1)) as f64;
-        row.real_time_factor = Some(simulated / started.elapsed().as_secs_f64() / at_once);
-    }
+        simulated / started.elapsed().as_secs_f64() / at_once
+    });
     if args.tolerance == Some(ToleranceKind::Worst) {
         match worst_tolerance(&batch, factory.as_ref(), args.seed, &search) {
             Ok(w) => row.worst_tolerance = w,
@@ -713,6 +711,9 @@ pub fn run(args: Args) -> Result<()> {
         crate::outln!("{}", serde_json::to_string(&row)?)?;
     } else {
         print_row(&row)?;
+        if let Some(r) = real_time_factor {
+            crate::outln!("real-time factor        {r:.2} (simulated s per wall s, per episode)")?;
+        }
     }
     match log_error {
         Some(e) => Err(e.context("the results above are complete, but the log was not written")),
