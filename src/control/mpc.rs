@@ -154,7 +154,9 @@ impl<'m> Mpc<'m> {
         cfg.validate()?;
         let look = EnvConfig {
             push: None,
-            time_limit_s: f64::INFINITY,
+            // The planner's rollouts must never be cut by a time limit: the
+            // longest one the environment accepts is far past any episode.
+            time_limit_s: crate::env::MAX_TIME_LIMIT_S,
             ..env_cfg
         };
         let workers = (0..cfg.threads)
