@@ -195,8 +195,6 @@ impl Default for EnvConfig {
     }
 }
 
-/// Longest episode any configuration may ask for (s of sim time).
-pub const MAX_TIME_LIMIT_S: f64 = 3600.0;
 /// Most physics steps per control step.
 pub const MAX_SUBSTEPS: f64 = 10_000.0;
 /// Largest push force accepted (N); far beyond what any controller survives.
@@ -205,8 +203,8 @@ pub const MAX_PUSH_N: f64 = 1e5;
 impl EnvConfig {
     /// A one-line error unless every value is finite and in its range, for a
     /// model of physics timestep `timestep` (s): the control period must be at
-    /// least one and at most [`MAX_SUBSTEPS`] physics steps, an episode at
-    /// most [`MAX_TIME_LIMIT_S`], a push must start within the episode.
+    /// least one and at most [`MAX_SUBSTEPS`] physics steps, the time limit
+    /// positive (infinite allowed), a push must start within the episode.
     pub fn validate(&self, timestep: f64) -> Result<(), String> {
         let bad = |what: String| Err(format!("invalid environment setting: {what}"));
         if !(self.control_hz.is_finite() && self.control_hz > 0.0) {
@@ -222,12 +220,11 @@ impl EnvConfig {
                 self.control_hz
             ));
         }
-        if !(self.time_limit_s.is_finite()
-            && self.time_limit_s > 0.0
-            && self.time_limit_s <= MAX_TIME_LIMIT_S)
-        {
+        // Infinite is allowed (benchmarks, open-ended stepping): nothing is
+        // allocated in proportion to the time limit.
+        if !(self.time_limit_s > 0.0) {
             return bad(format!(
-                "time_limit_s must be in (0, {MAX_TIME_LIMIT_S}], got {}",
+                "time_limit_s must be positive, got {}",
                 self.time_limit_s
             ));
         }
