@@ -154,9 +154,7 @@ impl<'m> Mpc<'m> {
         cfg.validate()?;
         let look = EnvConfig {
             push: None,
-            // The planner's rollouts must never be cut by a time limit: the
-            // longest one the environment accepts is far past any episode.
-            time_limit_s: crate::env::MAX_TIME_LIMIT_S,
+            time_limit_s: f64::INFINITY,
             ..env_cfg
         };
         let workers = (0..cfg.threads)
