@@ -137,6 +137,15 @@ pub struct Hyper {
 }
 
 impl Hyper {
+    /// Whether `other` is these hyperparameters but for the training length,
+    /// the one setting a resumed run may extend.
+    pub fn same_but_steps(&self, other: &Hyper) -> bool {
+        Hyper {
+            steps: self.steps,
+            ..other.clone()
+        } == *self
+    }
+
     /// A one-line error if the values cannot train.
     pub fn validate(&self) -> Result<()> {
         let bad = |what: &str| Err(Error::new(format!("invalid hyperparameter: {what}")));
@@ -662,11 +671,7 @@ impl Policy {
     /// the training length) are not `hyper`, its run's `config.json`.
     pub fn load_for(path: &Path, hyper: &Hyper) -> Result<Policy> {
         let ck = Checkpoint::read(path)?;
-        let same = Hyper {
-            steps: hyper.steps,
-            ..ck.header.hyper.clone()
-        } == *hyper;
-        if !same {
+        if !hyper.same_but_steps(&ck.header.hyper) {
             return Err(Error::new(format!(
                 "checkpoint {}: its network or hyperparameters differ from the run's config.json",
                 path.display()
@@ -1037,12 +1042,7 @@ impl Agent {
                     .detached_copy(),
             );
         }
-        // The training length is the one setting a resumed run may extend.
-        let same = Hyper {
-            steps: hyper.steps,
-            ..ck.header.hyper.clone()
-        } == *hyper;
-        if !same {
+        if !hyper.same_but_steps(&ck.header.hyper) {
             return Err(Error::new(format!(
                 "{}: its hyperparameters differ from the run's config.json",
                 what()
