@@ -14,6 +14,18 @@ use std::fmt;
 /// Length of [`Observation::to_array`]: the paper's S plus the contact force.
 pub const OBS_DIM: usize = 7;
 
+/// The names of [`Observation::to_array`]'s entries, in order: the field names,
+/// as the MCAP state messages and the Python module call them.
+pub const OBS_FIELDS: [&str; OBS_DIM] = [
+    "x",
+    "x_dot",
+    "theta",
+    "theta_dot",
+    "phi",
+    "phi_dot",
+    "contact_force",
+];
+
 /// The paper's state S = [x, ẋ, θ, θ̇, φ, φ̇] plus the shell–ground contact force f.
 /// See `docs/model.md` for what each is on this robot.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -59,7 +71,8 @@ pub struct Push {
 }
 
 impl Push {
-    /// The standard push (`docs/task.md`): F newtons for 0.2 s from t = 1.0 s.
+    /// A push of `force_n` newtons for 0.2 s (the standard duration) from
+    /// sim time `start_s`.
     pub fn at(force_n: f64, start_s: f64) -> Push {
         Push {
             force_n,
@@ -72,7 +85,7 @@ impl Push {
     /// by Table 2's push adjustment time (N).
     pub const STANDARD_FORCE_N: f64 = 10.0;
 
-    /// The standard push (`docs/task.md`).
+    /// The standard push (`docs/task.md`): [`Push::STANDARD_FORCE_N`] for 0.2 s from t = 1.0 s.
     pub fn standard() -> Push {
         Push::at(Push::STANDARD_FORCE_N, 1.0)
     }
@@ -214,7 +227,7 @@ impl EnvConfig {
             ));
         }
         let ratio = 1.0 / self.control_hz / timestep;
-        if !(ratio >= 0.5 && ratio <= MAX_SUBSTEPS) {
+        if !(0.5..=MAX_SUBSTEPS).contains(&ratio) {
             return bad(format!(
                 "control_hz {} needs {ratio:.3} physics steps of {timestep} s per control step; 1 to {MAX_SUBSTEPS} are possible",
                 self.control_hz
@@ -222,7 +235,7 @@ impl EnvConfig {
         }
         // Infinite is allowed (benchmarks, open-ended stepping): nothing is
         // allocated in proportion to the time limit.
-        if !(self.time_limit_s > 0.0) {
+        if self.time_limit_s.is_nan() || self.time_limit_s <= 0.0 {
             return bad(format!(
                 "time_limit_s must be positive, got {}",
                 self.time_limit_s
@@ -254,12 +267,13 @@ impl EnvConfig {
             return bad("reward weights must be finite".into());
         }
         let c = &self.recovery;
-        if !(c.max_tilt.is_finite() && c.max_tilt >= 0.0)
-            || !(c.min_height_frac.is_finite())
-            || !(c.max_angular_speed.is_finite() && c.max_angular_speed >= 0.0)
-            || !(c.hold_s.is_finite() && c.hold_s >= 0.0)
-            || c.min_feet > 4
-        {
+        let non_negative = |v: f64| v.is_finite() && v >= 0.0;
+        let in_range = non_negative(c.max_tilt)
+            && c.min_height_frac.is_finite()
+            && non_negative(c.max_angular_speed)
+            && non_negative(c.hold_s)
+            && c.min_feet <= 4;
+        if !in_range {
             return bad(
                 "recovery criterion out of range (finite, non-negative, at most 4 feet)".into(),
             );
@@ -301,6 +315,7 @@ pub enum EnvError {
     NonFiniteAction(f64),
     /// `step` after the episode ended, or before `reset`.
     EpisodeOver,
+    /// MuJoCo failed inside the step; the episode is over (call `reset`).
     Sim(SimError),
 }
 
@@ -536,6 +551,8 @@ impl<'m> Env<'m> {
     ///
     /// `a` sets all four hip servo targets to `a·hip_target_max`; the servos'
     /// torque is capped at 40 N × leg length (see `docs/model.md`). Knees hold straight.
+    /// A MuJoCo error inside the step ends the episode: it is returned, and
+    /// every later `step` is refused with [`EnvError::EpisodeOver`] until a reset.
     pub fn step(&mut self, a: f64) -> Result<Step, EnvError> {
         if !a.is_finite() {
             return Err(EnvError::NonFiniteAction(a));
@@ -569,7 +586,12 @@ impl<'m> Env<'m> {
                 _ => 0.0,
             };
             self.data.xfrc_applied_mut()[6 * r.shell + 1] = force;
-            self.data.step()?;
+            if let Err(e) = self.data.step() {
+                // MuJoCo stopped inside mj_step: the state is half-stepped
+                // and must not be stepped again. The episode is over.
+                self.over = true;
+                return Err(e.into());
+            }
             done += 1;
             if self.data.warning_count() != self.warnings || !self.data.is_finite() {
                 unstable = true;
@@ -636,7 +658,6 @@ impl<'m> Env<'m> {
         })
     }
 
-    /// Per-step penalty of [`RewardWeights`].
     /// Per-step reward of [`RewardWeights`] for the step from `prev` to `obs`.
     fn reward(&self, prev: &Observation, obs: &Observation) -> f64 {
         let w = &self.cfg.reward;
@@ -727,5 +748,28 @@ pub fn wrap_pi(a: f64) -> f64 {
         w + 2.0 * PI
     } else {
         w
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn obs_fields_name_the_entries_of_to_array() {
+        let obs = Observation {
+            x: 1.0,
+            x_dot: 2.0,
+            theta: 3.0,
+            theta_dot: 4.0,
+            phi: 5.0,
+            phi_dot: 6.0,
+            contact_force: 7.0,
+        };
+        let json = serde_json::to_value(obs).unwrap();
+        assert_eq!(json.as_object().unwrap().len(), OBS_DIM);
+        for (name, value) in OBS_FIELDS.iter().zip(obs.to_array()) {
+            assert_eq!(json[name], value, "{name}");
+        }
     }
 }

@@ -1,8 +1,12 @@
 //! shellflip: a fallen shell-backed quadruped learns to flip back onto its feet.
 //!
-//! Data flow: `mjcf/robot.xml` → [`sim`] (MuJoCo) → [`robot`] + [`env`] (the
+//! Data flow: `mjcf/robot.xml` → [`sim`] (MuJoCo) → [`robot`] + [`env`](mod@env) (the
 //! recovery task) → [`control`] (PID, LQR, energy, DDPG) → [`rollout`] (traces)
 //! → [`metrics`] (Table 2) → [`log`] (MCAP) → [`compare`].
+//!
+//! `unsafe` is allowed in [`sim`] only, the wrapper over MuJoCo's C API.
+
+#![deny(unsafe_code)]
 
 pub mod bench;
 pub mod compare;
@@ -20,6 +24,7 @@ pub mod rng;
 pub mod robot;
 pub mod rollout;
 pub mod rundir;
+#[allow(unsafe_code)]
 pub mod sim;
 pub mod train;
 pub mod tune;

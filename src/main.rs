@@ -1,5 +1,7 @@
 //! `shellflip`: the command line. Parses arguments and calls the library.
 
+#![deny(unsafe_code)]
+
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::io::Write;
 use std::process::ExitCode;

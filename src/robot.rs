@@ -22,10 +22,9 @@ pub struct Robot {
     pub root_dof: usize,
     pub hip_qpos: [usize; 4],
     pub hip_dof: [usize; 4],
-    pub knee_qpos: [usize; 4],
     pub hip_act: [usize; 4],
     pub knee_act: [usize; 4],
-    /// Body ids of the thighs (hip frames) and of the shins.
+    /// Body ids of the thighs (the hip frames).
     pub thighs: [usize; 4],
     /// sensordata address of the body gyro (3 values, body frame).
     pub gyro: usize,
@@ -135,7 +134,6 @@ impl Robot {
             root_dof: model.jnt_dofadr(root),
             hip_qpos: hips.map(|j| model.jnt_qposadr(j)),
             hip_dof: hips.map(|j| model.jnt_dofadr(j)),
-            knee_qpos: knees.map(|j| model.jnt_qposadr(j)),
             hip_act,
             knee_act: per_leg(ObjType::Actuator, "knee")?,
             thighs: per_leg(ObjType::Body, "thigh")?,

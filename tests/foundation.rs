@@ -440,3 +440,56 @@ fn a_mujoco_fatal_error_becomes_an_error_value() {
         "{err}"
     );
 }
+
+#[test]
+fn a_mujoco_error_inside_a_step_ends_the_episode() {
+    // The stack of the test above (the robot's parts are measured on the
+    // full model: that takes steps too).
+    let xml = std::fs::read_to_string(MJCF).unwrap().replace(
+        r#"<option timestep="0.002"/>"#,
+        r#"<option timestep="0.002"/><size nstack="800"/>"#,
+    );
+    let model = Model::from_xml_str(&xml).unwrap();
+    let (_, robot) = load();
+    let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    env.reset_keyframe(robot.key_standing).unwrap();
+    let err = (0..100)
+        .find_map(|_| env.step(0.0).err())
+        .expect("a stack overflow error");
+    assert!(
+        matches!(&err, EnvError::Sim(SimError::Mujoco(m)) if m.to_lowercase().contains("stack")),
+        "{err}"
+    );
+    // The half-stepped state is never stepped again.
+    assert_eq!(env.step(0.0).unwrap_err(), EnvError::EpisodeOver);
+}
+
+#[test]
+fn model_accessors_refuse_ids_out_of_range() {
+    let (model, robot) = load();
+    use shellflip::sim::ObjType;
+    let joints = model.count(ObjType::Joint);
+    assert_eq!(model.name(ObjType::Joint, joints - 1), "knee_hr");
+    assert_eq!(model.name(ObjType::Joint, joints), "");
+    assert_eq!(model.name(ObjType::Body, usize::MAX), "");
+    // An id past the end panics (a bug of the caller) instead of reading past the array.
+    let past = |f: &dyn Fn()| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).is_err();
+    assert!(past(&|| {
+        model.jnt_qposadr(joints);
+    }));
+    assert!(past(&|| {
+        model.sensor_span(model.count(ObjType::Sensor));
+    }));
+    assert!(past(&|| {
+        model.geom(model.ngeom());
+    }));
+    assert!(past(&|| {
+        model.actuator_ctrlrange(model.nu());
+    }));
+    assert!(past(&|| {
+        model.mesh_vertices(model.count(ObjType::Mesh));
+    }));
+    // In range, the same accessors answer.
+    assert_eq!(model.jnt_qposadr(0), robot.root_qpos);
+    assert!(!model.mesh_vertices(0).is_empty());
+}

@@ -7,13 +7,15 @@
 //! Rust error becomes a `shellflip.ShellflipError` with the binary's one-line
 //! message.
 
+#![deny(unsafe_code)]
+
 use numpy::PyArray1;
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 use serde_json::Value;
-use shellflip::env::{Env, EnvConfig, Observation, Push, Step, OBS_DIM};
+use shellflip::env::{Env, EnvConfig, Observation, Push, Step, OBS_DIM, OBS_FIELDS};
 use shellflip::error::Error;
 use shellflip::log::{EvalLog, RunInfo};
 use shellflip::metrics::table2;
@@ -485,5 +487,29 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(episode_seed, m)?)?;
     m.add_function(wrap_pyfunction!(rust_step_rate, m)?)?;
     m.add("OBS_DIM", OBS_DIM)?;
+    // Definitions the Python side shares with the Rust side, from their one
+    // source here (the scripts and the env import them from `shellflip`).
+    m.add("OBS_FIELDS", PyTuple::new(m.py(), OBS_FIELDS)?)?;
+    m.add(
+        "ACTOR_FEATURES",
+        PyTuple::new(m.py(), shellflip::export::FEATURES)?,
+    )?;
+    m.add("ROLL_HYSTERESIS", shellflip::metrics::ROLL_HYSTERESIS)?;
+    let paper = PyDict::new(m.py());
+    for (controller, adjustment, periods, push_adjustment, tolerance_rel) in
+        shellflip::metrics::paper_table2()
+    {
+        paper.set_item(
+            controller,
+            (adjustment, periods, push_adjustment, tolerance_rel),
+        )?;
+    }
+    m.add("PAPER_TABLE2", paper)?;
+    let push = Push::standard();
+    let standard = PyDict::new(m.py());
+    standard.set_item("force_n", push.force_n)?;
+    standard.set_item("start_s", push.start_s)?;
+    standard.set_item("duration_s", push.duration_s)?;
+    m.add("STANDARD_PUSH", standard)?;
     Ok(())
 }

@@ -64,11 +64,6 @@ impl Finisher {
         self.t = 0.0;
     }
 
-    /// True while the pumping law is in charge.
-    pub fn pumping(&self) -> bool {
-        self.phase == Phase::Pump
-    }
-
     /// The action of the tail, or `None` while pumping (then the caller's law acts).
     pub fn act(&mut self, obs: &Observation, dt: f64) -> Option<f64> {
         let g = self.gains;

@@ -1,21 +1,16 @@
 //! MuJoCo's global error and warning hooks, routed into Rust values.
 //!
 //! By default MuJoCo prints warnings to stdout and a log file, and `exit`s on
-//! errors. We install handlers once: warnings are kept (the last one per thread)
-//! instead of printed, and the per-`mjData` counters in `mjData.warning` still count, errors unwind (with
-//! `resume_unwind`, so no panic message is printed) to [`guard`], which turns
-//! them back into a [`SimError`].
+//! errors. We install handlers once: warnings are not printed (the per-`mjData`
+//! counters in `mjData.warning`, which [`super::Data::warnings`] reads, still
+//! count them), and errors unwind (with `resume_unwind`, so no panic message
+//! is printed) to [`guard`], which turns them back into a [`SimError`].
 
 use super::error::SimError;
 use super::ffi;
-use std::cell::RefCell;
 use std::ffi::CStr;
 use std::os::raw::c_char;
 use std::sync::Once;
-
-thread_local! {
-    static LAST_WARNING: RefCell<Option<String>> = const { RefCell::new(None) };
-}
 
 /// Payload of the panic raised by the error handler.
 struct MujocoPanic(String);
@@ -28,13 +23,8 @@ extern "C-unwind" fn on_error(msg: *const c_char) {
     std::panic::resume_unwind(Box::new(MujocoPanic(text)));
 }
 
-extern "C-unwind" fn on_warning(msg: *const c_char) {
-    // SAFETY: MuJoCo passes a NUL-terminated message.
-    let text = unsafe { CStr::from_ptr(msg) }
-        .to_string_lossy()
-        .into_owned();
-    LAST_WARNING.with(|w| *w.borrow_mut() = Some(text));
-}
+/// Swallows a warning's text: `mjData.warning` has counted it already.
+extern "C-unwind" fn on_warning(_msg: *const c_char) {}
 
 /// Installs the handlers (idempotent, thread-safe).
 pub(crate) fn install() {
@@ -59,9 +49,4 @@ pub(crate) fn guard<T>(f: impl FnOnce() -> T) -> Result<T, SimError> {
             Err(other) => std::panic::resume_unwind(other),
         }
     })
-}
-
-/// The last warning MuJoCo printed on this thread, if any (for diagnostics).
-pub fn last_warning() -> Option<String> {
-    LAST_WARNING.with(|w| w.borrow().clone())
 }

@@ -34,8 +34,9 @@ impl Drop for Data<'_> {
     }
 }
 
+/// Read-only views of `mjData` arrays: `name, field, length(model);`.
 macro_rules! data_slices {
-    ($($(#[$doc:meta])* $get:ident $(/ $get_mut:ident)?, $field:ident, $len:expr;)*) => {
+    ($($(#[$doc:meta])* $get:ident, $field:ident, $len:expr;)*) => {
         $(
             $(#[$doc])*
             pub fn $get(&self) -> &[f64] {
@@ -43,14 +44,21 @@ macro_rules! data_slices {
                 // SAFETY: MuJoCo allocates this array with n elements for the model.
                 unsafe { std::slice::from_raw_parts(self.raw().$field, n) }
             }
-            $(
-            /// Mutable view of the same array.
+        )*
+    };
+}
+
+/// Mutable views of `mjData` arrays: `name, field, length(model);`.
+macro_rules! data_slices_mut {
+    ($($(#[$doc:meta])* $get_mut:ident, $field:ident, $len:expr;)*) => {
+        $(
+            $(#[$doc])*
             pub fn $get_mut(&mut self) -> &mut [f64] {
                 let n = $len(self.model);
-                // SAFETY: as above; &mut self guarantees exclusive access.
+                // SAFETY: MuJoCo allocates this array with n elements for the
+                // model; &mut self guarantees exclusive access.
                 unsafe { std::slice::from_raw_parts_mut(self.raw_mut().$field, n) }
             }
-            )?
         )*
     };
 }
@@ -78,12 +86,6 @@ impl<'m> Data<'m> {
     fn raw_mut(&mut self) -> &mut ffi::mjData {
         // SAFETY: valid for the lifetime of self; &mut self is exclusive.
         unsafe { self.ptr.as_mut() }
-    }
-
-    /// Resets to the model's default state (`mj_resetData`).
-    pub fn reset(&mut self) {
-        // SAFETY: valid model and data.
-        unsafe { ffi::mj_resetData(self.model.as_ptr(), self.ptr.as_ptr()) }
     }
 
     /// Resets to keyframe `key` (`mj_resetDataKeyframe`).
@@ -114,17 +116,11 @@ impl<'m> Data<'m> {
 
     data_slices! {
         /// Generalized positions (nq).
-        qpos / qpos_mut, qpos, |m: &Model| m.nq();
+        qpos, qpos, |m: &Model| m.nq();
         /// Generalized velocities (nv).
-        qvel / qvel_mut, qvel, |m: &Model| m.nv();
-        /// Actuator controls (nu).
-        ctrl / ctrl_mut, ctrl, |m: &Model| m.nu();
-        /// Actuator forces (nu), as computed by the last step.
-        actuator_force, actuator_force, |m: &Model| m.nu();
+        qvel, qvel, |m: &Model| m.nv();
         /// Sensor readings (nsensordata).
         sensordata, sensordata, |m: &Model| m.nsensordata();
-        /// External Cartesian force and torque on each body (nbody × 6: force, torque).
-        xfrc_applied / xfrc_applied_mut, xfrc_applied, |m: &Model| 6 * m.nbody();
         /// Body positions in the world (nbody × 3).
         xpos, xpos, |m: &Model| 3 * m.nbody();
         /// Body orientations as quaternions w,x,y,z (nbody × 4).
@@ -139,6 +135,17 @@ impl<'m> Data<'m> {
         geom_xpos, geom_xpos, |m: &Model| 3 * m.ngeom();
         /// Centre of mass of each body's subtree (nbody × 3).
         subtree_com, subtree_com, |m: &Model| 3 * m.nbody();
+    }
+
+    data_slices_mut! {
+        /// Generalized positions (nq), to set a state.
+        qpos_mut, qpos, |m: &Model| m.nq();
+        /// Generalized velocities (nv), to set a state.
+        qvel_mut, qvel, |m: &Model| m.nv();
+        /// Actuator controls (nu).
+        ctrl_mut, ctrl, |m: &Model| m.nu();
+        /// External Cartesian force and torque on each body (nbody × 6: force, torque).
+        xfrc_applied_mut, xfrc_applied, |m: &Model| 6 * m.nbody();
     }
 
     /// Position of body `body` in the world.

@@ -10,7 +10,6 @@ mod ffi;
 mod linearize;
 mod model;
 
-pub use callbacks::last_warning;
 pub use data::{Contact, Data};
 pub use error::SimError;
 pub use linearize::{transition_fd, Linearization};

@@ -105,6 +105,12 @@ impl Model {
     /// Compiles an MJCF document held in memory (through MuJoCo's virtual file system).
     pub fn from_xml_str(xml: &str) -> Result<Model, SimError> {
         const NAME: &str = "model.xml";
+        if xml.len() as u64 > MAX_XML_BYTES {
+            return Err(SimError::Load {
+                path: "<string>".into(),
+                message: "is larger than 64 MiB: not an MJCF model".into(),
+            });
+        }
         let layout = std::alloc::Layout::new::<ffi::mjVFS>();
         // SAFETY: mjVFS is plain data (~2 MB, too large for the stack); it is
         // zeroed, initialised by mj_defaultVFS, filled through MuJoCo's own
@@ -124,13 +130,23 @@ impl Model {
                     message: "MuJoCo's virtual file system refused the document".into(),
                 })
             } else {
+                // The file just made, xml.len() + 1 bytes long (the size
+                // fits an i32: checked against MAX_XML_BYTES above).
                 let idx = ffi::mj_findFileVFS(vfs, cname.as_ptr());
-                let dst = (*vfs).filedata[idx as usize] as *mut u8;
-                std::ptr::copy_nonoverlapping(xml.as_ptr(), dst, xml.len());
-                *dst.add(xml.len()) = 0;
-                Self::load("<string>", |err| {
-                    ffi::mj_loadXML(cname.as_ptr(), vfs, err, ERR_LEN as i32)
-                })
+                match (*vfs).filedata.get(idx as usize) {
+                    Some(&data) if idx >= 0 && !data.is_null() => {
+                        let dst = data as *mut u8;
+                        std::ptr::copy_nonoverlapping(xml.as_ptr(), dst, xml.len());
+                        *dst.add(xml.len()) = 0;
+                        Self::load("<string>", |err| {
+                            ffi::mj_loadXML(cname.as_ptr(), vfs, err, ERR_LEN as i32)
+                        })
+                    }
+                    _ => Err(SimError::Load {
+                        path: "<string>".into(),
+                        message: "MuJoCo's virtual file system lost the document".into(),
+                    }),
+                }
             };
             ffi::mj_deleteVFS(vfs);
             std::alloc::dealloc(vfs as *mut u8, layout);
@@ -186,9 +202,29 @@ impl Model {
         })
     }
 
-    /// Name of object `id` of the given kind ("" if unnamed).
+    /// How many objects of `kind` the model has.
+    pub fn count(&self, kind: ObjType) -> usize {
+        let r = self.raw();
+        (match kind {
+            ObjType::Body => r.nbody,
+            ObjType::Joint => r.njnt,
+            ObjType::Geom => r.ngeom,
+            ObjType::Site => r.nsite,
+            ObjType::Actuator => r.nu,
+            ObjType::Sensor => r.nsensor,
+            ObjType::Key => r.nkey,
+            ObjType::Mesh => r.nmesh,
+        })
+        .max(0) as usize
+    }
+
+    /// Name of object `id` of the given kind ("" if unnamed or if there is no such object).
     pub fn name(&self, kind: ObjType, id: usize) -> String {
-        // SAFETY: valid model; MuJoCo returns NULL or a NUL-terminated name.
+        if id >= self.count(kind) {
+            return String::new();
+        }
+        // SAFETY: valid model, id in range (checked above, so it fits an i32);
+        // MuJoCo returns NULL or a NUL-terminated name.
         unsafe {
             let p = ffi::mj_id2name(self.as_ptr(), kind.raw(), id as i32);
             if p.is_null() {
@@ -220,103 +256,97 @@ impl Model {
     pub fn nsensordata(&self) -> usize {
         self.raw().nsensordata as usize
     }
+    /// Number of keyframes.
+    pub fn nkey(&self) -> usize {
+        self.raw().nkey as usize
+    }
     /// Physics time step in seconds.
     pub fn timestep(&self) -> f64 {
         self.raw().opt.timestep
     }
 
-    /// Reads `n` consecutive values of a model array starting at element `start`.
-    fn slice<T>(&self, ptr: *const T, start: usize, n: usize) -> &[T] {
-        // SAFETY: callers pass a model array pointer with at least start+n elements.
-        unsafe { std::slice::from_raw_parts(ptr.add(start), n) }
+    /// A whole model array: `ptr` is one of `mjModel`'s array fields and
+    /// `len` its length by the sizes `mjmodel.h` gives it. Every accessor
+    /// below indexes into the slice, so an id out of range panics instead of
+    /// reading past the array.
+    fn array<T>(&self, ptr: *const T, len: usize) -> &[T] {
+        if len == 0 || ptr.is_null() {
+            return &[];
+        }
+        // SAFETY: MuJoCo allocates each model array with the length its
+        // documentation gives (the callers pass exactly that), and the model
+        // is never mutated while `self` is borrowed.
+        unsafe { std::slice::from_raw_parts(ptr, len) }
     }
 
     /// Mass of each body (`body_mass`, nbody values; body 0 is the world).
     pub fn body_mass(&self) -> &[f64] {
-        self.slice(self.raw().body_mass, 0, self.nbody())
+        self.array(self.raw().body_mass, self.nbody())
     }
     /// Principal moments of inertia of each body (nbody × 3, in its inertia frame).
     pub fn body_inertia(&self) -> &[f64] {
-        self.slice(self.raw().body_inertia, 0, 3 * self.nbody())
-    }
-    /// Parent body id of `body`.
-    pub fn body_parent(&self, body: usize) -> usize {
-        self.slice(self.raw().body_parentid, body, 1)[0] as usize
+        self.array(self.raw().body_inertia, 3 * self.nbody())
     }
     /// qpos address of joint `joint`.
     pub fn jnt_qposadr(&self, joint: usize) -> usize {
-        self.slice(self.raw().jnt_qposadr, joint, 1)[0] as usize
+        self.array(self.raw().jnt_qposadr, self.count(ObjType::Joint))[joint] as usize
     }
     /// dof (qvel) address of joint `joint`.
     pub fn jnt_dofadr(&self, joint: usize) -> usize {
-        self.slice(self.raw().jnt_dofadr, joint, 1)[0] as usize
+        self.array(self.raw().jnt_dofadr, self.count(ObjType::Joint))[joint] as usize
     }
     /// Whether joint `joint` is a free joint (7 qpos, 6 dofs).
     pub fn jnt_is_free(&self, joint: usize) -> bool {
-        self.slice(self.raw().jnt_type, joint, 1)[0] as i64 == ffi::mjtJoint__mjJNT_FREE as i64
+        self.jnt_type(joint) == ffi::mjtJoint__mjJNT_FREE as i64
     }
-
     /// Whether joint `joint` is a hinge (1 qpos, 1 dof).
     pub fn jnt_is_hinge(&self, joint: usize) -> bool {
-        self.slice(self.raw().jnt_type, joint, 1)[0] as i64 == ffi::mjtJoint__mjJNT_HINGE as i64
+        self.jnt_type(joint) == ffi::mjtJoint__mjJNT_HINGE as i64
+    }
+    fn jnt_type(&self, joint: usize) -> i64 {
+        self.array(self.raw().jnt_type, self.count(ObjType::Joint))[joint] as i64
     }
 
     /// Address and dimension of sensor `sensor` in `sensordata`.
     pub fn sensor_span(&self, sensor: usize) -> (usize, usize) {
-        let adr = self.slice(self.raw().sensor_adr, sensor, 1)[0] as usize;
-        let dim = self.slice(self.raw().sensor_dim, sensor, 1)[0] as usize;
+        let n = self.count(ObjType::Sensor);
+        let adr = self.array(self.raw().sensor_adr, n)[sensor] as usize;
+        let dim = self.array(self.raw().sensor_dim, n)[sensor] as usize;
         (adr, dim)
     }
     /// Control range `[lo, hi]` of actuator `act` (±inf when not limited).
     pub fn actuator_ctrlrange(&self, act: usize) -> [f64; 2] {
-        let limited = self.slice(self.raw().actuator_ctrllimited, act, 1)[0] != 0;
-        if !limited {
-            return [f64::NEG_INFINITY, f64::INFINITY];
-        }
-        let r = self.slice(self.raw().actuator_ctrlrange, 2 * act, 2);
-        [r[0], r[1]]
+        let r = self.raw();
+        self.limited_range(r.actuator_ctrllimited, r.actuator_ctrlrange, self.nu(), act)
     }
     /// Force range `[lo, hi]` of actuator `act` (±inf when not limited).
     pub fn actuator_forcerange(&self, act: usize) -> [f64; 2] {
-        let limited = self.slice(self.raw().actuator_forcelimited, act, 1)[0] != 0;
-        if !limited {
+        let r = self.raw();
+        self.limited_range(
+            r.actuator_forcelimited,
+            r.actuator_forcerange,
+            self.nu(),
+            act,
+        )
+    }
+    /// Entry `i` of a `*_limited` flag array and its `*_range` array (n × 2).
+    fn limited_range(&self, limited: *const u8, range: *const f64, n: usize, i: usize) -> [f64; 2] {
+        if self.array(limited, n)[i] == 0 {
             return [f64::NEG_INFINITY, f64::INFINITY];
         }
-        let r = self.slice(self.raw().actuator_forcerange, 2 * act, 2);
+        let r = &self.array(range, 2 * n)[2 * i..2 * i + 2];
         [r[0], r[1]]
-    }
-    /// Joint driven by actuator `act` (None for non-joint transmissions).
-    pub fn actuator_joint(&self, act: usize) -> Option<usize> {
-        let trn = self.slice(self.raw().actuator_trntype, act, 1)[0];
-        let id = self.slice(self.raw().actuator_trnid, 2 * act, 1)[0];
-        (trn == ffi::mjtTrn__mjTRN_JOINT as i32 && id >= 0).then_some(id as usize)
-    }
-    /// Joint range `[lo, hi]` of joint `joint` (±inf when not limited).
-    pub fn jnt_range(&self, joint: usize) -> [f64; 2] {
-        let limited = self.slice(self.raw().jnt_limited, joint, 1)[0] != 0;
-        if !limited {
-            return [f64::NEG_INFINITY, f64::INFINITY];
-        }
-        let r = self.slice(self.raw().jnt_range, 2 * joint, 2);
-        [r[0], r[1]]
-    }
-    /// Number of keyframes.
-    pub fn nkey(&self) -> usize {
-        self.raw().nkey as usize
-    }
-    /// `qpos` stored in keyframe `key`.
-    pub fn key_qpos(&self, key: usize) -> &[f64] {
-        self.slice(self.raw().key_qpos, key * self.nq(), self.nq())
     }
 
     /// Everything needed to draw geom `geom`.
     pub fn geom(&self, geom: usize) -> GeomInfo {
         let r = self.raw();
-        let size = self.slice(r.geom_size, 3 * geom, 3);
-        let pos = self.slice(r.geom_pos, 3 * geom, 3);
-        let quat = self.slice(r.geom_quat, 4 * geom, 4);
-        let rgba = self.slice(r.geom_rgba, 4 * geom, 4);
-        let gtype = self.slice(r.geom_type, geom, 1)[0];
+        let n = self.ngeom();
+        let size = &self.array(r.geom_size, 3 * n)[3 * geom..3 * geom + 3];
+        let pos = &self.array(r.geom_pos, 3 * n)[3 * geom..3 * geom + 3];
+        let quat = &self.array(r.geom_quat, 4 * n)[4 * geom..4 * geom + 4];
+        let rgba = &self.array(r.geom_rgba, 4 * n)[4 * geom..4 * geom + 4];
+        let gtype = self.array(r.geom_type, n)[geom];
         let kind = match gtype as u32 {
             ffi::mjtGeom__mjGEOM_PLANE => GeomKind::Plane,
             ffi::mjtGeom__mjGEOM_SPHERE => GeomKind::Sphere,
@@ -324,12 +354,12 @@ impl Model {
             ffi::mjtGeom__mjGEOM_CYLINDER => GeomKind::Cylinder,
             ffi::mjtGeom__mjGEOM_BOX => GeomKind::Box,
             ffi::mjtGeom__mjGEOM_MESH => {
-                GeomKind::Mesh(self.slice(r.geom_dataid, geom, 1)[0] as usize)
+                GeomKind::Mesh(self.array(r.geom_dataid, n)[geom] as usize)
             }
             _ => GeomKind::Other,
         };
         GeomInfo {
-            body: self.slice(r.geom_bodyid, geom, 1)[0] as usize,
+            body: self.array(r.geom_bodyid, n)[geom] as usize,
             kind,
             size: [size[0], size[1], size[2]],
             pos: [pos[0], pos[1], pos[2]],
@@ -341,9 +371,10 @@ impl Model {
     /// Vertices of mesh `mesh` (in the mesh's frame, as MuJoCo stores them).
     pub fn mesh_vertices(&self, mesh: usize) -> Vec<[f32; 3]> {
         let r = self.raw();
-        let adr = self.slice(r.mesh_vertadr, mesh, 1)[0] as usize;
-        let num = self.slice(r.mesh_vertnum, mesh, 1)[0] as usize;
-        self.slice(r.mesh_vert, 3 * adr, 3 * num)
+        let n = self.count(ObjType::Mesh);
+        let adr = self.array(r.mesh_vertadr, n)[mesh] as usize;
+        let num = self.array(r.mesh_vertnum, n)[mesh] as usize;
+        self.array(r.mesh_vert, 3 * r.nmeshvert.max(0) as usize)[3 * adr..3 * (adr + num)]
             .chunks_exact(3)
             .map(|v| [v[0], v[1], v[2]])
             .collect()
@@ -352,9 +383,10 @@ impl Model {
     /// Triangles of mesh `mesh` (vertex indices into [`Model::mesh_vertices`]).
     pub fn mesh_faces(&self, mesh: usize) -> Vec<[u32; 3]> {
         let r = self.raw();
-        let adr = self.slice(r.mesh_faceadr, mesh, 1)[0] as usize;
-        let num = self.slice(r.mesh_facenum, mesh, 1)[0] as usize;
-        self.slice(r.mesh_face, 3 * adr, 3 * num)
+        let n = self.count(ObjType::Mesh);
+        let adr = self.array(r.mesh_faceadr, n)[mesh] as usize;
+        let num = self.array(r.mesh_facenum, n)[mesh] as usize;
+        self.array(r.mesh_face, 3 * r.nmeshface.max(0) as usize)[3 * adr..3 * (adr + num)]
             .chunks_exact(3)
             .map(|f| [f[0] as u32, f[1] as u32, f[2] as u32])
             .collect()
