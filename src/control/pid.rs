@@ -95,10 +95,57 @@ impl Controller for Pid {
         let derivative = self.prev_error.map_or(0.0, |p| (error - p) / dt);
         self.prev_error = Some(error);
         let unclamped = g.kp * error + g.ki * (self.integral + error * dt) + g.kd * derivative;
-        // Anti-windup: integrate only while the output is not saturated.
-        if unclamped.abs() < g.max_effort {
+        // Anti-windup (conditional integration): the integral does not grow
+        // while the output is held at the cap, nor shrink while it is held at
+        // zero, the two ends of `[0, max_effort]`.
+        let at_cap = unclamped >= g.max_effort && error > 0.0;
+        let at_zero = unclamped <= 0.0 && error < 0.0;
+        if !(at_cap || at_zero) {
             self.integral += error * dt;
         }
         unclamped.clamp(0.0, g.max_effort) * sign
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An observation of rocking amplitude `amplitude` (at φ = 0, rolling
+    /// positively), far from the finisher's kick angle.
+    fn rocking(amplitude: f64, g: &PidGains) -> Observation {
+        Observation {
+            phi_dot: amplitude * g.omega,
+            ..Observation::default()
+        }
+    }
+
+    #[test]
+    fn the_integral_does_not_wind_up_at_either_end_of_the_output() {
+        let g = PidGains::default();
+        let dt = 0.02;
+        let mut pid = Pid::new(g);
+        // Ten seconds above the target amplitude: the output is held at 0.
+        for _ in 0..500 {
+            assert_eq!(pid.act(&rocking(g.target_amplitude + 0.5, &g), dt), 0.0);
+        }
+        // Back below it: the first action is the proportional term plus one
+        // step of integral, as from a fresh controller, not cut by a negative
+        // integral wound up while the output was at zero.
+        let below = rocking(g.target_amplitude - 0.5, &g);
+        let fresh = Pid::new(g).act(&below, dt);
+        let first = pid.act(&below, dt);
+        assert!(fresh > 0.07, "{fresh}");
+        assert!((first - fresh).abs() < 1e-12, "{first} vs {fresh}");
+        // Far below the target for long: the output sits at the cap, and the
+        // integral stops growing there, so it leaves the cap within one step
+        // of the error turning negative.
+        let mut pid = Pid::new(g);
+        for _ in 0..2_000 {
+            pid.act(&rocking(0.1, &g), dt);
+        }
+        assert_eq!(pid.act(&rocking(0.1, &g), dt), g.max_effort);
+        let over = pid.act(&rocking(g.target_amplitude + 0.5, &g), dt);
+        assert!(over < g.max_effort, "{over}");
     }
 }
