@@ -24,9 +24,7 @@ pub fn adjustment_time_s(trace: &Trace) -> Option<f64> {
 pub fn swing_periods(trace: &Trace) -> Option<f64> {
     let mut changes = 0usize;
     let mut direction = 0i8;
-    let Some(first) = trace.samples.first() else {
-        return None;
-    };
+    let first = trace.samples.first()?;
     let mut extremum = first.obs.phi;
     for s in &trace.samples {
         let phi = s.obs.phi;
@@ -207,16 +205,24 @@ mod tests {
     fn growing_sine_counts_its_periods_before_the_edge() {
         // Amplitude 0.1·t with period 2 s crosses |φ| = 1 between t = 10 and 11:
         // turning points at t = 0.5, 1.5, ... < 10.5 → 10 sign changes → 5 periods.
-        let tr = trace(
-            0,
-            None,
-            |t| 0.1 * t * (std::f64::consts::PI * t).sin(),
-            Some(12.0),
-        );
+        use std::f64::consts::PI;
+        let tr = trace(0, None, |t| 0.1 * t * (PI * t).sin(), Some(12.0));
+        // Counted independently: sign changes of the chatter-free rate
+        // d/dt (0.1·t·sin πt) at the samples before |φ| first exceeds 1.
         let first_over = tr.samples.iter().find(|s| s.obs.phi.abs() > 1.0).unwrap().t;
-        let changes = tr.samples.iter().filter(|s| s.t < first_over).count();
-        assert!(changes > 0);
-        assert_eq!(swing_periods(&tr), Some(5.0));
+        let rate = |t: f64| 0.1 * (PI * t).sin() + 0.1 * PI * t * (PI * t).cos();
+        let times: Vec<f64> = tr
+            .samples
+            .iter()
+            .map(|s| s.t)
+            .filter(|&t| t < first_over)
+            .collect();
+        let changes = times
+            .windows(2)
+            .filter(|w| rate(w[0]).signum() != rate(w[1]).signum())
+            .count();
+        assert_eq!(changes, 10);
+        assert_eq!(swing_periods(&tr), Some(changes as f64 / 2.0));
         assert_eq!(adjustment_time_s(&tr), Some(12.0));
     }
 

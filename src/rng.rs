@@ -85,4 +85,47 @@ mod tests {
         assert_ne!(Rng::new(8).next_u64(), Rng::new(7).next_u64());
         assert!((0..1000).map(|_| a.below(5)).all(|i| i < 5));
     }
+
+    #[test]
+    fn known_answers() {
+        // Computed outside this code (a Python transcription of the reference
+        // SplitMix64 and xoshiro256++ by Vigna). SplitMix64 from 0 gives the
+        // published 0xe220a8397b1dcdaf, ...: the state of Rng::new(0).
+        assert_eq!(
+            Rng::new(0).s,
+            [
+                0xe220_a839_7b1d_cdaf,
+                0x6e78_9e6a_a1b9_65f4,
+                0x06c4_5d18_8009_454f,
+                0xf88b_b8a8_724c_81ec
+            ]
+        );
+        let mut r = Rng::new(0);
+        let first: Vec<u64> = (0..3).map(|_| r.next_u64()).collect();
+        assert_eq!(
+            first,
+            [
+                0x5317_5d61_490b_23df,
+                0x61da_6f3d_c380_d507,
+                0x5c0f_df91_ec9a_7bfc
+            ]
+        );
+        let mut r = Rng::new(42);
+        let first: Vec<u64> = (0..3).map(|_| r.next_u64()).collect();
+        assert_eq!(
+            first,
+            [
+                0xd076_4d4f_4476_689f,
+                0x519e_4174_576f_3791,
+                0xfbe0_7cfb_0c24_ed8c
+            ]
+        );
+        let mut r = Rng::new(7);
+        assert_eq!(r.uniform(), 0.05536043647833311);
+        assert_eq!(r.below(1000), 172);
+        assert_eq!(Rng::derive(5, 3).next_u64(), 0x1f15_fff2_15df_c686);
+        // ln and cos come from the platform's libm: equal to the last bits or two.
+        let n = Rng::new(1).normal();
+        assert!((n - -0.03323709594059198).abs() < 1e-15, "{n}");
+    }
 }

@@ -278,7 +278,7 @@ impl Controller for Mpc<'_> {
     }
 
     fn act_in(&mut self, env: &Env<'_>, _obs: &Observation, dt: f64) -> f64 {
-        if self.steps % self.cfg.replan_every == 0 {
+        if self.steps.is_multiple_of(self.cfg.replan_every) {
             self.replan(env);
         }
         self.steps += 1;
