@@ -34,7 +34,8 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("mjcf", type=Path, help="the robot's MJCF file (mjcf/robot.xml)")
     p.add_argument("--steps", type=int, default=20_000, help="env steps per measurement (default 20000)")
-    p.add_argument("--rounds", type=int, default=3, help="alternating measurements of each (default 3; the best counts)")
+    p.add_argument("--rounds", type=int, default=3,
+                   help="alternating measurements of each (default 3; the best counts)")
     args = p.parse_args()
     if args.steps < 1 or args.rounds < 1:
         print("error: --steps and --rounds must be at least 1", file=sys.stderr)

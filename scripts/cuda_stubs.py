@@ -20,7 +20,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-
 #: The symbol prefix of each library whose symbols carry no version.
 UNVERSIONED_PREFIX = {"libnccl": "nccl", "libcufile": "cuFile", "libcusparseLt": "cusparseLt"}
 

@@ -20,7 +20,8 @@ from typing import Callable
 
 from shellflip_mcap import Episode, LogError  # first: it sets numpy's thread count
 
-import numpy as np  # noqa: E402
+# isort: split
+import numpy as np
 
 #: A deterministic policy: observations (n, 7) → actions (n,).
 Policy = Callable[[np.ndarray], np.ndarray]

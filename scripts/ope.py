@@ -19,23 +19,23 @@ from pathlib import Path
 
 from shellflip_mcap import LogError, Run, read_runs, run_cli  # first: it sets numpy's thread count
 
-import numpy as np  # noqa: E402
+# isort: split
+import numpy as np
 
-from fqe import FqeConfig, discounted_return, fqe  # noqa: E402
+import shellflip
+from fqe import FqeConfig, discounted_return, fqe
 
+#: Column of each observation entry in ``Run``/``Episode`` observation arrays
+#: (``shellflip.OBS_FIELDS``, the Rust side's ``Observation::to_array`` order).
+COLUMN = {name: i for i, name in enumerate(shellflip.OBS_FIELDS)}
 
-#: How each input feature named in the npz's ``features`` array is computed
-#: from an observation (columns in ``Observation::to_array`` order).
+#: How each input feature named in the npz's ``features`` array (the Rust
+#: side's ``shellflip.ACTOR_FEATURES``) is computed from observations: each
+#: observation entry by its own name, and φ also as its sine and cosine.
 FEATURES = {
-    "x": lambda o: o[:, 0],
-    "x_dot": lambda o: o[:, 1],
-    "theta": lambda o: o[:, 2],
-    "theta_dot": lambda o: o[:, 3],
-    "phi": lambda o: o[:, 4],
-    "sin_phi": lambda o: np.sin(o[:, 4]),
-    "cos_phi": lambda o: np.cos(o[:, 4]),
-    "phi_dot": lambda o: o[:, 5],
-    "contact_force": lambda o: o[:, 6],
+    **{name: (lambda o, i=i: o[:, i]) for name, i in COLUMN.items()},
+    "sin_phi": lambda o: np.sin(o[:, COLUMN["phi"]]),
+    "cos_phi": lambda o: np.cos(o[:, COLUMN["phi"]]),
 }
 
 
@@ -125,10 +125,13 @@ def main() -> int:
     parser.add_argument("runs", nargs="+", metavar="RUN.mcap", help="logs whose transitions FQE learns from")
     parser.add_argument("--policy", required=True, metavar="FILE.npz", help="actor from shellflip export")
     d = FqeConfig()
-    parser.add_argument("--gamma", type=float, default=d.gamma, help=f"discount factor (default {d.gamma}, the gamma DDPG trains with)")
+    parser.add_argument("--gamma", type=float, default=d.gamma,
+                        help=f"discount factor (default {d.gamma}, the gamma DDPG trains with)")
     parser.add_argument("--rff", type=int, default=d.rff, help=f"random Fourier features (default {d.rff})")
-    parser.add_argument("--ridge", type=float, default=d.ridge, help=f"ridge penalty per transition (default {d.ridge})")
-    parser.add_argument("--bootstrap", type=int, default=d.bootstrap, help=f"bootstrap resamples (default {d.bootstrap})")
+    parser.add_argument("--ridge", type=float, default=d.ridge,
+                        help=f"ridge penalty per transition (default {d.ridge})")
+    parser.add_argument("--bootstrap", type=int, default=d.bootstrap,
+                        help=f"bootstrap resamples (default {d.bootstrap})")
     parser.add_argument("--seed", type=int, default=d.seed, help="seed of the features and the bootstrap")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()

@@ -19,10 +19,10 @@ import matplotlib
 import numpy as np
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
 
-from shellflip_mcap import Episode, LogError, Run, read_runs, run_cli  # noqa: E402
+from shellflip_mcap import Episode, LogError, Run, read_runs, run_cli
 
 #: The panels: state field, axis label.
 PANELS = (

@@ -16,10 +16,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
 
-from shellflip_mcap import LogError, run_cli  # noqa: E402
+from shellflip_mcap import LogError, run_cli
 
 
 def read_row(path: Path) -> dict:

@@ -32,19 +32,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-import numpy as np  # noqa: E402
+import numpy as np
 import zstandard
 from mcap.exceptions import InvalidMagic, McapError
 from mcap.records import Attachment, Channel, Message, Metadata
 from mcap.stream_reader import StreamReader
 
-#: Fields of a ``/{c}/state`` message, in the order of the observation vector
-#: the networks see (``x`` … ``contact_force``), then what the controller did and got.
-STATE_FIELDS = (
-    "t", "x", "x_dot", "theta", "theta_dot", "phi", "phi_dot", "contact_force", "action", "reward",
-)
-#: The observation part of a state, in ``Observation::to_array`` order.
-OBS_FIELDS = ("x", "x_dot", "theta", "theta_dot", "phi", "phi_dot", "contact_force")
+from shellflip import OBS_FIELDS
+
+#: Fields of a ``/{c}/state`` message: the time, the observation in the order
+#: the networks see it (:data:`OBS_FIELDS`, ``Observation::to_array``'s, from
+#: the Rust side), then what the controller did and got.
+STATE_FIELDS = ("t", *OBS_FIELDS, "action", "reward")
 #: Event kinds that end an episode.
 TERMINAL_KINDS = ("recovered", "truncated", "unstable")
 #: Keys the ``shellflip`` metadata record must have for the scripts to work.

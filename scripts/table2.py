@@ -22,21 +22,18 @@ import argparse
 import json
 import math
 
-import numpy as np
+from shellflip_mcap import Episode, Run, read_runs, run_cli  # first: it sets numpy's thread count
 
-from shellflip_mcap import Episode, Run, read_runs, run_cli
+# isort: split
+import shellflip
 
-#: Hysteresis on the roll φ (rad) for reading its direction (``metrics::ROLL_HYSTERESIS``):
-#: the gyro's φ̇ carries the legs' chatter, so the rocking is read off φ itself.
-ROLL_HYSTERESIS = 0.05
+#: Hysteresis on the roll φ (rad) for reading its direction (``metrics::ROLL_HYSTERESIS``,
+#: the one value): the gyro's φ̇ carries the legs' chatter, so the rocking is read off φ itself.
+ROLL_HYSTERESIS = shellflip.ROLL_HYSTERESIS
 
-#: The paper's Table 2: adjustment time (s), swing periods, push adjustment time (s),
-#: push tolerance relative to DDPG's.
-PAPER = {
-    "pid": (10.0, 4.0, 0.5, 0.01),
-    "lqr": (7.2, 4.0, 0.0, 0.01),
-    "ddpg": (2.25, 2.0, 0.3, 1.0),
-}
+#: The paper's Table 2 (``metrics::paper_table2``): adjustment time (s), swing periods,
+#: push adjustment time (s), push tolerance relative to DDPG's.
+PAPER = shellflip.PAPER_TABLE2
 
 
 def adjustment_time_s(ep: Episode) -> float | None:

@@ -11,19 +11,39 @@
 
 Reset, physics, reward, termination, push and the recovered criterion are the
 ``shellflip`` binary's own (the same Rust code); see ``docs/python.md``.
+
+The definitions both sides use come from the Rust code, once: ``OBS_FIELDS``
+(the observation's entries), ``ACTOR_FEATURES`` (the exported actor's inputs),
+``PAPER_TABLE2`` (the paper's figures: adjustment time s, swing periods, push
+adjustment time s, push tolerance relative to DDPG's), ``ROLL_HYSTERESIS``
+(rad, of the swing-period count) and ``STANDARD_PUSH``.
 """
 
 from __future__ import annotations
 
 import gymnasium
 
-from shellflip._core import OBS_DIM, ShellflipError, episode_seed, rust_step_rate
-from shellflip.env import OBS_FIELDS, TASKS, RecoveryEnv
+from shellflip._core import (
+    ACTOR_FEATURES,
+    OBS_DIM,
+    OBS_FIELDS,
+    PAPER_TABLE2,
+    ROLL_HYSTERESIS,
+    STANDARD_PUSH,
+    ShellflipError,
+    episode_seed,
+    rust_step_rate,
+)
+from shellflip.env import TASKS, RecoveryEnv
 from shellflip.log import McapLog, evaluate
 
 __all__ = [
+    "ACTOR_FEATURES",
     "OBS_DIM",
     "OBS_FIELDS",
+    "PAPER_TABLE2",
+    "ROLL_HYSTERESIS",
+    "STANDARD_PUSH",
     "TASKS",
     "McapLog",
     "RecoveryEnv",

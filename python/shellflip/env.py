@@ -13,15 +13,15 @@ from gymnasium import spaces
 from shellflip import _core
 
 #: The observation's entries in order: the paper's state S plus the contact force.
-OBS_FIELDS = ("x", "x_dot", "theta", "theta_dot", "phi", "phi_dot", "contact_force")
+OBS_FIELDS = _core.OBS_FIELDS
 
 #: Task variants: ``recover`` (lying inverted, no push unless ``push`` is given)
 #: and ``push`` (the same with the standard push, 10 N for 0.2 s from 1.0 s,
 #: the one behind Table 2's push adjustment time).
 TASKS = ("recover", "push")
 
-#: The standard push of ``shellflip eval --push``.
-STANDARD_PUSH = {"force_n": 10.0, "start_s": 1.0, "duration_s": 0.2}
+#: The standard push of ``shellflip eval --push`` (a copy of the Rust side's).
+STANDARD_PUSH = dict(_core.STANDARD_PUSH)
 
 
 def _push(value: Any) -> dict | None:

@@ -32,7 +32,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0, help="seed of the agent, the training resets and the evaluation")
     p.add_argument("--episodes", type=int, default=20, help="evaluation episodes (default 20)")
     p.add_argument("--push", type=float, default=10.0,
-                   help="also evaluate the same episodes pushed with this force in N (default 10; 0: no pushed episodes)")
+                   help="also evaluate the same episodes pushed with this force in N "
+                        "(default 10; 0: no pushed episodes)")
     p.add_argument("--log", type=Path, required=True, help="the evaluation's MCAP log (RUN.mcap)")
     p.add_argument("--learning-starts", type=int, default=5_000, help="random steps before learning (default 5000)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1, as `train`)")

@@ -8,10 +8,11 @@ from pathlib import Path
 
 import pytest
 
+import shellflip_mcap  # noqa: F401  (imported first: it sets numpy's thread count)
+
+# pyproject.toml puts scripts/ on the import path (pytest's `pythonpath`).
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / "scripts"
-sys.path.insert(0, str(SCRIPTS))
-import shellflip_mcap  # noqa: E402,F401  (first: it sets numpy's thread count)
 
 
 @pytest.fixture(scope="session")

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
-FIELDS = ("x", "x_dot", "theta", "theta_dot", "phi", "phi_dot", "contact_force")
+from shellflip import OBS_FIELDS as FIELDS
 
 
 @dataclass

@@ -11,6 +11,7 @@ import pytest
 from conftest import ROOT, run, script
 
 import ope
+from shellflip import ACTOR_FEATURES
 from shellflip_mcap import read_run
 
 
@@ -53,3 +54,14 @@ def test_ope_reports_monte_carlo_on_ddpg_rollouts(ddpg_files):
     assert res["mc_episodes"] == 2 and res["mc_value"] is not None
     assert res["fqe_ci"][0] <= res["fqe_value"] <= res["fqe_ci"][1]
     assert res["max_action_diff"] < 1e-5
+
+
+def test_the_exported_features_are_the_rust_sides_and_ope_computes_each(ddpg_files):
+    npz, _ = ddpg_files
+    with np.load(npz) as arrays:
+        names = bytes(arrays["features"].astype(np.uint8)).decode().split(",")
+    assert tuple(names) == ACTOR_FEATURES
+    assert set(names) <= set(ope.FEATURES)
+    obs = np.arange(14.0).reshape(2, 7)
+    assert np.array_equal(ope.FEATURES["phi_dot"](obs), obs[:, 5])
+    assert np.array_equal(ope.FEATURES["cos_phi"](obs), np.cos(obs[:, 4]))

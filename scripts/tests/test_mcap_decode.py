@@ -8,8 +8,8 @@ from collections import Counter
 
 import jsonschema
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
 from mcap.records import Message, Metadata
+from mcap.stream_reader import StreamReader
 
 CHANNELS = {
     "/swing/state": "shellflip.State",
@@ -58,7 +58,7 @@ def test_metadata_attachment_and_episode_structure(swing_log, repo_root):
     # Each episode: episode_start first, exactly one terminal event last, states in between.
     events: dict[int, list[str]] = {}
     with open(swing_log, "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages(topics=["/swing/event"], log_time_order=False):
+        for _, _channel, message in make_reader(f).iter_messages(topics=["/swing/event"], log_time_order=False):
             e = json.loads(message.data)
             events.setdefault(e["episode"], []).append(e["kind"])
     assert sorted(events) == list(range(8))

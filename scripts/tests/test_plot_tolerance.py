@@ -43,7 +43,8 @@ def test_rows_without_a_curve_are_refused_in_one_line(tmp_path):
     plain.write_text(json.dumps({"controller": "pid", "push_tolerance_n": 3.0}))
     junk = tmp_path / "junk.json"
     junk.write_text("not json")
-    for path, needle in [(plain, "no worst-case curve"), (junk, "not the JSON"), (tmp_path / "gone.json", "no such file")]:
+    cases = [(plain, "no worst-case curve"), (junk, "not the JSON"), (tmp_path / "gone.json", "no such file")]
+    for path, needle in cases:
         proc = script("plot_tolerance.py", path, "--out", tmp_path / "x.png", check=False)
         assert proc.returncode == 2, proc.stderr
         assert proc.stderr.startswith("error: ") and needle in proc.stderr and len(proc.stderr.splitlines()) == 1

@@ -90,7 +90,6 @@ def test_sweep_kill_and_rerun(shellflip, tmp_path):
 
 
 def test_sweep_aggregates_are_rliable_iqm_with_a_bootstrap_interval():
-    sys.path.insert(0, str(SCRIPTS))
     import sweep
 
     runs = {s: {"success_rate": 1.0, "median_adjustment_s": t, "solved_at_env_steps": 10_000}
