@@ -282,7 +282,7 @@ pub fn start(
     let model = Model::from_xml_file(mjcf)?;
     let text = crate::files::read_text(mjcf, "the model", crate::files::MAX_MJCF_BYTES)?;
     let robot = Robot::new(&model)?;
-    let config = Config::new(
+    let mut config = Config::new(
         mjcf,
         &text,
         seed,
@@ -291,6 +291,7 @@ pub fn start(
         opts.final_episodes,
         FINAL_SEED,
     );
+    shape_with_learners_discount(&mut config);
     config.validate(model.timestep())?;
     let run = RunDir::create(dir)?;
     run.write_config(&config)?;
@@ -307,6 +308,17 @@ pub fn start(
         None,
         opts,
     )
+}
+
+/// Sets the discount of the reward's potential-based shaping term (both
+/// training environments and the validations') to the learner's γ: only with
+/// the same γ does the shaping telescope — over one step or n — and leave the
+/// best policy unchanged (`docs/model.md`). A resumed run keeps what its
+/// config.json recorded.
+fn shape_with_learners_discount(config: &mut Config) {
+    for env in [&mut config.env, &mut config.env_wide] {
+        env.reward.shaping_discount = config.hyper.gamma;
+    }
 }
 
 /// Continues the run in `dir` from its checkpoint (see [`resume_with`]).

@@ -79,10 +79,12 @@ fn agent_of(dir: &Path, hyper: &Hyper) -> Agent {
     Agent::load(&checkpoint_path(dir), hyper).unwrap().0
 }
 
-/// Every tensor of both online networks, as raw bits.
+/// Every tensor of the online networks (the second critic's too), as raw bits.
 fn weight_bits(agent: &Agent) -> Vec<(String, Vec<u32>)> {
     let mut out = Vec::new();
-    for (prefix, net) in [("actor", &agent.actor), ("critic", &agent.critic)] {
+    let mut nets = vec![("actor", &agent.actor), ("critic", &agent.critic)];
+    nets.extend(agent.critic2.as_ref().map(|c2| ("critic2", &c2.net)));
+    for (prefix, net) in nets {
         for (name, t) in net.named() {
             let t = t.detach().contiguous();
             let n = t.numel();
@@ -554,4 +556,146 @@ fn a_run_that_finds_nothing_restarts_seeded_and_resumes_exactly() {
     for d in [&straight, &broken, &never, &strict] {
         std::fs::remove_dir_all(d).unwrap();
     }
+}
+
+/// TD3's options and n-step returns together, as a sweep would try them.
+fn td3_n_step(steps: u64) -> Hyper {
+    Hyper {
+        n_step: 3,
+        twin_critics: true,
+        target_noise: 0.2,
+        target_noise_clip: 0.5,
+        policy_delay: 2,
+        ..small(steps)
+    }
+}
+
+#[test]
+fn twin_critic_n_step_run_checkpoints_and_resumes_bit_exactly() {
+    let stop = AtomicBool::new(false);
+    let hyper = td3_n_step(5_000);
+    let straight = scratch("td3-straight");
+    let broken = scratch("td3-broken");
+    let opts = options(&stop, None);
+    start(Path::new(MJCF), &straight, 7, 1, hyper.clone(), &opts).unwrap();
+    let first = start(
+        Path::new(MJCF),
+        &broken,
+        7,
+        1,
+        hyper.clone(),
+        &options(&stop, Some(2_500)),
+    )
+    .unwrap();
+    assert!(matches!(first, Outcome::Interrupted { .. }));
+    resume(Path::new(MJCF), &broken, &opts).unwrap();
+    let (a, b) = (agent_of(&straight, &hyper), agent_of(&broken, &hyper));
+    assert!(a.critic2.is_some());
+    assert_eq!(a.counters, b.counters);
+    let bits = weight_bits(&a);
+    assert!(bits.iter().any(|(name, _)| name.starts_with("critic2.")));
+    assert_eq!(bits, weight_bits(&b));
+    assert_eq!(
+        std::fs::read(straight.join("eval.json")).unwrap(),
+        std::fs::read(broken.join("eval.json")).unwrap()
+    );
+    // Two networks, not one twice: the critics were drawn apart.
+    let weights = |name: &str| bits.iter().find(|(n, _)| n == name).unwrap().1.clone();
+    assert_ne!(weights("critic.l0.weight"), weights("critic2.l0.weight"));
+    // Its checkpoint is refused for a run without the second critic.
+    let one = Hyper {
+        twin_critics: false,
+        ..hyper.clone()
+    };
+    let err = Agent::load(&checkpoint_path(&straight), &one)
+        .err()
+        .unwrap();
+    assert!(err.to_string().contains("differ"), "{err}");
+    std::fs::remove_dir_all(&straight).unwrap();
+    std::fs::remove_dir_all(&broken).unwrap();
+}
+
+/// The checkpoint at `path` rewritten as a build before n-step returns and
+/// TD3's options wrote it: without their hyperparameters in the header.
+fn strip_new_hyperparameters(path: &Path) {
+    use sha2::Digest;
+    let magic = b"shellflip-ddpg-checkpoint-v1\n";
+    let bytes = std::fs::read(path).unwrap();
+    let body = &bytes[..bytes.len() - 32];
+    let at = magic.len();
+    let len = u64::from_le_bytes(body[at..at + 8].try_into().unwrap()) as usize;
+    let mut header: serde_json::Value =
+        serde_json::from_slice(&body[at + 8..at + 8 + len]).unwrap();
+    let hyper = header["hyper"].as_object_mut().unwrap();
+    for key in [
+        "n_step",
+        "twin_critics",
+        "target_noise",
+        "target_noise_clip",
+        "policy_delay",
+    ] {
+        assert!(hyper.remove(key).is_some(), "{key}");
+    }
+    let head = serde_json::to_vec(&header).unwrap();
+    let mut out = magic.to_vec();
+    out.extend_from_slice(&(head.len() as u64).to_le_bytes());
+    out.extend_from_slice(&head);
+    out.extend_from_slice(&body[at + 8 + len..]);
+    let sum = sha2::Sha256::digest(&out);
+    out.extend_from_slice(&sum);
+    std::fs::write(path, out).unwrap();
+}
+
+#[test]
+fn checkpoints_from_before_the_td3_options_still_load() {
+    let model = Model::from_xml_file(MJCF).unwrap();
+    let robot = Robot::new(&model).unwrap();
+    let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    let hyper = Hyper {
+        warmup_steps: 200,
+        ..small(1_000)
+    };
+    let mut agent = Agent::new(hyper.clone(), 5).unwrap();
+    agent.episode(&mut env, |e| Ok(e.reset(1)?)).unwrap();
+    let dir = scratch("old-checkpoint");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("checkpoint.bin");
+    agent.save(&path, &serde_json::json!({})).unwrap();
+    strip_new_hyperparameters(&path);
+    // For evaluation (the run's policy) and for resuming (the whole agent).
+    let policy = Policy::load(&path).unwrap();
+    let mut p = agent.policy().clone();
+    let f = features(&env.reset(2).unwrap());
+    assert_eq!(
+        policy.clone().act_features(&f).to_bits(),
+        p.act_features(&f).to_bits()
+    );
+    let (loaded, _) = Agent::load(&path, &hyper).unwrap();
+    assert!(loaded.critic2.is_none());
+    assert_eq!(weight_bits(&agent), weight_bits(&loaded));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_shaping_discount_is_the_learners_gamma() {
+    let stop = AtomicBool::new(false);
+    let dir = scratch("gamma");
+    let hyper = Hyper {
+        gamma: 0.99,
+        reference_episodes: 1,
+        ..small(1_000)
+    };
+    let outcome = start(Path::new(MJCF), &dir, 1, 1, hyper, &options(&stop, Some(0))).unwrap();
+    assert!(matches!(outcome, Outcome::Interrupted { env_steps: 0 }));
+    let config: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("config.json")).unwrap()).unwrap();
+    for env in ["env", "env_wide"] {
+        assert_eq!(config[env]["reward"]["shaping_discount"], 0.99, "{env}");
+    }
+    assert_eq!(
+        EnvConfig::default().reward.shaping_discount,
+        Hyper::default().gamma,
+        "the defaults agree too"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -134,6 +134,47 @@ pub struct Hyper {
     /// Most restarts a run makes.
     #[arg(long, default_value_t = 3)]
     pub max_restarts: u64,
+    /// N of the n-step return the critic regresses on:
+    /// Σ_{k<m} γᵏ·r_{t+k} + γᵐ·(1 − done)·Q′(s_{t+m}, μ′(s_{t+m})), with
+    /// m = min(N, steps to the episode's end). A reward reaches the value of
+    /// the state N steps before it in one update instead of N; 1 is DDPG's
+    /// one-step target.
+    #[arg(long, default_value_t = 1)]
+    #[serde(default = "one")]
+    pub n_step: u64,
+    /// A second critic (TD3's clipped double-Q, Fujimoto et al. 2018): both
+    /// critics regress on one target built from the smaller of their two
+    /// target networks' values, against the overestimation the actor exploits.
+    /// The actor ascends the first critic.
+    #[arg(long, default_value_t = false, num_args = 0..=1, default_missing_value = "true", action = clap::ArgAction::Set)]
+    #[serde(default)]
+    pub twin_critics: bool,
+    /// Standard deviation of the Gaussian noise added to the target actor's
+    /// action in the target (TD3's target policy smoothing; 0: off), so the
+    /// critic cannot be exploited at a sharp peak of Q.
+    #[arg(long, default_value_t = 0.0)]
+    #[serde(default)]
+    pub target_noise: f64,
+    /// Bound on the magnitude of that noise.
+    #[arg(long, default_value_t = 0.5)]
+    #[serde(default = "half")]
+    pub target_noise_clip: f64,
+    /// Critic updates per actor update; the target networks are updated
+    /// with the actor (TD3's delayed policy updates; 1: every update).
+    #[arg(long, default_value_t = 1)]
+    #[serde(default = "one")]
+    pub policy_delay: u64,
+}
+
+/// Default of [`Hyper::n_step`] and [`Hyper::policy_delay`] in files written
+/// before they existed.
+fn one() -> u64 {
+    1
+}
+
+/// Default of [`Hyper::target_noise_clip`] in files written before it existed.
+fn half() -> f64 {
+    0.5
 }
 
 impl Hyper {
@@ -186,6 +227,9 @@ impl Hyper {
         if self.update_every == 0 {
             return bad("--update-every must be at least 1");
         }
+        if !(1..=1_000).contains(&self.n_step) || !(1..=1_000).contains(&self.policy_delay) {
+            return bad("--n-step and --policy-delay must be in 1..=1000");
+        }
         if !(0.0..1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.tau) {
             return bad("--gamma must be in [0, 1) and --tau in [0, 1]");
         }
@@ -213,6 +257,8 @@ impl Hyper {
             self.warmup_noise_std,
             self.noise_upright_std,
             self.pre_tanh_penalty,
+            self.target_noise,
+            self.target_noise_clip,
             self.bn_momentum,
             self.wide_roll,
             self.wide_roll_rate,
@@ -222,7 +268,7 @@ impl Hyper {
             || non_negative.iter().any(|v| !(v.is_finite() && *v >= 0.0))
         {
             return bad(
-                "learning rates, noise time and ε must be positive; noise and start widths non-negative",
+                "learning rates, noise time and ε must be positive; noises, their clip and start widths non-negative",
             );
         }
         Ok(())
@@ -478,7 +524,10 @@ impl Adam {
     }
 }
 
-/// The replay buffer: a ring of transitions in arrays allocated once.
+/// The replay buffer: a ring of transitions in arrays allocated once. A
+/// transition is (s_t, a_t, R, s_{t+m}, done, γᵐ): with n-step returns
+/// ([`Hyper::n_step`]) R = Σ_{k<m} γᵏ·r_{t+k} is the discounted reward of m
+/// steps and s_{t+m} the state to bootstrap from (m = 1: one-step DDPG).
 pub struct Replay {
     capacity: usize,
     len: usize,
@@ -489,6 +538,8 @@ pub struct Replay {
     next_obs: Vec<f32>,
     /// 1 where the transition ended in a recovery (no bootstrapping past it).
     done: Vec<f32>,
+    /// γᵐ: the discount of the bootstrapped value, m the transition's steps.
+    discount: Vec<f32>,
 }
 
 impl Replay {
@@ -502,6 +553,7 @@ impl Replay {
             rew: vec![0.0; capacity],
             next_obs: vec![0.0; capacity * FEAT_DIM],
             done: vec![0.0; capacity],
+            discount: vec![0.0; capacity],
         }
     }
 
@@ -514,14 +566,25 @@ impl Replay {
         self.len == 0
     }
 
-    /// Stores one transition, overwriting the oldest when full.
-    pub fn push(&mut self, s: &[f32; FEAT_DIM], a: f32, r: f32, s2: &[f32; FEAT_DIM], done: bool) {
+    /// Stores one transition, overwriting the oldest when full: return `r`
+    /// of the steps from `s`, then `s2` and `done` where they ended, `discount`
+    /// = γᵐ for m steps.
+    pub fn push(
+        &mut self,
+        s: &[f32; FEAT_DIM],
+        a: f32,
+        r: f32,
+        s2: &[f32; FEAT_DIM],
+        done: bool,
+        discount: f32,
+    ) {
         let i = self.next;
         self.obs[i * FEAT_DIM..(i + 1) * FEAT_DIM].copy_from_slice(s);
         self.next_obs[i * FEAT_DIM..(i + 1) * FEAT_DIM].copy_from_slice(s2);
         self.act[i] = a;
         self.rew[i] = r;
         self.done[i] = f32::from(u8::from(done));
+        self.discount[i] = discount;
         self.next = (i + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
     }
@@ -536,8 +599,70 @@ impl Replay {
                 .copy_from_slice(&self.next_obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]);
             b.act[k] = self.act[i];
             b.rew[k] = self.rew[i];
-            b.cont[k] = 1.0 - self.done[i];
+            b.boot[k] = (1.0 - self.done[i]) * self.discount[i];
         }
+    }
+}
+
+/// The steps of the current episode whose n-step transitions still wait for
+/// later rewards: (s, a, r) of at most [`Hyper::n_step`] steps, oldest first.
+/// Always empty between episodes (so never in a checkpoint).
+pub type Window = std::collections::VecDeque<([f32; FEAT_DIM], f32, f64)>;
+
+/// Moves the oldest step of `window` into `replay` as an n-step transition
+/// over every step in the window: return Σ γᵏ·r_k, bootstrapped (unless
+/// `done`) from `s_end`, the state after the window's last step, with γᵐ.
+fn store_oldest(
+    replay: &mut Replay,
+    window: &mut Window,
+    gamma: f64,
+    s_end: &[f32; FEAT_DIM],
+    done: bool,
+) {
+    let m = window.len();
+    // Horner from the last reward back, so a one-step window stores r itself.
+    let ret = window
+        .iter()
+        .rev()
+        .skip(1)
+        .fold(window[m - 1].2, |acc, step| step.2 + gamma * acc);
+    if let Some((s, a, _)) = window.pop_front() {
+        replay.push(&s, a, ret as f32, s_end, done, gamma.powi(m as i32) as f32);
+    }
+}
+
+/// How an episode stands after a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum End {
+    /// It goes on.
+    Running,
+    /// It recovered: no bootstrapping past it (its bonus is the last reward).
+    Terminated,
+    /// It hit the time limit (or physics went unstable): the value of the
+    /// state it stopped in is bootstrapped.
+    Truncated,
+}
+
+/// Adds the step `step` = (s, a, r) that led to `s2` to `window` and moves
+/// into `replay` every n-step transition it completes: the oldest step's once
+/// the window holds `n_step` steps, every pending one when the episode ends
+/// here (`end`). `step` is `None` for an unstable step, which is not data:
+/// the episode ends at `s2`, the state before it.
+pub fn record_step(
+    replay: &mut Replay,
+    window: &mut Window,
+    h: &Hyper,
+    step: Option<([f32; FEAT_DIM], f32, f64)>,
+    s2: &[f32; FEAT_DIM],
+    end: End,
+) {
+    window.extend(step);
+    if end != End::Running {
+        while !window.is_empty() {
+            store_oldest(replay, window, h.gamma, s2, end == End::Terminated);
+        }
+    } else if window.len() as u64 >= h.n_step {
+        store_oldest(replay, window, h.gamma, s2, false);
     }
 }
 
@@ -547,8 +672,10 @@ struct Minibatch {
     act: Vec<f32>,
     rew: Vec<f32>,
     next_obs: Vec<f32>,
-    /// 1 − done: whether to bootstrap from s′.
-    cont: Vec<f32>,
+    /// γᵐ·(1 − done): the weight of Q′ at the transition's end in the target.
+    boot: Vec<f32>,
+    /// The clipped target-policy noise of each row (TD3's smoothing).
+    target_noise: Vec<f32>,
 }
 
 impl Minibatch {
@@ -558,7 +685,8 @@ impl Minibatch {
             act: vec![0.0; n],
             rew: vec![0.0; n],
             next_obs: vec![0.0; n * FEAT_DIM],
-            cont: vec![0.0; n],
+            boot: vec![0.0; n],
+            target_noise: vec![0.0; n],
         }
     }
 }
@@ -733,7 +861,8 @@ pub struct EpisodeStats {
     pub recovered: bool,
     /// Physics went unstable (the last step was not stored).
     pub unstable: bool,
-    /// Mean losses over the updates of the episode (NaN without updates).
+    /// Mean losses over the episode's updates (the actor's over those that
+    /// updated it; NaN without any).
     pub critic_loss: f64,
     pub actor_loss: f64,
 }
@@ -752,6 +881,13 @@ pub struct Counters {
     pub attempt_start: u64,
 }
 
+/// TD3's second critic ([`Hyper::twin_critics`]): network, target, optimizer.
+pub struct SecondCritic {
+    pub net: Net,
+    target: Net,
+    opt: Adam,
+}
+
 /// The DDPG learner: networks, targets, optimizers, replay, noise, RNG.
 pub struct Agent {
     pub hyper: Hyper,
@@ -761,6 +897,8 @@ pub struct Agent {
     target_critic: Net,
     actor_opt: Adam,
     critic_opt: Adam,
+    /// The second critic with `--twin-critics`.
+    pub critic2: Option<SecondCritic>,
     replay: Replay,
     rng: Rng,
     noise: OuNoise,
@@ -779,8 +917,17 @@ impl Agent {
         let mut init = Rng::derive(seed, 1);
         let actor = Net::new(Role::Actor, &hyper.actor_hidden, &mut init);
         let critic = Net::new(Role::Critic, &hyper.critic_hidden, &mut init);
+        let critic2 = hyper.twin_critics.then(|| {
+            let net = Net::new(Role::Critic, &hyper.critic_hidden, &mut init);
+            SecondCritic {
+                target: net.detached_copy(),
+                opt: Adam::new(&net, hyper.critic_lr),
+                net,
+            }
+        });
         let policy = Policy::from_actor(&actor, hyper.bn_eps)?;
         Ok(Agent {
+            critic2,
             target_actor: actor.detached_copy(),
             target_critic: critic.detached_copy(),
             actor_opt: Adam::new(&actor, hyper.actor_lr),
@@ -838,8 +985,9 @@ impl Agent {
     }
 
     /// Algorithm 1 for one episode on `env` from reset seed `seed`: act with
-    /// noise, store (s, a, r, s′, terminal), update every `update_every` steps
-    /// once the warm-up is over. `reset` starts the episode (plain or wide).
+    /// noise, store (s, a, r, s′, terminal) — as n-step transitions, each once
+    /// its n steps or the episode are over —, update every `update_every`
+    /// steps once the warm-up is over. `reset` starts the episode.
     pub fn episode(
         &mut self,
         env: &mut Env<'_>,
@@ -848,7 +996,8 @@ impl Agent {
         let h = self.hyper.clone();
         let dt = env.dt();
         let mut stats = EpisodeStats::default();
-        let (mut closs, mut aloss, mut n_upd) = (0.0, 0.0, 0usize);
+        let (mut closs, mut aloss, mut n_upd, mut n_act) = (0.0, 0.0, 0usize, 0usize);
+        let mut window = Window::with_capacity(h.n_step as usize);
         let mut obs = reset(env)?;
         let mut s = features(&obs);
         self.noise.reset();
@@ -871,15 +1020,22 @@ impl Agent {
             self.counters.env_steps += 1;
             stats.length += 1;
             if step.info.unstable {
-                // Unstable physics is not data: nothing is stored.
+                // Unstable physics is not data: this step is not stored, and
+                // the steps before it bootstrap from the last stable state.
+                record_step(&mut self.replay, &mut window, &h, None, &s, End::Truncated);
                 stats.unstable = true;
                 break;
             }
             let s2 = features(&step.obs);
-            // Bootstrap through a time-limit truncation (done = false), never
-            // past a recovery (done = true): its bonus is the last reward.
-            self.replay
-                .push(&s, a as f32, step.reward as f32, &s2, step.terminated);
+            let end = if step.terminated {
+                End::Terminated
+            } else if step.truncated {
+                End::Truncated
+            } else {
+                End::Running
+            };
+            let this = (s, a as f32, step.reward);
+            record_step(&mut self.replay, &mut window, &h, Some(this), &s2, end);
             stats.ret += step.reward;
             if !warm
                 && self.counters.env_steps.is_multiple_of(h.update_every)
@@ -887,8 +1043,11 @@ impl Agent {
             {
                 let (c, a) = self.update()?;
                 closs += c;
-                aloss += a;
                 n_upd += 1;
+                if let Some(a) = a {
+                    aloss += a;
+                    n_act += 1;
+                }
                 self.policy.sync(&self.actor)?;
             }
             if step.terminated || step.truncated {
@@ -905,39 +1064,74 @@ impl Agent {
         } else {
             f64::NAN
         };
-        stats.actor_loss = if n_upd > 0 {
-            aloss / n_upd as f64
+        stats.actor_loss = if n_act > 0 {
+            aloss / n_act as f64
         } else {
             f64::NAN
         };
         Ok(stats)
     }
 
-    /// One DDPG update on a minibatch; returns (critic loss, actor loss).
-    pub fn update(&mut self) -> Result<(f64, f64)> {
+    /// One DDPG update on a minibatch (with TD3's options if set); returns
+    /// the critic loss (summed over both critics with `--twin-critics`) and
+    /// the actor loss if the actor was updated (every `policy_delay` updates).
+    pub fn update(&mut self) -> Result<(f64, Option<f64>)> {
         let h = &self.hyper;
         let n = h.batch_size as i64;
         self.replay.sample(&mut self.rng, &mut self.batch);
+        if h.target_noise > 0.0 {
+            for e in &mut self.batch.target_noise {
+                let x = h.target_noise * self.rng.normal();
+                *e = x.clamp(-h.target_noise_clip, h.target_noise_clip) as f32;
+            }
+        }
         let b = &self.batch;
         let s = Tensor::f_from_slice(&b.obs)?.view([n, FEAT_DIM as i64]);
         let a = Tensor::f_from_slice(&b.act)?.view([n, 1]);
         let r = Tensor::f_from_slice(&b.rew)?.view([n, 1]);
         let s2 = Tensor::f_from_slice(&b.next_obs)?.view([n, FEAT_DIM as i64]);
-        let cont = Tensor::f_from_slice(&b.cont)?.view([n, 1]);
+        let boot = Tensor::f_from_slice(&b.boot)?.view([n, 1]);
 
-        // 1. Critic: regress Q(s, a) on y = r + γ·(1 − done)·Q′(s′, μ′(s′)).
-        let y = tch::no_grad(|| {
-            let a2 = self.target_actor.forward(&s2, None, false, h);
-            let q2 = self.target_critic.forward(&s2, Some(&a2), false, h);
-            &r + cont * q2 * h.gamma
-        });
-        let q = self.critic.forward(&s, Some(&a), true, h);
-        let critic_loss = (q - y).square().mean(Kind::Float);
+        // 1. Critic(s): regress Q(s, a) on the n-step target
+        //    y = R + γᵐ·(1 − done)·Q′(s′, a′), a′ = μ′(s′) (+ clipped noise),
+        //    Q′ the smaller of the two target critics with `--twin-critics`.
+        let y = tch::no_grad(|| -> Result<Tensor> {
+            let mut a2 = self.target_actor.forward(&s2, None, false, h);
+            if h.target_noise > 0.0 {
+                let eps = Tensor::f_from_slice(&b.target_noise)?.view([n, 1]);
+                a2 = (a2 + eps).clamp(-1.0, 1.0);
+            }
+            let mut q2 = self.target_critic.forward(&s2, Some(&a2), false, h);
+            if let Some(c2) = &self.critic2 {
+                q2 = q2.minimum(&c2.target.forward(&s2, Some(&a2), false, h));
+            }
+            Ok(&r + boot * q2)
+        })?;
+        let mse = |q: &Net| {
+            (q.forward(&s, Some(&a), true, h) - &y)
+                .square()
+                .mean(Kind::Float)
+        };
+        let mut critic_loss = mse(&self.critic);
         Adam::zero_grad(&self.critic);
+        if let Some(c2) = &self.critic2 {
+            critic_loss = critic_loss + mse(&c2.net);
+            Adam::zero_grad(&c2.net);
+        }
         critic_loss.f_backward()?;
         self.critic_opt.step(&self.critic);
+        if let Some(c2) = &mut self.critic2 {
+            c2.opt.step(&c2.net);
+        }
+        let critic_loss = critic_loss.f_double_value(&[])?;
+        let delayed = !self.counters.updates.is_multiple_of(h.policy_delay);
+        self.counters.updates += 1;
+        if delayed {
+            return Ok((critic_loss, None));
+        }
 
-        // 2. Actor: ascend Q(s, μ(s)) through a fixed critic (no gradient to
+        // 2. Actor, every `policy_delay` critic updates (TD3 lets the critic
+        //    settle first): ascend Q(s, μ(s)) through a fixed critic (no gradient to
         //    its weights; batch norm on its running statistics), plus the
         //    optional penalty on μ's pre-tanh output.
         let _ = self.critic.params.set_requires_grad(false);
@@ -952,14 +1146,13 @@ impl Agent {
         let _ = self.critic.params.set_requires_grad(true);
         self.actor_opt.step(&self.actor);
 
-        // 3. Targets trail the online networks.
+        // 3. Targets trail the online networks (with the actor's cadence).
         self.target_actor.soft_update(&self.actor, h.tau);
         self.target_critic.soft_update(&self.critic, h.tau);
-        self.counters.updates += 1;
-        Ok((
-            critic_loss.f_double_value(&[])?,
-            actor_loss.f_double_value(&[])?,
-        ))
+        if let Some(c2) = &mut self.critic2 {
+            c2.target.soft_update(&c2.net, h.tau);
+        }
+        Ok((critic_loss, Some(actor_loss.f_double_value(&[])?)))
     }
 
     /// Writes the whole training state to `path` atomically (temporary file,
@@ -976,13 +1169,21 @@ impl Agent {
         net("critic", &self.critic)?;
         net("target_actor", &self.target_actor)?;
         net("target_critic", &self.target_critic)?;
+        if let Some(c2) = &self.critic2 {
+            net("critic2", &c2.net)?;
+            net("target_critic2", &c2.target)?;
+        }
         if let Some(best) = &self.best {
             net("best_actor", best)?;
         }
-        for (prefix, opt) in [
+        let mut opts = vec![
             ("actor_adam", &self.actor_opt),
             ("critic_adam", &self.critic_opt),
-        ] {
+        ];
+        if let Some(c2) = &self.critic2 {
+            opts.push(("critic2_adam", &c2.opt));
+        }
+        for (prefix, opt) in opts {
             tensors.push((format!("{prefix}.m"), opt.m.size(), to_vec(&opt.m)?));
             tensors.push((format!("{prefix}.v"), opt.v.size(), to_vec(&opt.v)?));
         }
@@ -998,6 +1199,10 @@ impl Agent {
             rows(&rp.next_obs, FEAT_DIM),
         ));
         tensors.push(("replay.done".into(), vec![n], rows(&rp.done, 1)));
+        if self.hyper.n_step > 1 {
+            // With one-step returns every discount is γ: not stored.
+            tensors.push(("replay.discount".into(), vec![n], rows(&rp.discount, 1)));
+        }
         let header = Header {
             hyper: self.hyper.clone(),
             counters: self.counters,
@@ -1005,6 +1210,7 @@ impl Agent {
             noise: self.noise,
             actor_adam_t: self.actor_opt.t,
             critic_adam_t: self.critic_opt.t,
+            critic2_adam_t: self.critic2.as_ref().map(|c2| c2.opt.t),
             replay_next: rp.next,
             tensors: tensors
                 .iter()
@@ -1020,6 +1226,12 @@ impl Agent {
     pub fn load(path: &Path, hyper: &Hyper) -> Result<(Agent, serde_json::Value)> {
         let ck = Checkpoint::read(path)?;
         let what = || format!("checkpoint {}", path.display());
+        if !hyper.same_but_steps(&ck.header.hyper) {
+            return Err(Error::new(format!(
+                "{}: its hyperparameters differ from the run's config.json",
+                what()
+            )));
+        }
         let mut agent = Agent::new(hyper.clone(), 0)?;
         for (prefix, role, hidden) in [
             ("actor", Role::Actor, &hyper.actor_hidden),
@@ -1035,18 +1247,30 @@ impl Agent {
                 _ => agent.target_critic = net.detached_copy(),
             }
         }
+        if let Some(c2) = &mut agent.critic2 {
+            c2.net = ck
+                .net("critic2", Role::Critic, &hyper.critic_hidden)
+                .context(what())?;
+            c2.target = ck
+                .net("target_critic2", Role::Critic, &hyper.critic_hidden)
+                .context(what())?
+                .detached_copy();
+            let shape = c2.opt.m.size();
+            c2.opt.m = ck.tensor("critic2_adam.m", &shape).context(what())?;
+            c2.opt.v = ck.tensor("critic2_adam.v", &shape).context(what())?;
+            c2.opt.t = ck.header.critic2_adam_t.ok_or_else(|| {
+                Error::new(format!(
+                    "{}: corrupt (no Adam step count of critic2)",
+                    what()
+                ))
+            })?;
+        }
         if ck.index("best_actor.l0.weight").is_ok() {
             agent.best = Some(
                 ck.net("best_actor", Role::Actor, &hyper.actor_hidden)
                     .context(what())?
                     .detached_copy(),
             );
-        }
-        if !hyper.same_but_steps(&ck.header.hyper) {
-            return Err(Error::new(format!(
-                "{}: its hyperparameters differ from the run's config.json",
-                what()
-            )));
         }
         for (prefix, opt) in [
             ("actor_adam", &mut agent.actor_opt),
@@ -1084,6 +1308,11 @@ impl Agent {
         fill("replay.rew", &[n], &mut rp.rew)?;
         fill("replay.next_obs", &[n, d], &mut rp.next_obs)?;
         fill("replay.done", &[n], &mut rp.done)?;
+        if hyper.n_step > 1 {
+            fill("replay.discount", &[n], &mut rp.discount)?;
+        } else {
+            rp.discount.fill(hyper.gamma as f32);
+        }
         agent.rng = ck.header.rng.clone();
         agent.noise = ck.header.noise;
         agent.counters = ck.header.counters;
@@ -1110,6 +1339,9 @@ struct Header {
     noise: OuNoise,
     actor_adam_t: i64,
     critic_adam_t: i64,
+    /// Adam steps of the second critic (`--twin-critics` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    critic2_adam_t: Option<i64>,
     replay_next: usize,
     /// Name and shape of each tensor, in the order of the data that follows.
     tensors: Vec<(String, Vec<i64>)>,
@@ -1291,4 +1523,167 @@ pub fn actor_tensors(path: &Path) -> Result<Vec<(String, Tensor)>> {
     let mut out = actor.named();
     out.push(("bn.eps".into(), Tensor::from_slice(&[hyper.bn_eps as f32])));
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// State k of the hand-made episodes: every feature k.
+    fn state(k: usize) -> [f32; FEAT_DIM] {
+        [k as f32; FEAT_DIM]
+    }
+
+    /// Plays rewards 1, 2, 4, … (step k from state k to k + 1, action k/10)
+    /// into a fresh buffer with `n_step` and γ = 0.5 (exact in f32); the last
+    /// of `steps` steps ends the episode with `end` (`None`: the step after
+    /// it is unstable). Returns each stored transition as (first state's
+    /// feature, action, return, last state's feature, done, discount, boot).
+    fn play(
+        n_step: u64,
+        steps: usize,
+        end: Option<End>,
+    ) -> Vec<(f32, f32, f32, f32, f32, f32, f32)> {
+        let h = Hyper {
+            n_step,
+            gamma: 0.5,
+            ..Hyper::default()
+        };
+        let mut replay = Replay::new(16);
+        let mut window = Window::new();
+        for k in 0..steps {
+            let last = k + 1 == steps;
+            let step_end = match (last, end) {
+                (true, Some(e)) => e,
+                _ => End::Running,
+            };
+            let r = f64::from(1u32 << k);
+            let step = (state(k), k as f32 / 10.0, r);
+            record_step(
+                &mut replay,
+                &mut window,
+                &h,
+                Some(step),
+                &state(k + 1),
+                step_end,
+            );
+        }
+        if end.is_none() {
+            record_step(
+                &mut replay,
+                &mut window,
+                &h,
+                None,
+                &state(steps),
+                End::Truncated,
+            );
+        }
+        assert!(window.is_empty(), "an episode's end leaves nothing pending");
+        let mut batch = Minibatch::new(1);
+        (0..replay.len())
+            .map(|i| {
+                // What the update sees of transition i: a one-row minibatch.
+                let mut one = Replay::new(1);
+                let mut s = [0.0; FEAT_DIM];
+                s.copy_from_slice(&replay.obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]);
+                let mut s2 = [0.0; FEAT_DIM];
+                s2.copy_from_slice(&replay.next_obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]);
+                let done = replay.done[i] == 1.0;
+                one.push(
+                    &s,
+                    replay.act[i],
+                    replay.rew[i],
+                    &s2,
+                    done,
+                    replay.discount[i],
+                );
+                one.sample(&mut Rng::new(0), &mut batch);
+                assert_eq!((batch.obs[0], batch.next_obs[0]), (s[0], s2[0]));
+                let row = (s[0], replay.act[i], replay.rew[i], s2[0]);
+                (
+                    row.0,
+                    row.1,
+                    row.2,
+                    row.3,
+                    replay.done[i],
+                    replay.discount[i],
+                    batch.boot[0],
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn n_step_transitions_have_the_known_returns_discounts_and_ends() {
+        // Five steps (rewards 1, 2, 4, 8, 16), N = 3, recovered on the last:
+        // full windows first, then the shorter ones inside the episode's end,
+        // which do not bootstrap (boot 0).
+        let recovered = play(3, 5, Some(End::Terminated));
+        let expected = vec![
+            (
+                0.0,
+                0.0,
+                1.0 + 0.5 * 2.0 + 0.25 * 4.0,
+                3.0,
+                0.0,
+                0.125,
+                0.125,
+            ),
+            (
+                1.0,
+                0.1,
+                2.0 + 0.5 * 4.0 + 0.25 * 8.0,
+                4.0,
+                0.0,
+                0.125,
+                0.125,
+            ),
+            (
+                2.0,
+                0.2,
+                4.0 + 0.5 * 8.0 + 0.25 * 16.0,
+                5.0,
+                1.0,
+                0.125,
+                0.0,
+            ),
+            (3.0, 0.3, 8.0 + 0.5 * 16.0, 5.0, 1.0, 0.25, 0.0),
+            (4.0, 0.4, 16.0, 5.0, 1.0, 0.5, 0.0),
+        ];
+        assert_eq!(recovered, expected);
+        // The same at the time limit: the short windows bootstrap from the
+        // last state with γᵐ of their own length.
+        let truncated = play(3, 5, Some(End::Truncated));
+        let mut bootstrapped = expected.clone();
+        for t in &mut bootstrapped[2..] {
+            (t.4, t.6) = (0.0, t.5);
+        }
+        assert_eq!(truncated, bootstrapped);
+        // An unstable step after two: neither is a full window; both
+        // bootstrap from the last stable state, 2.
+        assert_eq!(
+            play(3, 2, None),
+            vec![
+                (0.0, 0.0, 1.0 + 0.5 * 2.0, 2.0, 0.0, 0.25, 0.25),
+                (1.0, 0.1, 2.0, 2.0, 0.0, 0.5, 0.5),
+            ]
+        );
+        // N = 1 is one-step DDPG: every step stored as it happens, with γ.
+        assert_eq!(
+            play(1, 3, Some(End::Terminated)),
+            vec![
+                (0.0, 0.0, 1.0, 1.0, 0.0, 0.5, 0.5),
+                (1.0, 0.1, 2.0, 2.0, 0.0, 0.5, 0.5),
+                (2.0, 0.2, 4.0, 3.0, 1.0, 0.5, 0.0),
+            ]
+        );
+        // A window longer than the episode: every transition is a short one.
+        assert_eq!(
+            play(10, 2, Some(End::Truncated)),
+            vec![
+                (0.0, 0.0, 1.0 + 0.5 * 2.0, 2.0, 0.0, 0.25, 0.25),
+                (1.0, 0.1, 2.0, 2.0, 0.0, 0.5, 0.5),
+            ]
+        );
+    }
 }
