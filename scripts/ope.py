@@ -43,7 +43,7 @@ class Actor:
     """The DDPG actor as a numpy function (``docs/ddpg.md``): input features,
     batch norm with the running statistics, ReLU hidden layers, tanh output.
 
-    It computes in float32 like the Rust actor (``control::ddpg::Policy``),
+    It computes in float32 like the Rust actor (``ddpg::Policy``),
     with the batch norm folded the same way (scale = weight/√(var + ε),
     shift = bias − mean·scale), so it matches the logged actions to ≈ 1e-6
     (under 1e-5 at worst); in float64 the difference is of the same size.

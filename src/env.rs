@@ -333,6 +333,12 @@ impl fmt::Display for EnvError {
 
 impl std::error::Error for EnvError {}
 
+impl From<EnvError> for crate::error::Error {
+    fn from(e: EnvError) -> Self {
+        crate::error::Error::new(e.to_string())
+    }
+}
+
 impl From<SimError> for EnvError {
     fn from(e: SimError) -> Self {
         EnvError::Sim(e)

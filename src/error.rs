@@ -44,6 +44,15 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
+/// An I/O error's cause in words, without Rust's "(os error N)".
+pub fn io_cause(e: &std::io::Error) -> String {
+    let s = e.to_string();
+    match s.find(" (os error") {
+        Some(i) => s[..i].to_string(),
+        None => s,
+    }
+}
+
 macro_rules! from_display {
     ($($t:ty),*) => {$(
         impl From<$t> for Error {
@@ -54,19 +63,13 @@ macro_rules! from_display {
     )*};
 }
 
-from_display!(
-    crate::sim::SimError,
-    crate::env::EnvError,
-    std::io::Error,
-    serde_json::Error,
-    tch::TchError
-);
+from_display!(std::io::Error, serde_json::Error, tch::TchError);
 
 impl From<mcap::McapError> for Error {
     fn from(e: mcap::McapError) -> Error {
         match e {
             // mcap's own message leaves out the cause ("No space left on device").
-            mcap::McapError::Io(io) => Error(crate::files::io_cause(&io)),
+            mcap::McapError::Io(io) => Error(io_cause(&io)),
             other => Error(other.to_string()),
         }
     }
@@ -94,10 +97,7 @@ pub fn stdout_line(line: fmt::Arguments<'_>) -> Result<()> {
             if e.kind() == std::io::ErrorKind::BrokenPipe {
                 Error::broken_pipe()
             } else {
-                Error::new(format!(
-                    "cannot write to stdout: {}",
-                    crate::files::io_cause(&e)
-                ))
+                Error::new(format!("cannot write to stdout: {}", io_cause(&e)))
             }
         })
 }

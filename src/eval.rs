@@ -4,19 +4,16 @@
 //! at index `i`, so results do not depend on the number of threads.
 
 use crate::control::mpc::MpcConfig;
-use crate::control::Controller;
+use crate::control::Factory;
 use crate::env::{Env, EnvConfig, Push};
 use crate::error::Result;
-use crate::metrics::{table2, Table2};
+use crate::metrics::{table2, Table2, TolerancePoint, WorstTolerance};
 use crate::rng::Rng;
 use crate::robot::Robot;
 use crate::rollout::{run_episode_with, Trace};
 use crate::sim::Model;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
-
-/// Builds a fresh controller; called once per worker thread.
-pub type Factory<'a> = dyn Fn() -> Result<Box<dyn Controller + 'a>> + Sync + 'a;
 
 /// The reset seed of episode `i` of a batch seeded with `seed`.
 pub fn episode_seed(seed: u64, i: usize) -> u64 {
@@ -254,31 +251,6 @@ impl Default for WorstSearch {
             max_n: TOLERANCE_MAX_N,
         }
     }
-}
-
-/// The tolerated force of one push start time, for both directions (N).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct TolerancePoint {
-    /// Push start (s).
-    pub t_s: f64,
-    /// Largest tolerated push along +y (N).
-    pub positive_n: f64,
-    /// Largest tolerated push along −y (N, as a magnitude).
-    pub negative_n: f64,
-}
-
-/// The result of the worst-case search: the tolerated force at the worst push
-/// time and direction, and the whole curve.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct WorstTolerance {
-    /// The smallest tolerated force over all push times and both directions (N).
-    pub force_n: f64,
-    /// When that push starts (s).
-    pub time_s: f64,
-    /// +1 for a push along +y, −1 along −y.
-    pub direction: f64,
-    /// Tolerated force per push time.
-    pub curve: Vec<TolerancePoint>,
 }
 
 /// The worst-case search on any tolerance test: `tolerated(force, t)` says

@@ -5,22 +5,10 @@
 //! `l0.bias`, … (the last `l{k}` is the output layer, followed by tanh), all
 //! `float32`, plus `features` — the input featurization as a string array.
 
-use crate::control::ddpg::actor_tensors;
+use crate::ddpg::{actor_tensors, FEATURES};
 use crate::error::{Error, Result};
 use std::path::PathBuf;
 use tch::Tensor;
-
-/// Names of the actor's input features, in order (the `features` array).
-pub const FEATURES: [&str; crate::control::ddpg::FEAT_DIM] = [
-    "x",
-    "x_dot",
-    "theta",
-    "theta_dot",
-    "sin_phi",
-    "cos_phi",
-    "phi_dot",
-    "contact_force",
-];
 
 /// Arguments of `shellflip export`.
 #[derive(clap::Args, Debug)]
@@ -46,7 +34,7 @@ pub fn run(args: Args) -> Result<()> {
     let checkpoint = crate::rundir::checkpoint_path(&args.dir);
     // The checkpoint must be the network its config.json describes.
     let config = crate::rundir::read_config(&args.dir)?;
-    crate::control::ddpg::Policy::load_for(&checkpoint, &config.hyper)?;
+    crate::ddpg::Policy::load_for(&checkpoint, &config.hyper)?;
     let mut tensors = actor_tensors(&checkpoint)?;
     // numpy has no string tensors through tch: the feature names go in as
     // their UTF-8 bytes joined by commas (`bytes(a).decode().split(',')`).

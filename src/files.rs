@@ -12,7 +12,7 @@
 //!   the log's `NAME.partial`), renamed over the target only when complete;
 //!   a temporary file is removed when writing fails.
 
-use crate::error::{Error, Result};
+use crate::error::{io_cause, Error, Result};
 use std::io::{Read, Write};
 use std::os::unix::fs::{FileTypeExt, MetadataExt};
 use std::path::{Path, PathBuf};
@@ -109,15 +109,6 @@ pub fn read_text(path: &Path, what: &str, limit: u64) -> Result<String> {
             path.display()
         ))
     })
-}
-
-/// An I/O error's cause in words, without Rust's "(os error N)".
-pub fn io_cause(e: &std::io::Error) -> String {
-    let s = e.to_string();
-    match s.find(" (os error") {
-        Some(i) => s[..i].to_string(),
-        None => s,
-    }
 }
 
 /// The same file (device and inode), both existing.

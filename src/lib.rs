@@ -11,6 +11,7 @@
 pub mod bench;
 pub mod compare;
 pub mod control;
+pub mod ddpg;
 pub mod env;
 pub mod error;
 pub mod eval;

@@ -108,7 +108,32 @@ pub struct Table2 {
     pub push_tolerance_rel: Option<f64>,
     /// The worst-case push tolerance (`eval --tolerance worst`), with its curve over push time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub worst_tolerance: Option<crate::eval::WorstTolerance>,
+    pub worst_tolerance: Option<WorstTolerance>,
+}
+
+/// The tolerated force of one push start time, for both directions (N).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TolerancePoint {
+    /// Push start (s).
+    pub t_s: f64,
+    /// Largest tolerated push along +y (N).
+    pub positive_n: f64,
+    /// Largest tolerated push along −y (N, as a magnitude).
+    pub negative_n: f64,
+}
+
+/// The result of the worst-case search: the tolerated force at the worst push
+/// time and direction, and the whole curve.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WorstTolerance {
+    /// The smallest tolerated force over all push times and both directions (N).
+    pub force_n: f64,
+    /// When that push starts (s).
+    pub time_s: f64,
+    /// +1 for a push along +y, −1 along −y.
+    pub direction: f64,
+    /// Tolerated force per push time.
+    pub curve: Vec<TolerancePoint>,
 }
 
 /// Table 2 from a batch of traces: the unpushed ones give the times, pairs of

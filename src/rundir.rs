@@ -17,7 +17,7 @@
 //!   `config.json` is an error, except a larger `--steps`, which extends the
 //!   run exactly as if it had been the original `--steps`.
 
-use crate::control::ddpg::Hyper;
+use crate::ddpg::Hyper;
 use crate::env::{EnvConfig, ResetNoise};
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -128,6 +128,11 @@ impl Config {
                 self.final_episodes
             )));
         }
+        if self.hyper.eval_episodes > MAX_EPISODES {
+            return Err(Error::new(format!(
+                "invalid hyperparameter: --eval-episodes must be at most {MAX_EPISODES}"
+            )));
+        }
         self.hyper.validate()?;
         self.env.validate(timestep).map_err(Error::new)?;
         self.env_wide.validate(timestep).map_err(Error::new)?;
@@ -194,7 +199,7 @@ impl RunDir {
         std::fs::create_dir_all(path).map_err(|e| {
             Error::new(format!(
                 "cannot create run directory {shown}: {}",
-                crate::files::io_cause(&e)
+                crate::error::io_cause(&e)
             ))
         })?;
         let dir = RunDir::lock(path)?;
@@ -207,7 +212,7 @@ impl RunDir {
             .map_err(|e| {
                 Error::new(format!(
                     "cannot list {shown}: {}",
-                    crate::files::io_cause(&e)
+                    crate::error::io_cause(&e)
                 ))
             })?
             .filter_map(|e| e.ok())
@@ -250,7 +255,7 @@ impl RunDir {
         let file = File::open(path).map_err(|e| {
             Error::new(format!(
                 "cannot open run directory {shown}: {}",
-                crate::files::io_cause(&e)
+                crate::error::io_cause(&e)
             ))
         })?;
         match file.try_lock() {
@@ -263,7 +268,7 @@ impl RunDir {
             ))),
             Err(TryLockError::Error(e)) => Err(Error::new(format!(
                 "cannot lock run directory {shown}: {}",
-                crate::files::io_cause(&e)
+                crate::error::io_cause(&e)
             ))),
         }
     }

@@ -1,16 +1,17 @@
 //! `shellflip train`: a DDPG run — progress bar, validation, checkpoints,
 //! Ctrl-C (and SIGTERM) and exact resume. The algorithm is in
-//! [`crate::control::ddpg`]; the run directory's files, lock and rules in
+//! [`crate::ddpg`]; the run directory's files, lock and rules in
 //! [`crate::rundir`].
 //!
 //! A run stops only at episode boundaries, so a checkpoint never holds half
 //! an episode and resuming replays nothing.
 
-use crate::control::ddpg::{Agent, Counters, Ddpg, Hyper, Policy};
 use crate::control::Controller;
+use crate::control::Factory;
+use crate::ddpg::{Agent, Counters, Ddpg, Hyper, Policy};
 use crate::env::{Env, EnvConfig, Snapshot};
 use crate::error::{Context, Error, Result};
-use crate::eval::{Batch, EvalPlan, Factory};
+use crate::eval::{Batch, EvalPlan};
 use crate::log::{RunInfo, TrainEpisode, TrainLog};
 use crate::metrics::Table2;
 use crate::robot::Robot;
@@ -566,7 +567,7 @@ fn run_loop(
             progress.restarts.push(Restart {
                 env_steps: agent.counters.env_steps,
                 why: why.clone(),
-                seed: crate::control::ddpg::restart_seed(config.seed, agent.counters.restarts),
+                seed: crate::ddpg::restart_seed(config.seed, agent.counters.restarts),
             });
             if opts.verbose {
                 bar.suspend(|| {

@@ -1,8 +1,8 @@
 //! DDPG with real MuJoCo and real libtorch: learning, checkpoints, exact
 //! resume, bad run directories, and batch norm in eval mode.
 
-use shellflip::control::ddpg::{features, Agent, Hyper, Net, Policy, Role, FEAT_DIM};
 use shellflip::control::Controller;
+use shellflip::ddpg::{features, Agent, Hyper, Net, Policy, Role, FEAT_DIM};
 use shellflip::env::{Env, EnvConfig};
 use shellflip::rng::Rng;
 use shellflip::robot::Robot;
@@ -65,7 +65,7 @@ fn mean_return(policy: &Policy, seeds: &[u64]) -> f64 {
     let model = Model::from_xml_file(MJCF).unwrap();
     let robot = Robot::new(&model).unwrap();
     let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
-    let mut ctrl = shellflip::control::ddpg::Ddpg::new(policy.clone());
+    let mut ctrl = shellflip::ddpg::Ddpg::new(policy.clone());
     let mut total = 0.0;
     for &seed in seeds {
         let trace = shellflip::rollout::run_episode(&mut env, &mut ctrl, 0, seed).unwrap();
@@ -367,7 +367,7 @@ fn batch_norm_in_eval_mode_is_per_sample() {
         (mine - alone).abs() < 1e-6,
         "policy {mine} vs libtorch {alone}"
     );
-    let mut ctrl = shellflip::control::ddpg::Ddpg::new(policy);
+    let mut ctrl = shellflip::ddpg::Ddpg::new(policy);
     let a = ctrl.act(&env.observation(), env.dt());
     assert!((a as f32 - alone).abs() < 1e-6);
     // Training mode, by contrast, normalizes by the batch (and moves the running statistics).
@@ -469,7 +469,7 @@ fn a_run_that_finds_nothing_restarts_seeded_and_resumes_exactly() {
     assert!((1_500..2_600).contains(&at), "restarted at {at}");
     assert_eq!(
         restarts[0]["seed"].as_u64().unwrap(),
-        shellflip::control::ddpg::restart_seed(7, 1)
+        shellflip::ddpg::restart_seed(7, 1)
     );
     assert!(
         restarts[0]["why"]

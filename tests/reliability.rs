@@ -1,7 +1,7 @@
 //! Hostile and careless input to the real binary: real files, real signals,
 //! a full disk. One test (or more) per row group of `docs/reliability.md`.
 
-use shellflip::control::ddpg::Agent;
+use shellflip::ddpg::Agent;
 use std::os::unix::fs::FileTypeExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -107,7 +107,7 @@ fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
 }
 
 /// The online networks and counters of the run in `dir`, as raw bits.
-fn weights(dir: &Path) -> (shellflip::control::ddpg::Counters, Vec<Vec<u32>>) {
+fn weights(dir: &Path) -> (shellflip::ddpg::Counters, Vec<Vec<u32>>) {
     let config = shellflip::rundir::read_config(dir).unwrap();
     let (agent, _) = Agent::load(&dir.join("checkpoint.bin"), &config.hyper).unwrap();
     let mut out = Vec::new();

@@ -492,7 +492,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_FIELDS", PyTuple::new(m.py(), OBS_FIELDS)?)?;
     m.add(
         "ACTOR_FEATURES",
-        PyTuple::new(m.py(), shellflip::export::FEATURES)?,
+        PyTuple::new(m.py(), shellflip::ddpg::FEATURES)?,
     )?;
     m.add("ROLL_HYSTERESIS", shellflip::metrics::ROLL_HYSTERESIS)?;
     let paper = PyDict::new(m.py());

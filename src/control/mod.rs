@@ -5,7 +5,6 @@
 
 use crate::env::{Env, Observation};
 
-pub mod ddpg;
 pub mod energy;
 pub mod finisher;
 pub mod lqr;
@@ -30,6 +29,9 @@ pub trait Controller {
     }
 }
 
+/// Builds a fresh controller; called once per worker thread of a batch.
+pub type Factory<'a> = dyn Fn() -> crate::error::Result<Box<dyn Controller + 'a>> + Sync + 'a;
+
 /// Every controller name the command line accepts.
 pub const NAMES: &str = "pid, lqr, energy, swing, bangbang, mpc, ddpg";
 
@@ -41,7 +43,7 @@ pub fn factory<'a>(
     policy: Option<&std::path::Path>,
     model: &'a crate::sim::Model,
     robot: &'a crate::robot::Robot,
-) -> crate::error::Result<Box<crate::eval::Factory<'a>>> {
+) -> crate::error::Result<Box<Factory<'a>>> {
     factory_with(name, policy, model, robot, mpc::MpcConfig::default())
 }
 
@@ -52,7 +54,7 @@ pub fn factory_with<'a>(
     model: &'a crate::sim::Model,
     robot: &'a crate::robot::Robot,
     mpc: mpc::MpcConfig,
-) -> crate::error::Result<Box<crate::eval::Factory<'a>>> {
+) -> crate::error::Result<Box<Factory<'a>>> {
     use crate::error::Error;
     if name != "ddpg" && policy.is_some() {
         return Err(Error::new(format!(
@@ -114,9 +116,9 @@ pub fn factory_with<'a>(
             }
             let config = crate::rundir::read_config(dir)?;
             let policy =
-                ddpg::Policy::load_for(&crate::rundir::checkpoint_path(dir), &config.hyper)?;
+                crate::ddpg::Policy::load_for(&crate::rundir::checkpoint_path(dir), &config.hyper)?;
             Ok(Box::new(move || {
-                Ok(Box::new(ddpg::Ddpg::new(policy.clone())) as Box<dyn Controller>)
+                Ok(Box::new(crate::ddpg::Ddpg::new(policy.clone())) as Box<dyn Controller>)
             }))
         }
         other => Err(Error::new(format!(

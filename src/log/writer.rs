@@ -99,7 +99,7 @@ impl LogWriter {
         train: bool,
     ) -> Result<LogWriter> {
         let partial = partial.to_path_buf();
-        let file = File::create(&partial).map_err(|e| Error::new(crate::files::io_cause(&e)))?;
+        let file = File::create(&partial).map_err(|e| Error::new(crate::error::io_cause(&e)))?;
         let options = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(ZSTD_LEVEL)
@@ -363,14 +363,14 @@ impl LogWriter {
             Error::new(format!(
                 "cannot write {}: {}",
                 partial.display(),
-                crate::files::io_cause(e.error())
+                crate::error::io_cause(e.error())
             ))
         })?;
         file.sync_all().map_err(|e| {
             Error::new(format!(
                 "cannot write {}: {}",
                 partial.display(),
-                crate::files::io_cause(&e)
+                crate::error::io_cause(&e)
             ))
         })?;
         std::fs::rename(&self.partial, &self.path).context(format!(

@@ -28,3 +28,9 @@ impl fmt::Display for SimError {
 }
 
 impl std::error::Error for SimError {}
+
+impl From<SimError> for crate::error::Error {
+    fn from(e: SimError) -> Self {
+        crate::error::Error::new(e.to_string())
+    }
+}

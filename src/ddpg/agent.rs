@@ -1,0 +1,327 @@
+//! The learner: one training episode (Algorithm 1) and one update (critic
+//! loss → actor loss → soft target update).
+
+use super::adam::Adam;
+use super::features::{features, FEAT_DIM};
+use super::hyper::Hyper;
+use super::net::{Net, Role};
+use super::noise::OuNoise;
+use super::policy::Policy;
+use super::replay::{record_step, End, Minibatch, Replay, Window};
+use crate::env::{Env, Observation};
+use crate::error::Result;
+use crate::rng::Rng;
+use serde::{Deserialize, Serialize};
+use tch::{Kind, Tensor};
+
+/// The seed of restart number `restart` (1, 2, …) of the run seeded `run_seed`.
+pub fn restart_seed(run_seed: u64, restart: u64) -> u64 {
+    Rng::derive(run_seed, 100 + restart).next_u64()
+}
+
+/// What one training episode did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EpisodeStats {
+    /// Undiscounted return.
+    pub ret: f64,
+    /// Control steps taken.
+    pub length: usize,
+    pub recovered: bool,
+    /// Physics went unstable (the last step was not stored).
+    pub unstable: bool,
+    /// Mean losses over the episode's updates (the actor's over those that
+    /// updated it; NaN without any).
+    pub critic_loss: f64,
+    pub actor_loss: f64,
+}
+
+/// Counters that, with the networks, optimizers, buffer and RNG, are the training state.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Counters {
+    pub env_steps: u64,
+    pub episodes: u64,
+    pub updates: u64,
+    /// Restarts made so far (see `Hyper::restart_after`).
+    #[serde(default)]
+    pub restarts: u64,
+    /// Env steps at which the current attempt began (0 for the first).
+    #[serde(default)]
+    pub attempt_start: u64,
+}
+
+/// TD3's second critic ([`Hyper::twin_critics`]): network, target, optimizer.
+pub struct SecondCritic {
+    pub net: Net,
+    pub(super) target: Net,
+    pub(super) opt: Adam,
+}
+
+/// The DDPG learner: networks, targets, optimizers, replay, noise, RNG.
+pub struct Agent {
+    pub hyper: Hyper,
+    pub actor: Net,
+    pub critic: Net,
+    pub(super) target_actor: Net,
+    pub(super) target_critic: Net,
+    pub(super) actor_opt: Adam,
+    pub(super) critic_opt: Adam,
+    /// The second critic with `--twin-critics`.
+    pub critic2: Option<SecondCritic>,
+    pub(super) replay: Replay,
+    pub(super) rng: Rng,
+    pub(super) noise: OuNoise,
+    pub(super) policy: Policy,
+    pub(super) batch: Minibatch,
+    /// The actor that did best in validation so far (the run's policy).
+    pub(super) best: Option<Net>,
+    pub counters: Counters,
+}
+
+impl Agent {
+    /// A fresh agent; all randomness (initial weights, noise, minibatches,
+    /// exploring starts) comes from `seed`.
+    pub fn new(hyper: Hyper, seed: u64) -> Result<Agent> {
+        hyper.validate()?;
+        let mut init = Rng::derive(seed, 1);
+        let actor = Net::new(Role::Actor, &hyper.actor_hidden, &mut init);
+        let critic = Net::new(Role::Critic, &hyper.critic_hidden, &mut init);
+        let critic2 = hyper.twin_critics.then(|| {
+            let net = Net::new(Role::Critic, &hyper.critic_hidden, &mut init);
+            SecondCritic {
+                target: net.detached_copy(),
+                opt: Adam::new(&net, hyper.critic_lr),
+                net,
+            }
+        });
+        let policy = Policy::from_actor(&actor, hyper.bn_eps)?;
+        Ok(Agent {
+            critic2,
+            target_actor: actor.detached_copy(),
+            target_critic: critic.detached_copy(),
+            actor_opt: Adam::new(&actor, hyper.actor_lr),
+            critic_opt: Adam::new(&critic, hyper.critic_lr),
+            replay: Replay::new(hyper.buffer_size),
+            rng: Rng::derive(seed, 2),
+            noise: OuNoise { state: 0.0 },
+            batch: Minibatch::new(hyper.batch_size),
+            policy,
+            actor,
+            critic,
+            hyper,
+            best: None,
+            counters: Counters::default(),
+        })
+    }
+
+    /// Starts the run afresh (see `Hyper::restart_after`): a new agent from
+    /// the seed that [`restart_seed`] derives from `run_seed` and the
+    /// restart's number, keeping only the counters (the step budget is
+    /// shared) and the best validated actor (the run's policy so far).
+    pub fn restart(&mut self, run_seed: u64) -> Result<()> {
+        let mut counters = self.counters;
+        counters.restarts += 1;
+        counters.attempt_start = counters.env_steps;
+        let best = self.best.take();
+        *self = Agent::new(
+            self.hyper.clone(),
+            restart_seed(run_seed, counters.restarts),
+        )?;
+        self.counters = counters;
+        self.best = best;
+        Ok(())
+    }
+
+    /// The current actor as a thread-shareable policy.
+    pub fn policy(&self) -> &Policy {
+        &self.policy
+    }
+
+    /// Keeps the current actor as the run's policy.
+    pub fn keep_as_best(&mut self) {
+        self.best = Some(self.actor.detached_copy());
+    }
+
+    /// The run's policy: the best validated actor, else the current one.
+    pub fn best_policy(&self) -> Result<Policy> {
+        Policy::from_actor(self.best.as_ref().unwrap_or(&self.actor), self.hyper.bn_eps)
+    }
+
+    /// Draws from the agent's RNG (exploring starts, episode seeds), so that
+    /// every random choice of a run is in its checkpoint.
+    pub fn rng(&mut self) -> &mut Rng {
+        &mut self.rng
+    }
+
+    /// Algorithm 1 for one episode on `env` from reset seed `seed`: act with
+    /// noise, store (s, a, r, s′, terminal) — as n-step transitions, each once
+    /// its n steps or the episode are over —, update every `update_every`
+    /// steps once the warm-up is over. `reset` starts the episode.
+    pub fn episode(
+        &mut self,
+        env: &mut Env<'_>,
+        reset: impl FnOnce(&mut Env<'_>) -> Result<Observation>,
+    ) -> Result<EpisodeStats> {
+        let h = self.hyper.clone();
+        let dt = env.dt();
+        let mut stats = EpisodeStats::default();
+        let (mut closs, mut aloss, mut n_upd, mut n_act) = (0.0, 0.0, 0usize, 0usize);
+        let mut window = Window::with_capacity(h.n_step as usize);
+        let mut obs = reset(env)?;
+        let mut s = features(&obs);
+        self.noise.reset();
+        loop {
+            let warm = self.counters.env_steps - self.counters.attempt_start < h.warmup_steps;
+            let std = if warm {
+                h.warmup_noise_std
+            } else {
+                h.noise_std
+            };
+            let noise = h.noise_scale(std, obs.phi)
+                * self.noise.sample(&mut self.rng, 1.0, h.noise_tau_s, dt);
+            let a = if warm {
+                noise
+            } else {
+                self.policy.act_features(&s) + noise
+            }
+            .clamp(-1.0, 1.0);
+            let step = env.step(a)?;
+            self.counters.env_steps += 1;
+            stats.length += 1;
+            if step.info.unstable {
+                // Unstable physics is not data: this step is not stored, and
+                // the steps before it bootstrap from the last stable state.
+                record_step(&mut self.replay, &mut window, &h, None, &s, End::Truncated);
+                stats.unstable = true;
+                break;
+            }
+            let s2 = features(&step.obs);
+            let end = if step.terminated {
+                End::Terminated
+            } else if step.truncated {
+                End::Truncated
+            } else {
+                End::Running
+            };
+            let this = (s, a as f32, step.reward);
+            record_step(&mut self.replay, &mut window, &h, Some(this), &s2, end);
+            stats.ret += step.reward;
+            if !warm
+                && self.counters.env_steps.is_multiple_of(h.update_every)
+                && self.replay.len() >= h.batch_size
+            {
+                let (c, a) = self.update()?;
+                closs += c;
+                n_upd += 1;
+                if let Some(a) = a {
+                    aloss += a;
+                    n_act += 1;
+                }
+                self.policy.sync(&self.actor)?;
+            }
+            if step.terminated || step.truncated {
+                stats.recovered = step.terminated;
+                break;
+            }
+            // Easy to overlook: the next state becomes the current one.
+            s = s2;
+            obs = step.obs;
+        }
+        self.counters.episodes += 1;
+        stats.critic_loss = if n_upd > 0 {
+            closs / n_upd as f64
+        } else {
+            f64::NAN
+        };
+        stats.actor_loss = if n_act > 0 {
+            aloss / n_act as f64
+        } else {
+            f64::NAN
+        };
+        Ok(stats)
+    }
+
+    /// One DDPG update on a minibatch (with TD3's options if set); returns
+    /// the critic loss (summed over both critics with `--twin-critics`) and
+    /// the actor loss if the actor was updated (every `policy_delay` updates).
+    pub fn update(&mut self) -> Result<(f64, Option<f64>)> {
+        let h = &self.hyper;
+        let n = h.batch_size as i64;
+        self.replay.sample(&mut self.rng, &mut self.batch);
+        if h.target_noise > 0.0 {
+            for e in &mut self.batch.target_noise {
+                let x = h.target_noise * self.rng.normal();
+                *e = x.clamp(-h.target_noise_clip, h.target_noise_clip) as f32;
+            }
+        }
+        let b = &self.batch;
+        let s = Tensor::f_from_slice(&b.obs)?.view([n, FEAT_DIM as i64]);
+        let a = Tensor::f_from_slice(&b.act)?.view([n, 1]);
+        let r = Tensor::f_from_slice(&b.rew)?.view([n, 1]);
+        let s2 = Tensor::f_from_slice(&b.next_obs)?.view([n, FEAT_DIM as i64]);
+        let boot = Tensor::f_from_slice(&b.boot)?.view([n, 1]);
+
+        // 1. Critic(s): regress Q(s, a) on the n-step target
+        //    y = R + γᵐ·(1 − done)·Q′(s′, a′), a′ = μ′(s′) (+ clipped noise),
+        //    Q′ the smaller of the two target critics with `--twin-critics`.
+        let y = tch::no_grad(|| -> Result<Tensor> {
+            let mut a2 = self.target_actor.forward(&s2, None, false, h);
+            if h.target_noise > 0.0 {
+                let eps = Tensor::f_from_slice(&b.target_noise)?.view([n, 1]);
+                a2 = (a2 + eps).clamp(-1.0, 1.0);
+            }
+            let mut q2 = self.target_critic.forward(&s2, Some(&a2), false, h);
+            if let Some(c2) = &self.critic2 {
+                q2 = q2.minimum(&c2.target.forward(&s2, Some(&a2), false, h));
+            }
+            Ok(&r + boot * q2)
+        })?;
+        let mse = |q: &Net| {
+            (q.forward(&s, Some(&a), true, h) - &y)
+                .square()
+                .mean(Kind::Float)
+        };
+        let mut critic_loss = mse(&self.critic);
+        Adam::zero_grad(&self.critic);
+        if let Some(c2) = &self.critic2 {
+            critic_loss = critic_loss + mse(&c2.net);
+            Adam::zero_grad(&c2.net);
+        }
+        critic_loss.f_backward()?;
+        self.critic_opt.step(&self.critic);
+        if let Some(c2) = &mut self.critic2 {
+            c2.opt.step(&c2.net);
+        }
+        let critic_loss = critic_loss.f_double_value(&[])?;
+        let delayed = !self.counters.updates.is_multiple_of(h.policy_delay);
+        self.counters.updates += 1;
+        if delayed {
+            return Ok((critic_loss, None));
+        }
+
+        // 2. Actor, every `policy_delay` critic updates (TD3 lets the critic
+        //    settle first): ascend Q(s, μ(s)) through a fixed critic (no gradient to
+        //    its weights; batch norm on its running statistics), plus the
+        //    optional penalty on μ's pre-tanh output.
+        let _ = self.critic.params.set_requires_grad(false);
+        let pre = self.actor.last_linear(&s, None, true, h);
+        let actor_loss = -self
+            .critic
+            .forward(&s, Some(&pre.tanh()), false, h)
+            .mean(Kind::Float)
+            + pre.square().mean(Kind::Float) * h.pre_tanh_penalty;
+        Adam::zero_grad(&self.actor);
+        let backward = actor_loss.f_backward();
+        // The critic learns again whether or not the backward pass failed.
+        let _ = self.critic.params.set_requires_grad(true);
+        backward?;
+        self.actor_opt.step(&self.actor);
+
+        // 3. Targets trail the online networks (with the actor's cadence).
+        self.target_actor.soft_update(&self.actor, h.tau);
+        self.target_critic.soft_update(&self.critic, h.tau);
+        if let Some(c2) = &mut self.critic2 {
+            c2.target.soft_update(&c2.net, h.tau);
+        }
+        Ok((critic_loss, Some(actor_loss.f_double_value(&[])?)))
+    }
+}

@@ -1,0 +1,154 @@
+//! The two networks as flat tensors: the actor μ(s) and the critic Q(s, a).
+
+use super::features::FEAT_DIM;
+use super::hyper::Hyper;
+pub use super::layout::Role;
+use super::layout::{Layout, STATS};
+use crate::rng::Rng;
+use tch::Tensor;
+
+/// An MLP with batch normalization of its state input. Its trainable numbers
+/// live in ONE leaf tensor (so Adam and the soft update are a few whole-tensor
+/// operations), laid out by its [`Layout`]; the running statistics are a
+/// second tensor.
+pub struct Net {
+    pub role: Role,
+    pub(super) params: Tensor,
+    pub(super) stats: Tensor,
+    /// Where each number of `params` is.
+    pub layout: Layout,
+}
+
+impl Net {
+    /// A freshly initialized network: PyTorch's default uniform ±1/√fan_in for
+    /// the hidden layers, ±3·10⁻³ for the output layer (Lillicrap et al.),
+    /// batch norm as identity, all drawn from `rng`.
+    pub fn new(role: Role, hidden: &[usize], rng: &mut Rng) -> Net {
+        let layout = Layout::new(role, hidden);
+        let mut values = Vec::with_capacity(layout.len);
+        values.extend([1.0f32; FEAT_DIM]);
+        values.extend([0.0f32; FEAT_DIM]);
+        let last = layout.layers.len() - 1;
+        for (i, d) in layout.layers.iter().enumerate() {
+            let bound = if i == last {
+                3e-3
+            } else {
+                1.0 / (d.inputs as f64).sqrt()
+            };
+            // Weights, then biases: the layout's order.
+            let n = d.outputs * d.inputs + d.outputs;
+            values.extend((0..n).map(|_| rng.range(-bound, bound) as f32));
+        }
+        let stats: Vec<f32> = [vec![0.0; FEAT_DIM], vec![1.0; FEAT_DIM]].concat();
+        Net {
+            role,
+            params: Tensor::from_slice(&values).set_requires_grad(true),
+            stats: Tensor::from_slice(&stats),
+            layout,
+        }
+    }
+
+    /// A network of `layout` holding `params` and the running statistics
+    /// `stats` (a checkpoint's), which must have the layout's lengths.
+    pub fn from_numbers(layout: Layout, params: &[f32], stats: &[f32]) -> Net {
+        assert_eq!(params.len(), layout.len, "parameters of another layout");
+        assert_eq!(
+            stats.len(),
+            2 * FEAT_DIM,
+            "running statistics of another size"
+        );
+        Net {
+            role: layout.role,
+            params: Tensor::from_slice(params).set_requires_grad(true),
+            stats: Tensor::from_slice(stats),
+            layout,
+        }
+    }
+
+    /// `n` numbers of `params` from `offset` as a tensor of `shape` (a view:
+    /// gradients flow to `params`).
+    pub(super) fn part(&self, offset: usize, shape: &[i64]) -> Tensor {
+        self.params
+            .narrow(0, offset as i64, shape.iter().product())
+            .view(shape)
+    }
+
+    /// Every tensor by name (views; the running statistics after `bn.bias`),
+    /// for checkpoints and export.
+    pub fn named(&self) -> Vec<(String, Tensor)> {
+        let f = FEAT_DIM as i64;
+        let mut out: Vec<(String, Tensor)> = self
+            .layout
+            .tensors()
+            .into_iter()
+            .map(|(name, shape, offset)| (name, self.part(offset, &shape).detach()))
+            .collect();
+        out.insert(2, (STATS[0].into(), self.stats.narrow(0, 0, f)));
+        out.insert(3, (STATS[1].into(), self.stats.narrow(0, f, f)));
+        out
+    }
+
+    /// The network's output for a batch of features `s` [n, FEAT_DIM] (and
+    /// actions `a` [n, 1] for the critic). `train` uses the batch's statistics
+    /// and updates the running ones; otherwise the running ones are used, so
+    /// each row's output depends on that row alone.
+    pub fn forward(&self, s: &Tensor, a: Option<&Tensor>, train: bool, hyper: &Hyper) -> Tensor {
+        let out = self.last_linear(s, a, train, hyper);
+        match self.role {
+            Role::Actor => out.tanh(),
+            Role::Critic => out,
+        }
+    }
+
+    /// [`Net::forward`] without the actor's final tanh.
+    pub fn last_linear(
+        &self,
+        s: &Tensor,
+        a: Option<&Tensor>,
+        train: bool,
+        hyper: &Hyper,
+    ) -> Tensor {
+        let f = FEAT_DIM as i64;
+        let (mean, var) = (self.stats.narrow(0, 0, f), self.stats.narrow(0, f, f));
+        let mut h = s.batch_norm(
+            Some(&self.part(Layout::BN_WEIGHT, &[f])),
+            Some(&self.part(Layout::BN_BIAS, &[f])),
+            Some(&mean),
+            Some(&var),
+            train,
+            hyper.bn_momentum,
+            hyper.bn_eps,
+            false,
+        );
+        if let (Role::Critic, Some(a)) = (self.role, a) {
+            h = Tensor::cat(&[&h, a], 1);
+        }
+        let last = self.layout.layers.len() - 1;
+        for (l, d) in self.layout.layers.iter().enumerate() {
+            let (o, i) = (d.outputs as i64, d.inputs as i64);
+            h = h.linear(&self.part(d.weight, &[o, i]), Some(self.part(d.bias, &[o])));
+            if l < last {
+                h = h.relu();
+            }
+        }
+        h
+    }
+
+    /// A copy with its own storage and no gradient (for the target networks).
+    pub fn detached_copy(&self) -> Net {
+        Net {
+            role: self.role,
+            params: self.params.detach().copy(),
+            stats: self.stats.copy(),
+            layout: self.layout.clone(),
+        }
+    }
+
+    /// Polyak averaging, running statistics included: self ← τ·src + (1 − τ)·self.
+    pub fn soft_update(&mut self, src: &Net, tau: f64) {
+        tch::no_grad(|| {
+            let _ = self.params.lerp_(&src.params, tau);
+            let _ = self.stats.lerp_(&src.stats, tau);
+        });
+    }
+}
