@@ -9,6 +9,7 @@
 #![deny(unsafe_code)]
 
 pub mod bench;
+pub mod cli;
 pub mod compare;
 pub mod control;
 pub mod ddpg;

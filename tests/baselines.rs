@@ -1,7 +1,7 @@
 //! The classical baselines on the real model: they recover, with and without the
 //! push, LQR's gain stabilizes its linearization, and `eval` behaves.
 
-use shellflip::control::factory;
+use shellflip::cli::controllers::factory;
 use shellflip::control::lqr::{linearize_rocking, Lqr, LqrGains};
 use shellflip::env::{EnvConfig, Push};
 use shellflip::eval::{evaluate, Batch, EvalPlan};
@@ -135,7 +135,10 @@ fn eval_json_has_every_spec_key() {
 #[test]
 fn eval_refuses_bad_arguments_in_one_line() {
     for (args, needle) in [
-        (vec!["--controller", "bogus"], "unknown controller 'bogus'"),
+        (
+            vec!["--controller", "bogus"],
+            "invalid value 'bogus' for '--controller",
+        ),
         (vec!["--controller", "pid", "--push", "ten"], "--push"),
         (vec!["--controller", "pid", "--push", "10@soon"], "--push"),
         (

@@ -1,8 +1,9 @@
 //! The floor and the strongest classical baselines: the MPC oracle, the
 //! offline time-optimal search, `bangbang`, and the worst-case push search.
 
+use shellflip::cli::controllers::factory;
 use shellflip::control::mpc::{stage_cost, Mpc, MpcConfig};
-use shellflip::control::{factory, Controller};
+use shellflip::control::Controller;
 use shellflip::env::{Env, EnvConfig, Observation};
 use shellflip::eval::{worst_case, Batch, WorstSearch};
 use shellflip::metrics::table2;

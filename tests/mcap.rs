@@ -3,7 +3,7 @@
 //! byte-reproducible, and cut or foreign files are read or refused cleanly.
 
 use serde_json::Value;
-use shellflip::control::factory;
+use shellflip::cli::controllers::factory;
 use shellflip::env::{EnvConfig, Push};
 use shellflip::eval::{evaluate, Batch, EvalPlan};
 use shellflip::log::{read_run, write_eval, RunInfo};

@@ -4,14 +4,12 @@
 //! [`writer`] writes it, [`reader`] reads it back into traces, [`scene`] draws
 //! the robot for Foxglove's 3D panel, [`schemas`] holds the JSON Schemas.
 
-mod bench;
 mod messages;
 pub mod reader;
 pub mod scene;
 pub mod schemas;
 pub mod writer;
 
-pub use bench::{bench_logging, LoggingBench};
 pub use reader::{read_run, Run};
 
 use crate::error::Result;

@@ -1,0 +1,151 @@
+//! `--controller`: the controllers by their command-line names, and the
+//! factory that builds one per worker thread.
+
+use crate::control::{energy, lqr, mpc, pid, swing, Controller, Factory};
+use crate::error::{Error, Result};
+use crate::robot::Robot;
+use crate::sim::Model;
+use std::path::Path;
+
+/// The controllers `eval --controller` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerKind {
+    /// PID on the rocking amplitude.
+    Pid,
+    /// LQR (LQG) on the linearized rocking.
+    Lqr,
+    /// Energy pumping (Åström–Furuta).
+    Energy,
+    /// The scripted swing (reference, no model).
+    Swing,
+    /// Full-effort bang-bang pumping, the tuned classical law.
+    Bangbang,
+    /// The sampling-MPC oracle (simulates ahead).
+    Mpc,
+    /// A trained DDPG policy (`--policy DIR`).
+    Ddpg,
+}
+
+impl ControllerKind {
+    /// The name on the command line, in logs and as the MCAP topic prefix.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Pid => "pid",
+            ControllerKind::Lqr => "lqr",
+            ControllerKind::Energy => "energy",
+            ControllerKind::Swing => "swing",
+            ControllerKind::Bangbang => "bangbang",
+            ControllerKind::Mpc => "mpc",
+            ControllerKind::Ddpg => "ddpg",
+        }
+    }
+
+    /// The controller named `name`, or a one-line error listing the names.
+    pub fn parse(name: &str) -> Result<ControllerKind> {
+        <ControllerKind as clap::ValueEnum>::from_str(name, false).map_err(|_| {
+            let names: Vec<&str> = <ControllerKind as clap::ValueEnum>::value_variants()
+                .iter()
+                .map(|k| k.name())
+                .collect();
+            Error::new(format!(
+                "unknown controller '{name}': expected one of {}",
+                names.join(", ")
+            ))
+        })
+    }
+}
+
+/// A factory for the controller named `name` (as on the command line);
+/// `policy` is the run directory of a trained DDPG policy. `mpc` gets the
+/// default planner sizes ([`factory_with`] sets them).
+pub fn factory<'a>(
+    name: &str,
+    policy: Option<&Path>,
+    model: &'a Model,
+    robot: &'a Robot,
+) -> Result<Box<Factory<'a>>> {
+    factory_with(
+        ControllerKind::parse(name)?,
+        policy,
+        model,
+        robot,
+        mpc::MpcConfig::default(),
+    )
+}
+
+/// [`factory`] for `kind`, with the MPC planner's sizes `mpc` (used by `mpc` only).
+pub fn factory_with<'a>(
+    kind: ControllerKind,
+    policy: Option<&Path>,
+    model: &'a Model,
+    robot: &'a Robot,
+    mpc: mpc::MpcConfig,
+) -> Result<Box<Factory<'a>>> {
+    let name = kind.name();
+    if kind != ControllerKind::Ddpg && policy.is_some() {
+        return Err(Error::new(format!(
+            "--policy is only for --controller ddpg, not '{name}'"
+        )));
+    }
+    match kind {
+        ControllerKind::Swing => Ok(Box::new(|| {
+            Ok(Box::new(swing::Swing::new(swing::SwingGains::default())) as Box<dyn Controller>)
+        })),
+        ControllerKind::Bangbang => Ok(Box::new(|| {
+            Ok(Box::new(swing::Swing::named(
+                "bangbang",
+                swing::SwingGains::bangbang(),
+            )) as Box<dyn Controller>)
+        })),
+        ControllerKind::Mpc => {
+            mpc.validate()?;
+            Ok(Box::new(move || {
+                Ok(Box::new(mpc::Mpc::new(
+                    mpc,
+                    model,
+                    robot,
+                    crate::env::EnvConfig::default(),
+                )?) as Box<dyn Controller + 'a>)
+            }))
+        }
+        ControllerKind::Pid => Ok(Box::new(|| {
+            Ok(Box::new(pid::Pid::new(pid::PidGains::default())) as Box<dyn Controller>)
+        })),
+        ControllerKind::Energy => {
+            let rolling = robot.rolling(model)?;
+            Ok(Box::new(move || {
+                Ok(
+                    Box::new(energy::Energy::new(energy::EnergyGains::default(), rolling))
+                        as Box<dyn Controller>,
+                )
+            }))
+        }
+        ControllerKind::Lqr => {
+            let substeps =
+                crate::env::Env::new(model, robot, crate::env::EnvConfig::default())?.substeps();
+            let rocking = lqr::linearize_rocking(model, robot, substeps)?;
+            let ctrl = lqr::Lqr::new(lqr::LqrGains::default(), &rocking)?;
+            Ok(Box::new(move || {
+                Ok(Box::new(ctrl.clone()) as Box<dyn Controller>)
+            }))
+        }
+        ControllerKind::Ddpg => {
+            let dir = policy.ok_or_else(|| {
+                Error::new("--controller ddpg needs --policy DIR (a train run directory)")
+            })?;
+            // Loaded once; each worker thread gets its own copy (plain numbers, no torch).
+            if !dir.is_dir() {
+                return Err(Error::new(format!(
+                    "--policy {} is not a run directory",
+                    dir.display()
+                )));
+            }
+            let config = crate::rundir::read_config(dir)?;
+            let policy =
+                crate::ddpg::Policy::load_for(&crate::rundir::checkpoint_path(dir), &config.hyper)?;
+            Ok(Box::new(move || {
+                Ok(Box::new(crate::ddpg::Ddpg::new(policy.clone())) as Box<dyn Controller>)
+            }))
+        }
+    }
+}

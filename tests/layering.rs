@@ -1,0 +1,192 @@
+//! The import layering of `docs/architecture.md`, checked on the sources: a
+//! module of `src/` may use only modules of the layers below its own, so
+//! nothing imports upwards and no two modules import each other. Every module
+//! must be listed in a layer.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// Module name → layer index (0 the lowest), from the numbered list under
+/// "## Layers" in docs/architecture.md (`1. name, name: what they do`).
+fn layers() -> BTreeMap<String, usize> {
+    let doc = std::fs::read_to_string(Path::new(ROOT).join("docs/architecture.md")).unwrap();
+    let section = doc
+        .split("\n## Layers")
+        .nth(1)
+        .expect("docs/architecture.md has a \"## Layers\" section");
+    let section = section.split("\n## ").next().unwrap();
+    let mut out = BTreeMap::new();
+    let mut layer = 0;
+    for line in section.lines() {
+        let Some((num, rest)) = line.split_once(". ") else {
+            continue;
+        };
+        if num.is_empty() || !num.chars().all(|c| c.is_ascii_digit()) {
+            continue;
+        }
+        let names = rest.split(':').next().unwrap();
+        for name in names.split(',') {
+            let name = name.trim().trim_matches('`');
+            assert!(!name.is_empty(), "empty module name in: {line}");
+            assert!(
+                out.insert(name.to_string(), layer).is_none(),
+                "{name} listed twice"
+            );
+        }
+        layer += 1;
+    }
+    assert!(layer > 3, "no layer list found in docs/architecture.md");
+    out
+}
+
+/// Every `.rs` file under `dir`.
+fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            sources(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+/// The top-level module a file of `src/` belongs to (`main` for main.rs).
+fn module_of(path: &Path) -> Option<String> {
+    let rel = path.strip_prefix(Path::new(ROOT).join("src")).unwrap();
+    let first = rel.components().next()?.as_os_str().to_string_lossy();
+    let name = first.strip_suffix(".rs").unwrap_or(&first).to_string();
+    (name != "lib").then_some(name)
+}
+
+/// The code without comments (doc links name modules without importing them).
+fn strip_comments(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while !rest.is_empty() {
+        if let Some(r) = rest.strip_prefix("//") {
+            rest = r.find('\n').map_or("", |i| &r[i..]);
+        } else if let Some(r) = rest.strip_prefix("/*") {
+            rest = r.find("*/").map_or("", |i| &r[i + 2..]);
+        } else {
+            let c = rest.chars().next().unwrap();
+            out.push(c);
+            rest = &rest[c.len_utf8()..];
+        }
+    }
+    out
+}
+
+/// The top-level modules named after `prefix` (`crate::` in the library,
+/// `shellflip::` in the binary): `prefix name` and every first segment of a
+/// `prefix {a::b, c}` group.
+fn used_modules(code: &str, prefix: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let ident = |s: &str| -> String {
+        s.chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect()
+    };
+    for (i, _) in code.match_indices(prefix) {
+        // `$crate::` (in macros) is the crate itself, named from outside.
+        let before = code[..i].chars().next_back();
+        if before.is_some_and(|c| c.is_ascii_alphanumeric() || c == '_' || c == '$') {
+            continue;
+        }
+        let rest = &code[i + prefix.len()..];
+        if let Some(group) = rest.strip_prefix('{') {
+            let mut depth = 0;
+            let mut item = String::new();
+            for c in group.chars() {
+                match c {
+                    '{' => depth += 1,
+                    '}' if depth == 0 => break,
+                    '}' => depth -= 1,
+                    ',' if depth == 0 => {
+                        out.push(ident(item.trim()));
+                        item.clear();
+                        continue;
+                    }
+                    _ => {}
+                }
+                if depth == 0 {
+                    item.push(c);
+                }
+            }
+            out.push(ident(item.trim()));
+        } else {
+            let name = ident(rest);
+            // An exported macro lives at the crate root: name its module.
+            let name = match MACROS.iter().find(|(m, _)| *m == name) {
+                Some((_, module)) if rest[name.len()..].starts_with('!') => module.to_string(),
+                _ => name,
+            };
+            out.push(name);
+        }
+    }
+    out.retain(|m| !m.is_empty());
+    out
+}
+
+/// The crate's exported macros and the module each is defined in.
+const MACROS: [(&str, &str); 1] = [("outln", "error")];
+
+#[test]
+fn no_module_imports_one_above_it() {
+    let layers = layers();
+    let mut files = Vec::new();
+    sources(&Path::new(ROOT).join("src"), &mut files);
+    files.sort();
+    let mut upward = Vec::new();
+    let mut unlisted = Vec::new();
+    for file in &files {
+        let Some(module) = module_of(file) else {
+            continue;
+        };
+        let Some(&own) = layers.get(&module) else {
+            unlisted.push(module);
+            continue;
+        };
+        let code = strip_comments(&std::fs::read_to_string(file).unwrap());
+        let prefix = if module == "main" {
+            "shellflip::"
+        } else {
+            "crate::"
+        };
+        for dep in used_modules(&code, prefix) {
+            if dep == module {
+                continue;
+            }
+            match layers.get(&dep) {
+                Some(&theirs) if theirs < own => {}
+                Some(_) => upward.push(format!(
+                    "{} ({module}) uses {dep}, which is not in a layer below",
+                    file.strip_prefix(ROOT).unwrap().display()
+                )),
+                None => unlisted.push(dep),
+            }
+        }
+    }
+    unlisted.sort();
+    unlisted.dedup();
+    assert!(
+        unlisted.is_empty(),
+        "modules missing from docs/architecture.md's layers: {unlisted:?}"
+    );
+    assert!(upward.is_empty(), "imports upwards:\n{}", upward.join("\n"));
+}
+
+#[test]
+fn the_parser_sees_grouped_and_plain_imports() {
+    let code = strip_comments(
+        "use crate::{env::Env, error::{Error, Result}, rng};\n\
+         // crate::train in a comment\n\
+         let x = crate::metrics::table2(); $crate::error::f();",
+    );
+    assert_eq!(
+        used_modules(&code, "crate::"),
+        ["env", "error", "rng", "metrics"]
+    );
+}
