@@ -65,6 +65,7 @@ pub struct Args {
 
 /// How a call to [`train`] ended.
 #[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::large_enum_variant)] // one per run
 pub enum Outcome {
     /// All steps done; the final evaluation (also in `eval.json`).
     Finished(Table2),

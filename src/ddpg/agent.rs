@@ -283,7 +283,7 @@ impl Agent {
         let mut critic_loss = mse(&self.critic);
         Adam::zero_grad(&self.critic);
         if let Some(c2) = &self.critic2 {
-            critic_loss = critic_loss + mse(&c2.net);
+            critic_loss = &critic_loss + mse(&c2.net);
             Adam::zero_grad(&c2.net);
         }
         critic_loss.f_backward()?;

@@ -182,8 +182,6 @@ impl Agent {
     }
 }
 
-/// A tensor's numbers as `f32`s.
-
 impl Policy {
     /// [`Policy::load`], refusing a checkpoint whose hyperparameters (up to
     /// the training length) are not `hyper`, its run's `config.json`.
@@ -213,6 +211,7 @@ impl Policy {
     }
 }
 
+/// A tensor's numbers as `f32`s.
 pub(super) fn to_vec(t: &Tensor) -> Result<Vec<f32>> {
     let t = t.f_to_kind(Kind::Float)?.f_contiguous()?;
     let n = t.numel();

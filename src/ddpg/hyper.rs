@@ -230,7 +230,10 @@ impl Hyper {
         if self.reference_start_fraction > 0.0 && self.reference_episodes == 0 {
             return bad("--reference-start-fraction needs --reference-episodes of at least 1");
         }
-        if !(self.noise_fade_from < self.noise_fade_to) {
+        if self.noise_fade_from.is_nan()
+            || self.noise_fade_to.is_nan()
+            || self.noise_fade_from >= self.noise_fade_to
+        {
             return bad("--noise-fade-from must be below --noise-fade-to");
         }
         let positive = [self.actor_lr, self.critic_lr, self.noise_tau_s, self.bn_eps];
