@@ -123,7 +123,8 @@ fn short_run_improves_returns_and_writes_a_run_directory() {
     let policy = Policy::load(&checkpoint_path(&dir)).unwrap();
     let after = mean_return(&policy, &seeds);
     // Doing nothing scores ≈ −197 on these seeds; a few thousand steps of
-    // learning buy a few points of pumping (measured: −193.5 → −188.3).
+    // learning buy a few points of pumping (measured with one-step returns:
+    // −193.5 → −188.3).
     assert!(
         after > before + 2.0,
         "return did not improve: {before:.1} → {after:.1}"
@@ -651,8 +652,10 @@ fn checkpoints_from_before_the_td3_options_still_load() {
     let model = Model::from_xml_file(MJCF).unwrap();
     let robot = Robot::new(&model).unwrap();
     let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    // A run of before: one-step returns, one critic.
     let hyper = Hyper {
         warmup_steps: 200,
+        n_step: 1,
         ..small(1_000)
     };
     let mut agent = Agent::new(hyper.clone(), 5).unwrap();
