@@ -70,6 +70,11 @@ fn tiny(steps: u64) -> Vec<String> {
         "1",
         "--final-episodes",
         "2",
+        // One-step returns, as these runs were written for: how many
+        // validations an episode crosses depends on its length, so on what
+        // the learner does.
+        "--n-step",
+        "1",
     ]
     .iter()
     .map(|s| s.to_string())
