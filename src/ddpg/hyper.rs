@@ -122,8 +122,9 @@ pub struct Hyper {
     /// Σ_{k<m} γᵏ·r_{t+k} + γᵐ·(1 − done)·Q′(s_{t+m}, μ′(s_{t+m})), with
     /// m = min(N, steps to the episode's end). A reward reaches the value of
     /// the state N steps before it in one update instead of N; 1 is DDPG's
-    /// one-step target.
-    #[arg(long, default_value_t = 1)]
+    /// one-step target (the default, 3, made every seed of the sweep learn:
+    /// `docs/ddpg.md`).
+    #[arg(long, default_value_t = 3)]
     #[serde(default = "one")]
     pub n_step: u64,
     /// A second critic (TD3's clipped double-Q, Fujimoto et al. 2018): both
@@ -150,8 +151,8 @@ pub struct Hyper {
     pub policy_delay: u64,
 }
 
-/// Default of [`Hyper::n_step`] and [`Hyper::policy_delay`] in files written
-/// before they existed.
+/// [`Hyper::n_step`] and [`Hyper::policy_delay`] of files written before they
+/// existed (one-step DDPG, every update).
 pub(super) fn one() -> u64 {
     1
 }
