@@ -8,7 +8,8 @@ before the cut. The layout read here is SPEC.md's "MCAP layout":
   mujoco_version, edge_angle, parameters as JSON) and, in eval files, a final
   ``shellflip.summary`` (push_tolerance_n);
 - ``/{controller}/state``: one JSON message per 50 Hz control step;
-- ``/{controller}/event``: episode_start (seed, push), push_start, push_end and
+- ``/{controller}/event``: episode_start (seed, a decimal string — older files
+  have a number; push, absent or null when none), push_start, push_end and
   exactly one terminal event per episode: recovered (since), truncated or unstable;
 - ``/train/episode`` in training files;
 - the attachment ``robot.xml``.

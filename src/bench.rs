@@ -24,6 +24,57 @@ pub struct Args {
     /// Torch threads for the training measurement (default 1, as `train`).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Env steps of each `train` run timed with and without `--live`.
+    #[arg(long, default_value_t = 4_000)]
+    pub live_steps: u64,
+    /// Alternating repetitions of the `--live` measurement (best of each).
+    #[arg(long, default_value_t = 3)]
+    pub live_reps: usize,
+}
+
+/// Wall times (s) of the same short `train` run without and with `--live`
+/// (a server on a free loopback port, no client), best of `reps` alternating
+/// repetitions; each run has one validation, so its rollouts are logged too.
+pub fn train_live_overhead(
+    mjcf: &std::path::Path,
+    steps: u64,
+    threads: usize,
+    reps: usize,
+) -> Result<(f64, f64)> {
+    use crate::control::ddpg::Hyper;
+    use std::sync::atomic::AtomicBool;
+    let live = crate::log::Live::start(([127, 0, 0, 1], 0).into())?;
+    let stop = AtomicBool::new(false);
+    let hyper = Hyper {
+        steps,
+        eval_every: steps.div_ceil(2).max(1),
+        eval_episodes: 4,
+        ..Hyper::default()
+    };
+    let scratch = std::env::temp_dir().join(format!("shellflip-bench-live-{}", std::process::id()));
+    let (mut plain, mut streamed) = (f64::INFINITY, f64::INFINITY);
+    for rep in 0..reps.max(1) {
+        for with_live in [false, true] {
+            let dir = scratch.join(format!("{rep}-{with_live}"));
+            let opts = crate::train::Options {
+                stop: &stop,
+                stop_after_steps: None,
+                verbose: false,
+                final_episodes: 4,
+                live: with_live.then_some(&live),
+            };
+            let start = Instant::now();
+            crate::train::start(mjcf, &dir, 0, threads, hyper.clone(), &opts)?;
+            let s = start.elapsed().as_secs_f64();
+            if with_live {
+                streamed = streamed.min(s);
+            } else {
+                plain = plain.min(s);
+            }
+        }
+    }
+    std::fs::remove_dir_all(&scratch)?;
+    Ok((plain, streamed))
 }
 
 /// Raw `mj_step` loop vs `Env::step` at the same physics rate; returns
@@ -89,6 +140,14 @@ pub fn run(args: Args) -> Result<()> {
     println!(
         "training: {learning:.0} env steps/s with DDPG updates, {acting:.0} acting only ({threads} torch threads), ratio {:.3}",
         learning / acting
+    );
+
+    let (plain, streamed) =
+        train_live_overhead(&args.mjcf, args.live_steps, threads, args.live_reps)?;
+    println!(
+        "live: train of {} env steps {plain:.3} s plain, {streamed:.3} s with --live and no client, ratio {:.3} (goal <= 1.05)",
+        args.live_steps,
+        streamed / plain
     );
     Ok(())
 }

@@ -252,6 +252,12 @@ pub struct Args {
     /// Write every episode (state, events, 3D) to this MCAP file, for Foxglove and `compare`.
     #[arg(long)]
     pub log: Option<std::path::PathBuf>,
+    /// Also stream the log's channels to Foxglove over WebSocket on ADDR
+    /// (default 127.0.0.1:8765) while the batch runs.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = crate::log::live::DEFAULT_ADDR,
+          value_parser = crate::log::live::parse_addr)]
+    pub live: Option<std::net::SocketAddr>,
 }
 
 /// Parses `F` or `F@T` (newtons, seconds) into a standard-length push.
@@ -318,16 +324,21 @@ pub fn run(args: Args) -> Result<()> {
         robot: &robot,
         cfg: EnvConfig::default(),
         threads: args.threads.unwrap_or_else(default_threads),
-        record_poses: args.log.is_some(),
+        record_poses: args.log.is_some() || args.live.is_some(),
     };
+    let live = args.live.map(crate::log::Live::start).transpose()?;
+    if let Some(l) = &live {
+        eprintln!("live: Foxglove WebSocket on ws://{}", l.addr());
+    }
     let plan = EvalPlan {
         episodes: args.episodes,
         seed: args.seed,
         push: args.push,
         tolerance: args.tolerance,
     };
-    let mut log = match &args.log {
-        Some(path) => {
+    let mut log = match (&args.log, &live) {
+        (None, None) => None,
+        (path, live) => {
             let info = crate::log::RunInfo {
                 controller: args.controller.clone(),
                 seed: args.seed,
@@ -340,13 +351,13 @@ pub fn run(args: Args) -> Result<()> {
                 }),
             };
             Some(crate::log::EvalLog::create(
-                path,
+                path.as_deref(),
+                live.as_ref(),
                 &info,
                 &model,
                 robot.edge_angle,
             )?)
         }
-        None => None,
     };
     let mut sink = |trace: &Trace| match log.as_mut() {
         Some(log) => log.trace(trace),

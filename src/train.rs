@@ -12,7 +12,7 @@ use crate::control::Controller;
 use crate::env::{Env, EnvConfig, ResetNoise, Snapshot};
 use crate::error::{Context, Error, Result};
 use crate::eval::{Batch, EvalPlan, Factory};
-use crate::log::{RunInfo, TrainEpisode, TrainLog};
+use crate::log::{Live, RunInfo, TrainEpisode, TrainLog};
 use crate::metrics::Table2;
 use crate::robot::Robot;
 use crate::sim::Model;
@@ -55,6 +55,12 @@ pub struct Args {
     /// docs/ddpg.md). Same seed and thread count give the same run.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Also stream train.mcap's channels to Foxglove over WebSocket on ADDR
+    /// (default 127.0.0.1:8765) while training.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = crate::log::live::DEFAULT_ADDR,
+          value_parser = crate::log::live::parse_addr)]
+    pub live: Option<std::net::SocketAddr>,
     #[command(flatten)]
     pub hyper: Hyper,
 }
@@ -132,6 +138,8 @@ pub struct Options<'a> {
     /// Episodes of the final evaluation of a new run ([`FINAL_EPISODES`];
     /// fewer only to keep tests short). Recorded in config.json.
     pub final_episodes: usize,
+    /// Stream train.mcap's channels on this server too (`--live`).
+    pub live: Option<&'a Live>,
 }
 
 /// Where a run is: the training state is the [`Agent`]; this is the rest,
@@ -303,7 +311,7 @@ fn run_loop(
     } else {
         Vec::new()
     };
-    let mut log = open_log(dir, model, mjcf_text, config, &progress.history)?;
+    let mut log = open_log(dir, opts.live, model, mjcf_text, config, &progress.history)?;
 
     let bar = if opts.verbose {
         indicatif::ProgressBar::new(h.steps)
@@ -363,7 +371,11 @@ fn run_loop(
         if before / h.eval_every != agent.counters.env_steps / h.eval_every {
             let policy = agent.policy().clone();
             let factory = move || Ok(Box::new(Ddpg::new(policy.clone())) as Box<dyn Controller>);
-            let traces = batch.run(&factory, validation_seed, h.eval_episodes, 0)?;
+            let validation = Batch {
+                record_poses: true,
+                ..batch
+            };
+            let mut traces = validation.run(&factory, validation_seed, h.eval_episodes, 0)?;
             let row = crate::metrics::table2("ddpg", &traces, None);
             // Success, then speed, then (while nothing recovers yet) return.
             let mean_return = traces
@@ -392,6 +404,11 @@ fn run_loop(
                         100.0 * row.success_rate
                     )
                 });
+            }
+            // The 3D topics draw the first rollout of each validation (all of
+            // them would make train.mcap tens of MB larger; docs/foxglove.md).
+            for t in traces.iter_mut().skip(1) {
+                t.poses = Vec::new();
             }
             for t in &traces {
                 log.rollout(t)?;
@@ -504,6 +521,7 @@ fn status(p: &Progress, episodes: u64) -> String {
 /// (all of them again on a resume, so the file is always complete).
 fn open_log(
     dir: &Path,
+    live: Option<&Live>,
     model: &Model,
     mjcf_text: &str,
     config: &Config,
@@ -515,7 +533,7 @@ fn open_log(
         mjcf_text: mjcf_text.to_string(),
         parameters: serde_json::to_value(config)?,
     };
-    let mut log = TrainLog::create(&dir.join("train.mcap"), &info, model)?;
+    let mut log = TrainLog::create(&dir.join("train.mcap"), live, &info, model)?;
     for e in history {
         log.episode(&e.record())?;
     }
@@ -575,11 +593,16 @@ static STOP: AtomicBool = AtomicBool::new(false);
 pub fn run(args: Args) -> Result<()> {
     ctrlc::set_handler(|| STOP.store(true, Ordering::SeqCst))
         .map_err(|e| Error::new(format!("installing the Ctrl-C handler: {e}")))?;
+    let live = args.live.map(Live::start).transpose()?;
+    if let Some(l) = &live {
+        eprintln!("live: Foxglove WebSocket on ws://{}", l.addr());
+    }
     let opts = Options {
         stop: &STOP,
         stop_after_steps: None,
         verbose: true,
         final_episodes: FINAL_EPISODES,
+        live: live.as_ref(),
     };
     let (dir, outcome) = match &args.resume {
         Some(dir) => (dir.clone(), resume(&args.mjcf, dir, &opts)?),

@@ -34,6 +34,7 @@ fn options(stop: &AtomicBool, stop_after_steps: Option<u64>) -> Options<'_> {
         stop_after_steps,
         verbose: false,
         final_episodes: 4,
+        live: None,
     }
 }
 

@@ -150,9 +150,13 @@ fn same_seed_gives_a_byte_identical_file_whatever_the_threads() {
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
 }
 
-/// Checks `v` against the JSON Schema `s`, for the keywords the logs' schemas use.
+/// Checks `v` against the JSON Schema `s`, for the keywords the logs' schemas
+/// use (a `null` passes a number marked `"nullable": true`: a non-finite value).
 fn validate(v: &Value, s: &Value, path: &str) -> Result<(), String> {
     let err = |what: String| Err(format!("{path}: {what}"));
+    if v.is_null() && s.get("nullable") == Some(&Value::Bool(true)) {
+        return Ok(());
+    }
     if let Some(t) = s.get("type") {
         let types: Vec<&str> = match t {
             Value::String(t) => vec![t.as_str()],
@@ -225,6 +229,23 @@ fn validate(v: &Value, s: &Value, path: &str) -> Result<(), String> {
             validate(x, schema, &format!("{path}[{i}]"))?;
         }
     }
+    if let Some(s) = s.get("pattern").and_then(Value::as_str) {
+        // The logs' only pattern: a decimal number.
+        assert_eq!(s, "^[0-9]+$");
+        let digits = v
+            .as_str()
+            .is_some_and(|t| !t.is_empty() && t.bytes().all(|b| b.is_ascii_digit()));
+        if !digits {
+            return err(format!("{v} is not decimal digits"));
+        }
+    }
+    if let Some(Value::Array(conditions)) = s.get("allOf") {
+        for c in conditions {
+            if validate(v, &c["if"], path).is_ok() {
+                validate(v, &c["then"], path)?;
+            }
+        }
+    }
     Ok(())
 }
 
@@ -235,6 +256,7 @@ fn every_message_validates_against_its_embedded_schema() {
     eval_logged(&log, &[]);
     let bytes = std::fs::read(&log).unwrap();
     let mut count: BTreeMap<String, usize> = BTreeMap::new();
+    let (mut seeds, mut pushed) = (Vec::new(), 0);
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
         let schema = m
@@ -250,6 +272,13 @@ fn every_message_validates_against_its_embedded_schema() {
         let v: Value = serde_json::from_slice(&m.data).unwrap();
         validate(&v, &s, &m.channel.topic).unwrap();
         *count.entry(m.channel.topic.clone()).or_default() += 1;
+        if m.channel.topic == "/swing/event" && v["kind"] == "episode_start" {
+            // Seeds as decimal strings, exact (a JavaScript number would round
+            // those above 2^53); the push only in pushed episodes (3 of 6).
+            let seed = v["seed"].as_str().expect("the seed is a string");
+            seeds.push(seed.parse::<u64>().unwrap());
+            pushed += usize::from(v.get("push").is_some());
+        }
         if m.channel.topic == "/swing/tf" {
             let tf = v["transforms"].as_array().unwrap();
             assert_eq!(tf.len(), 9, "one transform per body but the world");
@@ -276,6 +305,11 @@ fn every_message_validates_against_its_embedded_schema() {
     );
     assert_eq!(count["/swing/scene"], 1);
     assert_eq!(count["/swing/state"], count["/swing/tf"]);
+    assert_eq!((seeds.len(), pushed), (6, 3));
+    assert!(seeds.iter().any(|&s| s > 1 << 53), "{seeds:?}");
+    let run = read_run(&log).unwrap();
+    let read: Vec<u64> = run.traces.iter().map(|t| t.seed).collect();
+    assert_eq!(read, seeds, "the reader gets the seeds exactly");
 
     // Metadata and attachment.
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
@@ -449,7 +483,7 @@ fn a_training_log_streams_episodes_and_rollouts_and_survives_being_dropped() {
         steps_per_s: 900.0,
     };
     let write = |path: &Path, finish: bool| {
-        let mut log = TrainLog::create(path, &info, &model).unwrap();
+        let mut log = TrainLog::create(path, None, &info, &model).unwrap();
         for i in 0..120 {
             log.episode(&episode(i)).unwrap();
             if i % 60 == 59 {

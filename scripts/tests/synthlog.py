@@ -51,7 +51,10 @@ def write_log(path: Path, controller: str, episodes: list[SynthEpisode], edge_an
             w.add_message(channel, log_time=ns, data=json.dumps(msg).encode(), publish_time=ns)
 
         for i, ep in enumerate(episodes):
-            put(event, i, 0.0, {"t": 0.0, "episode": i, "kind": "episode_start", "seed": ep.seed, "push": ep.push})
+            start = {"t": 0.0, "episode": i, "kind": "episode_start", "seed": str(ep.seed)}
+            if ep.push is not None:
+                start["push"] = ep.push
+            put(event, i, 0.0, start)
             for k in range(len(ep.obs)):
                 t = k * ep.dt
                 row = {"t": t, **dict(zip(FIELDS, map(float, ep.obs[k]))), "action": float(ep.action[k]),

@@ -77,7 +77,7 @@ pub fn bench_logging(
             ..batch
         };
         // As `eval --log` does: each episode is written while later ones simulate.
-        let mut log = EvalLog::create(&path, &info, model, robot.edge_angle)?;
+        let mut log = EvalLog::create(Some(&path), None, &info, model, robot.edge_angle)?;
         let (row, traces) =
             evaluate_with(&logged, controller, factory.as_ref(), &plan, &mut |t| {
                 log.trace(t)

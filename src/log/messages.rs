@@ -10,6 +10,11 @@ fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
+/// NaN, for a field that older logs do not have.
+fn nan() -> f64 {
+    f64::NAN
+}
+
 /// One `/{c}/state` message: a [`Sample`] and its episode.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StateMsg {
@@ -24,6 +29,9 @@ pub struct StateMsg {
     pub theta_dot: f64,
     #[serde(deserialize_with = "nan_if_null")]
     pub phi: f64,
+    /// `phi` made continuous through ±π over the episode, for plotting (see [`Unwrap`]).
+    #[serde(deserialize_with = "nan_if_null", default = "nan")]
+    pub phi_unwrapped: f64,
     #[serde(deserialize_with = "nan_if_null")]
     pub phi_dot: f64,
     #[serde(deserialize_with = "nan_if_null")]
@@ -36,7 +44,8 @@ pub struct StateMsg {
 }
 
 impl StateMsg {
-    pub fn new(s: &Sample, episode: usize) -> StateMsg {
+    /// The message of sample `s` of `episode`, whose roll `unwrap` makes continuous.
+    pub fn new(s: &Sample, episode: usize, unwrap: &mut Unwrap) -> StateMsg {
         let o = &s.obs;
         StateMsg {
             t: s.t,
@@ -45,6 +54,7 @@ impl StateMsg {
             theta: o.theta,
             theta_dot: o.theta_dot,
             phi: o.phi,
+            phi_unwrapped: unwrap.next(o.phi),
             phi_dot: o.phi_dot,
             contact_force: o.contact_force,
             action: s.action,
@@ -71,16 +81,84 @@ impl StateMsg {
     }
 }
 
+/// Makes one episode's roll continuous: φ lives in (−π, π] and jumps by 2π
+/// when the robot stands (±π); the unwrapped roll adds up the changes, each
+/// taken as the shorter way round. Starts with the first finite roll.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Unwrap {
+    /// The last finite roll and its unwrapped value.
+    last: Option<(f64, f64)>,
+}
+
+impl Unwrap {
+    /// The unwrapped value of the next roll `phi` (NaN for a non-finite one,
+    /// which the next finite roll skips over).
+    pub fn next(&mut self, phi: f64) -> f64 {
+        if !phi.is_finite() {
+            return f64::NAN;
+        }
+        let tau = std::f64::consts::TAU;
+        let u = match self.last {
+            None => phi,
+            Some((prev, u)) => {
+                u + (phi - prev + std::f64::consts::PI).rem_euclid(tau) - std::f64::consts::PI
+            }
+        };
+        self.last = Some((phi, u));
+        u
+    }
+}
+
+/// A u64 written as a decimal string (JavaScript's numbers hold only 53 bits);
+/// a plain number, as older logs have it, is read too.
+mod u64_string {
+    use serde::de::{self, Deserializer, Visitor};
+    use serde::Serializer;
+
+    pub fn serialize<S: Serializer>(v: &u64, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(v)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = u64;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a u64 as a decimal string or a number")
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<u64, E> {
+                Ok(v)
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<u64, E> {
+                v.parse().map_err(|_| E::custom(format!("bad seed '{v}'")))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 /// What a `/{c}/event` message says happened.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum EventKind {
-    EpisodeStart { seed: u64, push: Option<Push> },
-    PushStart { force_n: f64 },
+    EpisodeStart {
+        #[serde(with = "u64_string")]
+        seed: u64,
+        /// Absent (older logs: `null`) when the episode has no push.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        push: Option<Push>,
+    },
+    PushStart {
+        force_n: f64,
+    },
     PushEnd,
-    Recovered { since: f64 },
+    Recovered {
+        since: f64,
+    },
     Truncated,
-    Unstable { detail: String },
+    Unstable {
+        detail: String,
+    },
 }
 
 /// One `/{c}/event` message.
@@ -221,5 +299,46 @@ impl Serialize for TfView<'_> {
         let mut st = s.serialize_struct("FrameTransforms", 1)?;
         st.serialize_field("transforms", &List(self))?;
         st.end()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn the_unwrapped_roll_is_continuous_through_pi() {
+        let mut u = Unwrap::default();
+        // Rolling over +π: φ wraps to −π, the unwrapped roll goes on above π.
+        let seen: Vec<f64> = [3.0, PI, -3.1, f64::NAN, -3.0]
+            .iter()
+            .map(|&p| u.next(p))
+            .collect();
+        assert_eq!(seen[0], 3.0);
+        assert!((seen[1] - PI).abs() < 1e-12);
+        assert!((seen[2] - (2.0 * PI - 3.1)).abs() < 1e-12, "{seen:?}");
+        assert!(seen[3].is_nan());
+        assert!((seen[4] - (2.0 * PI - 3.0)).abs() < 1e-12, "{seen:?}");
+    }
+
+    #[test]
+    fn seeds_are_written_as_strings_and_older_numbers_still_read() {
+        let seed = 3_203_889_483_597_872_772_u64;
+        let msg = EventMsg {
+            t: 0.0,
+            episode: 1,
+            kind: EventKind::EpisodeStart { seed, push: None },
+        };
+        let text = serde_json::to_string(&msg).unwrap();
+        assert_eq!(
+            text,
+            r#"{"t":0.0,"episode":1,"kind":"episode_start","seed":"3203889483597872772"}"#
+        );
+        assert_eq!(serde_json::from_str::<EventMsg>(&text).unwrap(), msg);
+        let old = r#"{"t":0.0,"episode":1,"kind":"episode_start","seed":3203889483597872772,"push":null}"#;
+        assert_eq!(serde_json::from_str::<EventMsg>(old).unwrap(), msg);
+        let bad = r#"{"t":0.0,"episode":1,"kind":"episode_start","seed":"12x"}"#;
+        assert!(serde_json::from_str::<EventMsg>(bad).is_err());
     }
 }

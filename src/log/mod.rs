@@ -2,9 +2,11 @@
 //!
 //! The layout (topics, schemas, log times) is described in `docs/foxglove.md`:
 //! [`writer`] writes it, [`reader`] reads it back into traces, [`scene`] draws
-//! the robot for Foxglove's 3D panel, [`schemas`] holds the JSON Schemas.
+//! the robot for Foxglove's 3D panel, [`schemas`] holds the JSON Schemas,
+//! [`live`] streams the same channels to Foxglove as they are written.
 
 mod bench;
+pub mod live;
 mod messages;
 pub mod reader;
 pub mod scene;
@@ -12,6 +14,7 @@ pub mod schemas;
 pub mod writer;
 
 pub use bench::{bench_logging, LoggingBench};
+pub use live::Live;
 pub use reader::{read_run, Run};
 
 use crate::error::Result;
@@ -54,16 +57,24 @@ pub struct TrainEpisode {
 }
 
 /// An `eval` log being written, one episode at a time (under a temporary name
-/// until [`EvalLog::finish`]), so writing overlaps the simulation of later episodes.
+/// until [`EvalLog::finish`]), so writing overlaps the simulation of later
+/// episodes; to a file, to a live server, or both.
 pub struct EvalLog {
     writer: LogWriter,
 }
 
 impl EvalLog {
-    /// Starts `path` for a batch on `model` whose shell edge is at `edge_angle` (rad).
-    pub fn create(path: &Path, info: &RunInfo, model: &Model, edge_angle: f64) -> Result<EvalLog> {
+    /// Starts `path` and/or the channels on `live` (at least one) for a batch
+    /// on `model` whose shell edge is at `edge_angle` (rad).
+    pub fn create(
+        path: Option<&Path>,
+        live: Option<&Live>,
+        info: &RunInfo,
+        model: &Model,
+        edge_angle: f64,
+    ) -> Result<EvalLog> {
         Ok(EvalLog {
-            writer: LogWriter::create(path, info, model, edge_angle, false)?,
+            writer: LogWriter::create(path, live, info, model, edge_angle, false)?,
         })
     }
 
@@ -93,7 +104,7 @@ pub fn write_eval(
         Some(t) => t.edge_angle,
         None => Robot::new(model)?.edge_angle,
     };
-    let mut log = EvalLog::create(path, info, model, edge_angle)?;
+    let mut log = EvalLog::create(Some(path), None, info, model, edge_angle)?;
     for t in traces {
         log.trace(t)?;
     }
@@ -103,18 +114,25 @@ pub fn write_eval(
 /// Training episodes between two forced chunk ends, so a killed run loses at most these.
 const TRAIN_FLUSH_EVERY: usize = 50;
 
-/// A training log being written: `/train/episode` per episode plus evaluation rollouts.
+/// A training log being written: `/train/episode` per episode plus evaluation
+/// rollouts; to its file, and to a live server when given one.
 pub struct TrainLog {
     writer: LogWriter,
     episodes: usize,
 }
 
 impl TrainLog {
-    /// Starts `path` (written under a temporary name until [`TrainLog::finish`]).
-    pub fn create(path: &Path, info: &RunInfo, model: &Model) -> Result<TrainLog> {
+    /// Starts `path` (written under a temporary name until [`TrainLog::finish`])
+    /// and the same channels on `live`.
+    pub fn create(
+        path: &Path,
+        live: Option<&Live>,
+        info: &RunInfo,
+        model: &Model,
+    ) -> Result<TrainLog> {
         let edge_angle = Robot::new(model)?.edge_angle;
         Ok(TrainLog {
-            writer: LogWriter::create(path, info, model, edge_angle, true)?,
+            writer: LogWriter::create(Some(path), live, info, model, edge_angle, true)?,
             episodes: 0,
         })
     }

@@ -1,15 +1,21 @@
 //! The JSON Schemas embedded in the logs, one per channel.
 //!
 //! shellflip's own messages (`shellflip.State`, `shellflip.Event`,
-//! `shellflip.TrainEpisode`) are defined here. The 3D messages use Foxglove's
-//! schema names (`foxglove.FrameTransforms`, `foxglove.SceneUpdate`) and
-//! describe, field for field, the part of Foxglove's published definitions
-//! this program writes: Foxglove recognises a JSON channel by its schema name,
-//! and any reader can validate the messages against the embedded text.
+//! `shellflip.TrainEpisode`) are defined here. The 3D messages
+//! (`foxglove.FrameTransforms`, `foxglove.SceneUpdate`) embed Foxglove's own
+//! published JSON Schemas, unchanged: the files in `foxglove-schemas/` are
+//! exported from the npm package `@foxglove/schemas` (pinned in
+//! `scripts/foxglove/package.json`) by `scripts/foxglove/export-schemas.js`,
+//! and a test checks they still equal the package's. Foxglove recognises a JSON
+//! channel by its schema name.
 //!
-//! Numbers a simulation can make non-finite (observations, action, reward,
-//! losses) are `["number", "null"]`: JSON has no NaN, so a non-finite value is
-//! written as `null` and read back as NaN.
+//! Every schema is one that Foxglove's loader (`parseJsonSchema`) accepts: an
+//! object root with `properties`, each field of a single `type` (no type
+//! arrays, no `null`, no `oneOf` but its integer enums), every nested object
+//! with its own `properties` (`docs/foxglove.md`, "Schemas"). Numbers a
+//! simulation can make non-finite (observations, action, reward, losses) are
+//! declared `number`, marked `"nullable": true`, and written as `null` when
+//! non-finite (JSON has no NaN); readers turn `null` back into NaN.
 
 use serde_json::{json, Value};
 
@@ -25,12 +31,13 @@ pub const FRAME_TRANSFORMS: &str = "foxglove.FrameTransforms";
 pub const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
 
 /// The per-step fields of `/{c}/state` besides `t` and `episode`, in message order.
-pub const STATE_NUMBERS: [&str; 9] = [
+pub const STATE_NUMBERS: [&str; 10] = [
     "x",
     "x_dot",
     "theta",
     "theta_dot",
     "phi",
+    "phi_unwrapped",
     "phi_dot",
     "contact_force",
     "action",
@@ -43,19 +50,30 @@ pub fn text(name: &str) -> Option<String> {
         STATE => state(),
         EVENT => event(),
         TRAIN_EPISODE => train_episode(),
-        FRAME_TRANSFORMS => frame_transforms(),
-        SCENE_UPDATE => scene_update(),
+        FRAME_TRANSFORMS => return Some(FOXGLOVE_FRAME_TRANSFORMS.to_string()),
+        SCENE_UPDATE => return Some(FOXGLOVE_SCENE_UPDATE.to_string()),
         _ => return None,
     };
     Some(schema.to_string())
 }
 
+/// Foxglove's JSON Schema of `foxglove.FrameTransforms`, from `@foxglove/schemas`.
+const FOXGLOVE_FRAME_TRANSFORMS: &str = include_str!("foxglove-schemas/FrameTransforms.json");
+/// Foxglove's JSON Schema of `foxglove.SceneUpdate`, from `@foxglove/schemas`.
+const FOXGLOVE_SCENE_UPDATE: &str = include_str!("foxglove-schemas/SceneUpdate.json");
+
 fn number(description: &str) -> Value {
     json!({"type": "number", "description": description})
 }
 
+/// A number that is written as `null` when it is not finite. `nullable`
+/// says so to validators that know the keyword (others, and Foxglove, ignore it).
 fn nullable(description: &str) -> Value {
-    json!({"type": ["number", "null"], "description": description})
+    json!({
+        "type": "number",
+        "nullable": true,
+        "description": format!("{description}; null when not finite"),
+    })
 }
 
 fn integer(description: &str) -> Value {
@@ -87,6 +105,7 @@ fn state() -> Value {
         "Leg swing angle: mean hip angle (rad)",
         "Leg swing rate (rad/s)",
         "Roll about the long axis: 0 resting inverted, ±π upright (rad)",
+        "Roll made continuous through ±π within the episode, for plotting: the first sample's phi, then its changes (rad)",
         "Roll rate (rad/s)",
         "Shell–ground normal contact force (N)",
         "Action in [-1, 1] (×40 N)",
@@ -103,21 +122,22 @@ fn state() -> Value {
     )
 }
 
+/// The kinds of `/{c}/event`, in the order an episode can have them.
+pub const EVENT_KINDS: [&str; 6] = [
+    "episode_start",
+    "push_start",
+    "push_end",
+    "recovered",
+    "truncated",
+    "unstable",
+];
+
+/// One object for every kind: `t`, `episode` and `kind` always, the other
+/// fields only with the kinds their descriptions name.
 fn event() -> Value {
-    let variant = |kind: &str, description: &str, extra: Value| {
-        let mut props = json!({
-            "t": number("Sim time within the episode (s)"),
-            "episode": integer("Episode index in its batch"),
-            "kind": {"const": kind},
-        });
-        if let (Some(p), Some(e)) = (props.as_object_mut(), extra.as_object()) {
-            p.extend(e.clone());
-        }
-        object(kind, description, props)
-    };
     let push = object(
         "shellflip.Push",
-        "A lateral force on the shell along world +y",
+        "episode_start: the planned lateral force on the shell along world +y (absent: no push)",
         json!({
             "force_n": number("Force (N)"),
             "start_s": number("Start (s)"),
@@ -127,21 +147,42 @@ fn event() -> Value {
     json!({
         "title": EVENT,
         "description": "Something that happened in an episode; each episode starts with episode_start and ends with one of recovered, truncated, unstable",
-        "oneOf": [
-            variant("episode_start", "The episode began", json!({
-                "seed": integer("Seed of the episode's reset"),
-                "push": {"oneOf": [{"type": "null"}, push]},
-            })),
-            variant("push_start", "The push began", json!({"force_n": number("Force (N)")})),
-            variant("push_end", "The push ended", json!({})),
-            variant("recovered", "The episode ended recovered", json!({
-                "since": number("Start of the recovered hold window (s)"),
-            })),
-            variant("truncated", "The time limit ended the episode", json!({})),
-            variant("unstable", "Unstable physics ended the episode", json!({
-                "detail": {"type": "string", "description": "MuJoCo's warnings"},
-            })),
+        "type": "object",
+        "properties": {
+            "t": number("Sim time within the episode (s)"),
+            "episode": integer("Episode index in its batch"),
+            "kind": {
+                "type": "string",
+                "enum": EVENT_KINDS,
+                "description": "What happened",
+            },
+            "seed": {
+                "type": "string",
+                "pattern": "^[0-9]+$",
+                "description": "episode_start: seed of the episode's reset, a u64 in decimal (a string, so JavaScript reads it exactly)",
+            },
+            "push": push,
+            "force_n": number("push_start: force (N)"),
+            "since": number("recovered: start of the recovered hold window (s)"),
+            "detail": {"type": "string", "description": "unstable: MuJoCo's warnings"},
+        },
+        "required": ["t", "episode", "kind"],
+        // Validators also check each kind's own fields (Foxglove reads only
+        // `type` and `properties`, and ignores this).
+        "allOf": [
+            kind_requires("episode_start", &["seed"]),
+            kind_requires("push_start", &["force_n"]),
+            kind_requires("recovered", &["since"]),
+            kind_requires("unstable", &["detail"]),
         ],
+    })
+}
+
+/// "An event of `kind` has the fields `fields`", as a JSON Schema condition.
+fn kind_requires(kind: &str, fields: &[&str]) -> Value {
+    json!({
+        "if": {"properties": {"kind": {"const": kind}}, "required": ["kind"]},
+        "then": {"required": fields},
     })
 }
 
@@ -158,175 +199,6 @@ fn train_episode() -> Value {
             "critic_loss": nullable("Mean critic loss over the episode's updates (null before learning)"),
             "actor_loss": nullable("Mean actor loss over the episode's updates (null before learning)"),
             "steps_per_s": nullable("Environment steps per second, learning included"),
-        }),
-    )
-}
-
-fn time(description: &str) -> Value {
-    json!({
-        "type": "object",
-        "title": "time",
-        "description": description,
-        "properties": {
-            "sec": {"type": "integer", "minimum": 0},
-            "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999},
-        },
-        "required": ["sec", "nsec"],
-    })
-}
-
-fn vector3(description: &str) -> Value {
-    object(
-        "foxglove.Vector3",
-        description,
-        json!({"x": number("x"), "y": number("y"), "z": number("z")}),
-    )
-}
-
-fn quaternion(description: &str) -> Value {
-    object(
-        "foxglove.Quaternion",
-        description,
-        json!({"x": number("x"), "y": number("y"), "z": number("z"), "w": number("w")}),
-    )
-}
-
-fn pose(description: &str) -> Value {
-    object(
-        "foxglove.Pose",
-        description,
-        json!({
-            "position": vector3("Position"),
-            "orientation": quaternion("Orientation"),
-        }),
-    )
-}
-
-fn color(description: &str) -> Value {
-    object(
-        "foxglove.Color",
-        description,
-        json!({"r": number("Red, 0 to 1"), "g": number("Green, 0 to 1"), "b": number("Blue, 0 to 1"), "a": number("Alpha, 0 to 1")}),
-    )
-}
-
-fn array(items: Value, description: &str) -> Value {
-    json!({"type": "array", "items": items, "description": description})
-}
-
-fn frame_transforms() -> Value {
-    let transform = object(
-        "foxglove.FrameTransform",
-        "A transform between two reference frames in 3D space",
-        json!({
-            "timestamp": time("Timestamp of the transform"),
-            "parent_frame_id": {"type": "string", "description": "Name of the parent frame"},
-            "child_frame_id": {"type": "string", "description": "Name of the child frame"},
-            "translation": vector3("Translation from parent to child"),
-            "rotation": quaternion("Rotation from parent to child"),
-        }),
-    );
-    object(
-        FRAME_TRANSFORMS,
-        "An array of FrameTransform messages",
-        json!({"transforms": array(transform, "Array of transforms")}),
-    )
-}
-
-fn scene_update() -> Value {
-    let cube = object(
-        "foxglove.CubePrimitive",
-        "A cube or rectangular prism",
-        json!({"pose": pose("Centre and orientation"), "size": vector3("Size along each axis"), "color": color("Colour")}),
-    );
-    let sphere = object(
-        "foxglove.SpherePrimitive",
-        "A sphere or ellipsoid",
-        json!({"pose": pose("Centre and orientation"), "size": vector3("Size (diameter) along each axis"), "color": color("Colour")}),
-    );
-    let cylinder = object(
-        "foxglove.CylinderPrimitive",
-        "A cylinder, cone or truncated cone along z",
-        json!({
-            "pose": pose("Centre and orientation"),
-            "size": vector3("Size of the bounding box"),
-            "bottom_scale": number("0-1, ratio of the bottom diameter to size.x/size.y"),
-            "top_scale": number("0-1, ratio of the top diameter to size.x/size.y"),
-            "color": color("Colour"),
-        }),
-    );
-    let point = object(
-        "foxglove.Point3",
-        "A point",
-        json!({"x": number("x"), "y": number("y"), "z": number("z")}),
-    );
-    let triangles = object(
-        "foxglove.TriangleListPrimitive",
-        "A set of triangles",
-        json!({
-            "pose": pose("Origin of the triangles"),
-            "points": array(point, "Vertices"),
-            "color": color("Solid colour of the whole shape"),
-            "colors": array(color("Vertex colour"), "Per-vertex colours (empty: use color)"),
-            "indices": array(json!({"type": "integer", "minimum": 0}), "Three indices into points per triangle"),
-        }),
-    );
-    let unused = |what: &str| {
-        array(
-            json!({"type": "object"}),
-            &format!("{what} primitives (none written)"),
-        )
-    };
-    let entity = object(
-        "foxglove.SceneEntity",
-        "A visual element in a 3D scene, made of primitives sharing its frame",
-        json!({
-            "timestamp": time("Timestamp of the entity"),
-            "frame_id": {"type": "string", "description": "Frame of reference"},
-            "id": {"type": "string", "description": "Identifier of the entity"},
-            "lifetime": {
-                "type": "object",
-                "title": "duration",
-                "description": "Time until removal; zero keeps it until replaced",
-                "properties": {
-                    "sec": {"type": "integer"},
-                    "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999},
-                },
-                "required": ["sec", "nsec"],
-            },
-            "frame_locked": {"type": "boolean", "description": "Follow frame_id as it moves"},
-            "metadata": array(
-                object("foxglove.KeyValuePair", "A key with its value", json!({
-                    "key": {"type": "string", "description": "Key"},
-                    "value": {"type": "string", "description": "Value"},
-                })),
-                "Additional metadata",
-            ),
-            "arrows": unused("Arrow"),
-            "cubes": array(cube, "Cube primitives"),
-            "spheres": array(sphere, "Sphere primitives"),
-            "cylinders": array(cylinder, "Cylinder primitives"),
-            "lines": unused("Line"),
-            "triangles": array(triangles, "Triangle list primitives"),
-            "texts": unused("Text"),
-            "models": unused("Model"),
-        }),
-    );
-    let deletion = object(
-        "foxglove.SceneEntityDeletion",
-        "Command to remove previously published entities",
-        json!({
-            "timestamp": time("Only matching entities earlier than this are deleted"),
-            "type": {"type": "integer", "enum": [0, 1], "description": "0: matching id, 1: all"},
-            "id": {"type": "string", "description": "Identifier to match"},
-        }),
-    );
-    object(
-        SCENE_UPDATE,
-        "An update to the entities displayed in a 3D scene",
-        json!({
-            "deletions": array(deletion, "Scene entities to delete"),
-            "entities": array(entity, "Scene entities to add or replace"),
         }),
     )
 }

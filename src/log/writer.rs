@@ -1,12 +1,14 @@
 //! Writes shellflip's MCAP layout (`docs/foxglove.md`): metadata, the MJCF
-//! attachment, and per rollout its state, events and 3D transforms.
+//! attachment, and per rollout its state, events and 3D transforms; and sends
+//! the same messages to a [`Live`] Foxglove WebSocket server when given one.
 //!
 //! The file is written under `<name>.partial` and renamed by [`LogWriter::finish`];
 //! chunks are zstd-compressed, so a killed run leaves a `.partial` file readable
 //! up to its last complete chunk. Nothing depends on the clock or the host, so
 //! the same inputs give the same bytes.
 
-use super::messages::{EventKind, EventMsg, StateMsg, TfView, Time};
+use super::live::{Live, LiveChannel};
+use super::messages::{EventKind, EventMsg, StateMsg, TfView, Time, Unwrap};
 use super::{scene, schemas, RunInfo};
 use crate::error::{Context, Error, Result};
 use crate::rollout::Trace;
@@ -43,21 +45,36 @@ fn ns(t: f64) -> u64 {
     (t.max(0.0) * 1e9).round() as u64
 }
 
-/// Channel ids of one controller's topics.
+/// Channels (indices into [`LogWriter::outputs`]) of one controller's topics.
 struct Channels {
-    state: u16,
-    event: u16,
-    tf: u16,
-    scene: u16,
+    state: usize,
+    event: usize,
+    tf: usize,
+    scene: usize,
 }
 
-/// An MCAP file being written.
-pub struct LogWriter {
+/// Where one channel's messages go: its MCAP channel and its live channel.
+struct Output {
+    mcap: Option<u16>,
+    live: Option<LiveChannel>,
+}
+
+/// The MCAP file being written, under its temporary name.
+struct FileOut {
     mcap: Writer<BufWriter<File>>,
     partial: PathBuf,
     path: PathBuf,
+}
+
+/// A log being written: to an MCAP file, to a live server, or both.
+pub struct LogWriter {
+    file: Option<FileOut>,
+    outputs: Vec<Output>,
     channels: Channels,
-    train: Option<u16>,
+    train: Option<usize>,
+    /// The scene message, sent again to live clients at each rollout (a client
+    /// that connects late gets the robot too).
+    scene: Vec<u8>,
     /// Frame names of bodies 1.. for `/{c}/tf`.
     frames: Vec<String>,
     nbody: usize,
@@ -77,40 +94,42 @@ pub fn partial_path(path: &Path) -> PathBuf {
 
 impl LogWriter {
     /// Starts `path` (as `path.partial`): header, metadata, attachment, the
-    /// channels of `info.controller` (and `/train/episode` with `train`), and the scene.
+    /// channels of `info.controller` (and `/train/episode` with `train`), and
+    /// the scene; the same channels are advertised on `live`. Needs at least
+    /// one of the two.
     pub fn create(
-        path: &Path,
+        path: Option<&Path>,
+        live: Option<&Live>,
         info: &RunInfo,
         model: &Model,
         edge_angle: f64,
         train: bool,
     ) -> Result<LogWriter> {
-        let partial = partial_path(path);
-        let file =
-            File::create(&partial).context(format!("cannot create {}", partial.display()))?;
-        let options = WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(ZSTD_LEVEL)
-            .compression_threads(0)
-            .profile("");
-        let mut mcap = options.create(BufWriter::new(file))?;
-        mcap.write_metadata(&Metadata {
-            name: METADATA.into(),
-            metadata: metadata(info, edge_angle)?,
-        })?;
-        mcap.attach(&Attachment {
-            log_time: 0,
-            create_time: 0,
-            name: ATTACHMENT.into(),
-            media_type: "application/xml".into(),
-            data: Cow::Borrowed(info.mjcf_text.as_bytes()),
-        })?;
+        if path.is_none() && live.is_none() {
+            return Err(Error::new("a log needs a file or a live server"));
+        }
+        let mut file = match path {
+            Some(path) => Some(open_file(path, info, edge_angle)?),
+            None => None,
+        };
         let c = &info.controller;
-        let mut channel = |topic: String, schema: &str| -> Result<u16> {
+        let mut outputs = Vec::new();
+        let mut channel = |topic: String, schema: &str| -> Result<usize> {
             let text =
                 schemas::text(schema).ok_or_else(|| Error::new(format!("no schema {schema}")))?;
-            let id = mcap.add_schema(schema, "jsonschema", text.as_bytes())?;
-            Ok(mcap.add_channel(id, &topic, "json", &BTreeMap::new())?)
+            let mcap = match file.as_mut() {
+                Some(f) => {
+                    let id = f.mcap.add_schema(schema, "jsonschema", text.as_bytes())?;
+                    Some(f.mcap.add_channel(id, &topic, "json", &BTreeMap::new())?)
+                }
+                None => None,
+            };
+            let live = match live {
+                Some(l) => Some(l.channel(&topic, schema, &text)?),
+                None => None,
+            };
+            outputs.push(Output { mcap, live });
+            Ok(outputs.len() - 1)
         };
         let channels = Channels {
             state: channel(format!("/{c}/state"), schemas::STATE)?,
@@ -123,12 +142,13 @@ impl LogWriter {
         } else {
             None
         };
+        let scene = serde_json::to_vec(&scene::scene_update(model, c))?;
         let mut w = LogWriter {
-            mcap,
-            partial,
-            path: path.to_path_buf(),
+            file,
+            outputs,
             channels,
             train,
+            scene,
             frames: (1..model.nbody())
                 .map(|b| scene::frame(model, c, b))
                 .collect(),
@@ -137,28 +157,47 @@ impl LogWriter {
             sequence: 0,
             next_slot_ns: 0,
         };
-        let scene = scene::scene_update(model, c);
-        w.message(w.channels.scene, 0, &scene)?;
+        w.buf = std::mem::take(&mut w.scene);
+        w.emit(w.channels.scene, 0)?;
+        w.scene = std::mem::take(&mut w.buf);
         Ok(w)
     }
 
+    /// Some output takes `channel`'s messages now (else they need not be serialized).
+    fn wanted(&self, channel: usize) -> bool {
+        let out = &self.outputs[channel];
+        (self.file.is_some() && out.mcap.is_some())
+            || out.live.as_ref().is_some_and(LiveChannel::wanted)
+    }
+
     /// Serializes `msg` into the reused buffer and writes it at `log_ns`.
-    fn message(&mut self, channel: u16, log_ns: u64, msg: &impl Serialize) -> Result<()> {
+    fn message(&mut self, channel: usize, log_ns: u64, msg: &impl Serialize) -> Result<()> {
+        if !self.wanted(channel) {
+            return Ok(());
+        }
         self.buf.clear();
         serde_json::to_writer(&mut self.buf, msg)?;
         self.emit(channel, log_ns)
     }
 
-    /// Writes the buffer as a message at `log_ns` (publish time = log time).
-    fn emit(&mut self, channel: u16, log_ns: u64) -> Result<()> {
-        let header = MessageHeader {
-            channel_id: channel,
-            sequence: self.sequence,
-            log_time: log_ns,
-            publish_time: log_ns,
-        };
+    /// Writes the buffer as a message at `log_ns` (publish time = log time)
+    /// to the file and sends it live.
+    fn emit(&mut self, channel: usize, log_ns: u64) -> Result<()> {
+        let out = &self.outputs[channel];
+        if let (Some(f), Some(id)) = (self.file.as_mut(), out.mcap) {
+            let header = MessageHeader {
+                channel_id: id,
+                sequence: self.sequence,
+                log_time: log_ns,
+                publish_time: log_ns,
+            };
+            f.mcap.write_to_known_channel(&header, &self.buf)?;
+        }
         self.sequence = self.sequence.wrapping_add(1);
-        Ok(self.mcap.write_to_known_channel(&header, &self.buf)?)
+        if let Some(live) = &out.live {
+            live.send(&self.buf, log_ns);
+        }
+        Ok(())
     }
 
     /// Appends one rollout in the next free slot of log time.
@@ -175,6 +214,9 @@ impl LogWriter {
             )));
         }
         let base = self.next_slot_ns;
+        if let Some(live) = &self.outputs[self.channels.scene].live {
+            live.send(&self.scene, base);
+        }
         let ep = trace.episode;
         let start_t = trace.samples.first().map_or(0.0, |s| s.t);
         let start = EventMsg {
@@ -188,13 +230,14 @@ impl LogWriter {
         self.message(self.channels.event, base + ns(start_t), &start)?;
         let mut events = trace.events.iter().peekable();
         let mut end_t = start_t;
+        let mut unwrap = Unwrap::default();
         for (i, s) in trace.samples.iter().enumerate() {
             while let Some(e) = events.next_if(|e| e.t() <= s.t) {
                 self.message(self.channels.event, base + ns(e.t()), &EventMsg::new(e, ep))?;
             }
             let at = base + ns(s.t);
-            self.message(self.channels.state, at, &StateMsg::new(s, ep))?;
-            if poses {
+            self.message(self.channels.state, at, &StateMsg::new(s, ep, &mut unwrap))?;
+            if poses && self.wanted(self.channels.tf) {
                 let tf = TfView {
                     timestamp: Time::from_ns(at),
                     parent: scene::WORLD,
@@ -228,37 +271,75 @@ impl LogWriter {
     /// Ends the current chunk and flushes it to the file, so a kill after this
     /// loses nothing written so far.
     pub fn flush(&mut self) -> Result<()> {
-        Ok(self.mcap.flush()?)
+        match self.file.as_mut() {
+            Some(f) => Ok(f.mcap.flush()?),
+            None => Ok(()),
+        }
     }
 
-    /// Writes the `shellflip.summary` metadata record.
+    /// Writes the `shellflip.summary` metadata record (to the file only).
     pub fn summary(&mut self, push_tolerance_n: Option<f64>) -> Result<()> {
+        let Some(f) = self.file.as_mut() else {
+            return Ok(());
+        };
         let value = push_tolerance_n.map_or_else(|| "null".to_string(), |f| format!("{f}"));
         let metadata = BTreeMap::from([("push_tolerance_n".to_string(), value)]);
-        self.mcap.write_metadata(&Metadata {
+        f.mcap.write_metadata(&Metadata {
             name: SUMMARY.into(),
             metadata,
         })?;
         Ok(())
     }
 
-    /// Writes the summary section, closes the file and renames it to its final name.
-    pub fn finish(mut self) -> Result<()> {
-        self.mcap.finish()?;
-        let file = self.mcap.into_inner().into_inner().map_err(|e| {
+    /// Writes the summary section, closes the file and renames it to its final
+    /// name; the live channels are closed.
+    pub fn finish(self) -> Result<()> {
+        let Some(mut f) = self.file else {
+            return Ok(());
+        };
+        f.mcap.finish()?;
+        let file = f.mcap.into_inner().into_inner().map_err(|e| {
             Error::new(format!(
                 "cannot write {}: {}",
-                self.partial.display(),
+                f.partial.display(),
                 e.error()
             ))
         })?;
         file.sync_all()?;
-        std::fs::rename(&self.partial, &self.path).context(format!(
+        std::fs::rename(&f.partial, &f.path).context(format!(
             "cannot rename {} to {}",
-            self.partial.display(),
-            self.path.display()
+            f.partial.display(),
+            f.path.display()
         ))
     }
+}
+
+/// Creates `path.partial` with the header, the metadata and the attachment.
+fn open_file(path: &Path, info: &RunInfo, edge_angle: f64) -> Result<FileOut> {
+    let partial = partial_path(path);
+    let file = File::create(&partial).context(format!("cannot create {}", partial.display()))?;
+    let options = WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_level(ZSTD_LEVEL)
+        .compression_threads(0)
+        .profile("");
+    let mut mcap = options.create(BufWriter::new(file))?;
+    mcap.write_metadata(&Metadata {
+        name: METADATA.into(),
+        metadata: metadata(info, edge_angle)?,
+    })?;
+    mcap.attach(&Attachment {
+        log_time: 0,
+        create_time: 0,
+        name: ATTACHMENT.into(),
+        media_type: "application/xml".into(),
+        data: Cow::Borrowed(info.mjcf_text.as_bytes()),
+    })?;
+    Ok(FileOut {
+        mcap,
+        partial,
+        path: path.to_path_buf(),
+    })
 }
 
 /// The `shellflip` metadata record of a run.
