@@ -52,3 +52,13 @@ def swing_log(shellflip, tmp_path_factory) -> Path:
     run([shellflip, "eval", ROOT / "mjcf" / "robot.xml", "--controller", "swing", "--episodes", 4,
          "--push", 10, "--log", path, "--json"])
     return path
+
+
+@pytest.fixture(scope="session")
+def train_run(shellflip, tmp_path_factory) -> Path:
+    """A short DDPG run (400 env steps, untrained): its directory, whose train.mcap
+    holds the training curve and two validation rollouts (the first with 3D)."""
+    run_dir = tmp_path_factory.mktemp("train") / "run"
+    run([shellflip, "train", ROOT / "mjcf" / "robot.xml", "--out", run_dir, "--seed", 3, "--steps", 400,
+         "--warmup-steps", 1000, "--eval-every", 200, "--eval-episodes", 1, "--threads", 1])
+    return run_dir
