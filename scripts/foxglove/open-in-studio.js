@@ -180,15 +180,15 @@ async function openCase(browser, base, c, shots) {
   await page.setViewport({ width: 1600, height: 1000 });
   const fileUrl = `${base}/logs/${encodeURIComponent(c.file)}`;
   const url = `${base}/?ds=remote-file&ds.url=${encodeURIComponent(fileUrl)}&layoutId=shellflip`;
-  // Generous limits: the bundle is 56 MB of JavaScript and CI machines may be busy.
-  page.setDefaultTimeout(300000);
-  await page.goto(url, { waitUntil: "load", timeout: 300000 });
+  // Generous limits: the bundle is 56 MB of JavaScript, slow to compile on a busy machine.
+  page.setDefaultTimeout(900000);
+  await page.goto(url, { waitUntil: "load", timeout: 900000 });
   const t0 = Date.now();
   const result = { name: c.name, file: c.file, errors, seconds: {} };
   const mark = (what) => { result.seconds[what] = (Date.now() - t0) / 1000; };
   const hostError = await until(
     () => page.evaluate(() => document.body.getAttribute("data-host-error") ?? (document.querySelector('[role="tab"]') ? "" : null)),
-    300000,
+    900000,
   );
   mark("app");
   if (hostError) {
@@ -206,7 +206,7 @@ async function openCase(browser, base, c, shots) {
     const stable = t.length > 0 && t.length === last;
     last = t.length;
     return stable ? t : null;
-  }, 300000, 1000);
+  }, 900000, 1000);
   result.topics = topics ?? [];
   mark("topics");
   // Give the panels time to load their data (plots preload the whole file).

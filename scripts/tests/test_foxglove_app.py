@@ -92,7 +92,7 @@ def studio(shellflip, train_run, tmp_path_factory) -> dict[str, dict]:
     proc = subprocess.run(
         [node, FOXGLOVE / "open-in-studio.js", "--chromium", CHROMIUM, "--files", d,
          "--layout", ROOT / "docs" / "foxglove-layout.json", "--cases", d / "cases.json", "--shots", d / "shots"],
-        capture_output=True, text=True, timeout=1800)
+        capture_output=True, text=True, timeout=3600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     results = {r["name"]: r for r in map(json.loads, proc.stdout.splitlines())}
     for r in results.values():
