@@ -403,8 +403,14 @@ impl PyLog {
             mjcf_text,
             parameters,
         };
-        let writer =
-            EvalLog::create(&path, &info, &world.model, world.robot.edge_angle).map_err(py_err)?;
+        let writer = EvalLog::create(
+            Some(&path),
+            None,
+            &info,
+            &world.model,
+            world.robot.edge_angle,
+        )
+        .map_err(py_err)?;
         Ok(PyLog {
             writer: Some(writer),
             controller: controller.to_string(),
