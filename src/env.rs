@@ -59,7 +59,7 @@ pub struct Push {
 }
 
 impl Push {
-    /// SPEC's standard push: F newtons for 0.2 s from t = 1.0 s.
+    /// The standard push (`docs/task.md`): F newtons for 0.2 s from t = 1.0 s.
     pub fn at(force_n: f64, start_s: f64) -> Push {
         Push {
             force_n,
@@ -72,7 +72,7 @@ impl Push {
     /// by Table 2's push adjustment time (N).
     pub const STANDARD_FORCE_N: f64 = 10.0;
 
-    /// SPEC's standard push.
+    /// The standard push (`docs/task.md`).
     pub fn standard() -> Push {
         Push::at(Push::STANDARD_FORCE_N, 1.0)
     }
@@ -142,7 +142,7 @@ impl Default for RewardWeights {
     }
 }
 
-/// SPEC's "recovered": upright, on its feet, standing tall, still — for a while.
+/// "Recovered" (`docs/task.md`): upright, on its feet, standing tall, still — for a while.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RecoveryCriterion {
     /// Largest angle between body up and world up (rad).
@@ -192,6 +192,105 @@ impl Default for EnvConfig {
             reward: RewardWeights::default(),
             recovery: RecoveryCriterion::default(),
         }
+    }
+}
+
+/// Most physics steps per control step.
+pub const MAX_SUBSTEPS: f64 = 10_000.0;
+/// Largest push force accepted (N); far beyond what any controller survives.
+pub const MAX_PUSH_N: f64 = 1e5;
+
+impl EnvConfig {
+    /// A one-line error unless every value is finite and in its range, for a
+    /// model of physics timestep `timestep` (s): the control period must be at
+    /// least one and at most [`MAX_SUBSTEPS`] physics steps, the time limit
+    /// positive (infinite allowed), a push must start within the episode.
+    pub fn validate(&self, timestep: f64) -> Result<(), String> {
+        let bad = |what: String| Err(format!("invalid environment setting: {what}"));
+        if !(self.control_hz.is_finite() && self.control_hz > 0.0) {
+            return bad(format!(
+                "control_hz must be positive, got {}",
+                self.control_hz
+            ));
+        }
+        let ratio = 1.0 / self.control_hz / timestep;
+        if !(ratio >= 0.5 && ratio <= MAX_SUBSTEPS) {
+            return bad(format!(
+                "control_hz {} needs {ratio:.3} physics steps of {timestep} s per control step; 1 to {MAX_SUBSTEPS} are possible",
+                self.control_hz
+            ));
+        }
+        // Infinite is allowed (benchmarks, open-ended stepping): nothing is
+        // allocated in proportion to the time limit.
+        if !(self.time_limit_s > 0.0) {
+            return bad(format!(
+                "time_limit_s must be positive, got {}",
+                self.time_limit_s
+            ));
+        }
+        let n = &self.reset_noise;
+        if [n.roll, n.roll_rate, n.leg]
+            .iter()
+            .any(|v| !(v.is_finite() && *v >= 0.0 && *v <= 10.0))
+        {
+            return bad("reset_noise values must be in [0, 10]".into());
+        }
+        if let Some(p) = self.push {
+            p.validate(self.time_limit_s)
+                .map_err(|e| format!("invalid environment setting: {e}"))?;
+        }
+        let w = &self.reward;
+        if [
+            w.leg_angle,
+            w.angular_velocity,
+            w.foot_position,
+            w.recovery_bonus,
+            w.energy_shaping,
+            w.shaping_discount,
+        ]
+        .iter()
+        .any(|v| !v.is_finite())
+        {
+            return bad("reward weights must be finite".into());
+        }
+        let c = &self.recovery;
+        if !(c.max_tilt.is_finite() && c.max_tilt >= 0.0)
+            || !(c.min_height_frac.is_finite())
+            || !(c.max_angular_speed.is_finite() && c.max_angular_speed >= 0.0)
+            || !(c.hold_s.is_finite() && c.hold_s >= 0.0)
+            || c.min_feet > 4
+        {
+            return bad(
+                "recovery criterion out of range (finite, non-negative, at most 4 feet)".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+impl Push {
+    /// A one-line error unless the push is finite, at most [`MAX_PUSH_N`],
+    /// and starts within an episode of `time_limit_s`.
+    pub fn validate(&self, time_limit_s: f64) -> Result<(), String> {
+        if !(self.force_n.is_finite() && self.force_n.abs() <= MAX_PUSH_N) {
+            return Err(format!(
+                "push force must be finite and at most {MAX_PUSH_N} N, got {}",
+                self.force_n
+            ));
+        }
+        if !(self.start_s.is_finite() && self.start_s >= 0.0 && self.start_s < time_limit_s) {
+            return Err(format!(
+                "a push at {} s never acts: episodes end at {time_limit_s} s",
+                self.start_s
+            ));
+        }
+        if !(self.duration_s.is_finite() && self.duration_s > 0.0) {
+            return Err(format!(
+                "push duration must be positive, got {}",
+                self.duration_s
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -277,6 +376,7 @@ pub struct Env<'m> {
 impl<'m> Env<'m> {
     /// An environment on `model`, whose parts `robot` names.
     pub fn new(model: &'m Model, robot: &'m Robot, cfg: EnvConfig) -> Result<Env<'m>, SimError> {
+        cfg.validate(model.timestep()).map_err(SimError::Invalid)?;
         let substeps = ((1.0 / cfg.control_hz) / model.timestep()).round().max(1.0) as usize;
         Ok(Env {
             model,
@@ -400,6 +500,19 @@ impl<'m> Env<'m> {
         self.begin()
     }
 
+    /// Makes this environment an exact copy of `other`'s episode so far: the
+    /// full MuJoCo state (`mj_copyData`), the last observation, the recovered
+    /// clock and the warning baseline. Both must share one model. The
+    /// configuration (push, time limit) stays this environment's own, so a
+    /// planner can look ahead from a live episode without its future push.
+    pub fn copy_state_from(&mut self, other: &Env<'_>) {
+        self.data.copy_from(&other.data);
+        self.obs = other.obs;
+        self.recovered_since = other.recovered_since;
+        self.over = other.over;
+        self.warnings = other.warnings;
+    }
+
     /// Starts an episode from keyframe `key` as it is (e.g. `standing`, for tests
     /// of the recovered criterion).
     pub fn reset_keyframe(&mut self, key: usize) -> Result<Observation, SimError> {
@@ -443,6 +556,10 @@ impl<'m> Env<'m> {
         }
         let mut pushing = false;
         let mut unstable = false;
+        // Sim time kept here too: MuJoCo resets its state (clock included)
+        // when it detects instability, so `data.time()` is then meaningless.
+        let start = self.data.time();
+        let mut done = 0;
         for _ in 0..self.substeps {
             let force = match self.cfg.push {
                 Some(p) if p.active(self.data.time()) => {
@@ -453,12 +570,17 @@ impl<'m> Env<'m> {
             };
             self.data.xfrc_applied_mut()[6 * r.shell + 1] = force;
             self.data.step()?;
+            done += 1;
             if self.data.warning_count() != self.warnings || !self.data.is_finite() {
                 unstable = true;
                 break;
             }
         }
-        let t = self.data.time();
+        let t = if unstable {
+            start + done as f64 * self.model.timestep()
+        } else {
+            self.data.time()
+        };
         if unstable {
             // Keep the last good observation: no NaN leaves the environment.
             self.over = true;

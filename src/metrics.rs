@@ -1,8 +1,7 @@
 //! Table 2 of the paper, computed from traces alone.
 //!
 //! The same functions serve live `eval` runs and traces read back from MCAP
-//! (`compare`), so both always agree. Definitions: SPEC.md, and
-//! `docs/metrics.md` for the choices SPEC leaves open.
+//! (`compare`), so both always agree. Definitions: `docs/task.md`.
 
 use crate::rollout::Trace;
 use serde::{Deserialize, Serialize};
@@ -109,6 +108,9 @@ pub struct Table2 {
     pub push_success_rate: Option<f64>,
     pub push_tolerance_n: Option<f64>,
     pub push_tolerance_rel: Option<f64>,
+    /// The worst-case push tolerance (`eval --tolerance worst`), with its curve over push time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worst_tolerance: Option<crate::eval::WorstTolerance>,
 }
 
 /// Table 2 from a batch of traces: the unpushed ones give the times, pairs of
@@ -143,6 +145,7 @@ pub fn table2(controller: &str, traces: &[Trace], push_tolerance_n: Option<f64>)
         push_success_rate: (!pushed.is_empty()).then(|| rate(&pushed)),
         push_tolerance_n,
         push_tolerance_rel: None,
+        worst_tolerance: None,
     }
 }
 

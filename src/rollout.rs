@@ -212,7 +212,7 @@ pub fn run_episode_with(
     let dt = env.dt();
     let mut rec = Recorder::new(env, episode, seed);
     loop {
-        let action = ctrl.act(&obs, dt);
+        let action = ctrl.act_in(env, &obs, dt);
         if record_poses {
             push_poses(env, rec.poses_mut());
         }

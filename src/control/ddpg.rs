@@ -112,12 +112,62 @@ pub struct Hyper {
     /// Episodes per validation evaluation (seeds disjoint from training and from eval.json's).
     #[arg(long, default_value_t = 20)]
     pub eval_episodes: usize,
+    /// Environment steps into an attempt after which a run that has found no
+    /// recovery (no validation succeeded and fewer than `restart_min_recovered`
+    /// training episodes after the warm-up recovered) starts afresh: new
+    /// weights, empty replay, a new warm-up, all from a seed derived from the
+    /// run's seed and the restart's number; at every further multiple of it,
+    /// an attempt none of whose validations reached `restart_min_success`
+    /// (if above 0) starts afresh too. The step budget (`steps`) is shared by all attempts,
+    /// and the run's policy is the best validated actor of any attempt.
+    /// 0: never restart.
+    #[arg(long, default_value_t = 50_000)]
+    pub restart_after: u64,
+    /// Recovered training episodes (after the warm-up) an attempt needs by
+    /// `restart_after` steps, unless a validation succeeded, to be kept.
+    #[arg(long, default_value_t = 2)]
+    pub restart_min_recovered: usize,
+    /// Validation success an attempt must have reached by each further
+    /// multiple of `restart_after` steps to be kept (0: no further checks).
+    #[arg(long, default_value_t = 0.0)]
+    pub restart_min_success: f64,
+    /// Most restarts a run makes.
+    #[arg(long, default_value_t = 3)]
+    pub max_restarts: u64,
 }
 
 impl Hyper {
+    /// Whether `other` is these hyperparameters but for the training length,
+    /// the one setting a resumed run may extend.
+    pub fn same_but_steps(&self, other: &Hyper) -> bool {
+        Hyper {
+            steps: self.steps,
+            ..other.clone()
+        } == *self
+    }
+
     /// A one-line error if the values cannot train.
     pub fn validate(&self) -> Result<()> {
         let bad = |what: &str| Err(Error::new(format!("invalid hyperparameter: {what}")));
+        // Sizes first: each bounds an allocation or a loop.
+        let widths = self.actor_hidden.iter().chain(&self.critic_hidden);
+        if self.actor_hidden.len() > 8
+            || self.critic_hidden.len() > 8
+            || widths.clone().any(|&w| w > 4096)
+        {
+            return bad("at most 8 hidden layers of at most 4096 units each");
+        }
+        if self.steps > 1_000_000_000 || self.warmup_steps > 1_000_000_000 {
+            return bad("--steps and --warmup-steps must be at most 1000000000");
+        }
+        if self.batch_size > 65_536 || self.buffer_size > 10_000_000 {
+            return bad("--batch-size must be at most 65536 and --buffer-size at most 10000000");
+        }
+        if self.eval_episodes > crate::rundir::MAX_EPISODES || self.reference_episodes > 1_000 {
+            return bad(
+                "--eval-episodes must be at most 10000 and --reference-episodes at most 1000",
+            );
+        }
         if self.actor_hidden.is_empty() || self.actor_hidden.contains(&0) {
             return bad("--actor-hidden needs at least one non-zero width");
         }
@@ -144,6 +194,12 @@ impl Hyper {
             || self.wide_start_fraction + self.reference_start_fraction > 1.0
         {
             return bad("--wide-start-fraction and --reference-start-fraction must be in [0, 1] and sum to at most 1");
+        }
+        if !(0.0..=1.0).contains(&self.restart_min_success) {
+            return bad("--restart-min-success must be in [0, 1]");
+        }
+        if self.restart_after > 0 && self.restart_after <= self.warmup_steps {
+            return bad("--restart-after must be 0 (never) or more than --warmup-steps");
         }
         if self.reference_start_fraction > 0.0 && self.reference_episodes == 0 {
             return bad("--reference-start-fraction needs --reference-episodes of at least 1");
@@ -611,6 +667,22 @@ impl Policy {
         f64::from(self.h[0].tanh())
     }
 
+    /// [`Policy::load`], refusing a checkpoint whose hyperparameters (up to
+    /// the training length) are not `hyper`, its run's `config.json`.
+    pub fn load_for(path: &Path, hyper: &Hyper) -> Result<Policy> {
+        let ck = Checkpoint::read(path)?;
+        if !hyper.same_but_steps(&ck.header.hyper) {
+            return Err(Error::new(format!(
+                "checkpoint {}: its network or hyperparameters differ from the run's config.json",
+                path.display()
+            )));
+        }
+        let actor = ck
+            .net(ck.policy_prefix(), Role::Actor, &hyper.actor_hidden)
+            .context(format!("checkpoint {}", path.display()))?;
+        Policy::from_actor(&actor, hyper.bn_eps)
+    }
+
     /// The run's policy from the checkpoint at `path`: the best validated
     /// actor if the run evaluated one, else the current actor.
     pub fn load(path: &Path) -> Result<Policy> {
@@ -646,6 +718,11 @@ impl Controller for Ddpg {
     }
 }
 
+/// The seed of restart number `restart` (1, 2, …) of the run seeded `run_seed`.
+pub fn restart_seed(run_seed: u64, restart: u64) -> u64 {
+    Rng::derive(run_seed, 100 + restart).next_u64()
+}
+
 /// What one training episode did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EpisodeStats {
@@ -667,6 +744,12 @@ pub struct Counters {
     pub env_steps: u64,
     pub episodes: u64,
     pub updates: u64,
+    /// Restarts made so far (see `Hyper::restart_after`).
+    #[serde(default)]
+    pub restarts: u64,
+    /// Env steps at which the current attempt began (0 for the first).
+    #[serde(default)]
+    pub attempt_start: u64,
 }
 
 /// The DDPG learner: networks, targets, optimizers, replay, noise, RNG.
@@ -715,6 +798,24 @@ impl Agent {
         })
     }
 
+    /// Starts the run afresh (see `Hyper::restart_after`): a new agent from
+    /// the seed that [`restart_seed`] derives from `run_seed` and the
+    /// restart's number, keeping only the counters (the step budget is
+    /// shared) and the best validated actor (the run's policy so far).
+    pub fn restart(&mut self, run_seed: u64) -> Result<()> {
+        let mut counters = self.counters;
+        counters.restarts += 1;
+        counters.attempt_start = counters.env_steps;
+        let best = self.best.take();
+        *self = Agent::new(
+            self.hyper.clone(),
+            restart_seed(run_seed, counters.restarts),
+        )?;
+        self.counters = counters;
+        self.best = best;
+        Ok(())
+    }
+
     /// The current actor as a thread-shareable policy.
     pub fn policy(&self) -> &Policy {
         &self.policy
@@ -752,7 +853,7 @@ impl Agent {
         let mut s = features(&obs);
         self.noise.reset();
         loop {
-            let warm = self.counters.env_steps < h.warmup_steps;
+            let warm = self.counters.env_steps - self.counters.attempt_start < h.warmup_steps;
             let std = if warm {
                 h.warmup_noise_std
             } else {
@@ -941,7 +1042,7 @@ impl Agent {
                     .detached_copy(),
             );
         }
-        if ck.header.hyper != *hyper {
+        if !hyper.same_but_steps(&ck.header.hyper) {
             return Err(Error::new(format!(
                 "{}: its hyperparameters differ from the run's config.json",
                 what()
@@ -1052,12 +1153,21 @@ impl Checkpoint {
             f.sync_all()?;
             std::fs::rename(&tmp, path)
         };
-        write().context(format!("writing checkpoint {}", path.display()))
+        write()
+            .inspect_err(|_| {
+                let _ = std::fs::remove_file(&tmp);
+            })
+            .context(format!("writing checkpoint {}", path.display()))
     }
 
     fn read(path: &Path) -> Result<Checkpoint> {
         let what = || format!("checkpoint {}", path.display());
-        let bytes = std::fs::read(path).context(what())?;
+        let bytes = crate::files::read_limited(
+            path,
+            "checkpoint",
+            crate::files::MAX_CHECKPOINT_BYTES,
+            Some(MAGIC),
+        )?;
         let corrupt = |why: &str| Error::new(format!("{}: corrupt ({why})", what()));
         if bytes.len() < MAGIC.len() + 8 + 32 || !bytes.starts_with(MAGIC) {
             return Err(corrupt("not a shellflip checkpoint"));

@@ -108,10 +108,30 @@ impl LogWriter {
         if path.is_none() && live.is_none() {
             return Err(Error::new("a log needs a file or a live server"));
         }
-        let mut file = match path {
-            Some(path) => Some(open_file(path, info, edge_angle)?),
-            None => None,
+        let partial = path.map(partial_path);
+        let named = |e: Error| match &partial {
+            Some(p) => e.context(format!("cannot write {}", p.display())),
+            None => e,
         };
+        let file = match (path, &partial) {
+            (Some(path), Some(partial)) => {
+                Some(open_file(path, partial, info, edge_angle).map_err(named)?)
+            }
+            _ => None,
+        };
+        let mut w = LogWriter::start(file, live, info, model, train).map_err(named)?;
+        w.start_scene(model, &info.controller).map_err(named)?;
+        Ok(w)
+    }
+
+    /// The writer with its channels on `file` and `live`.
+    fn start(
+        mut file: Option<FileOut>,
+        live: Option<&Live>,
+        info: &RunInfo,
+        model: &Model,
+        train: bool,
+    ) -> Result<LogWriter> {
         let c = &info.controller;
         let mut outputs = Vec::new();
         let mut channel = |topic: String, schema: &str| -> Result<usize> {
@@ -142,13 +162,12 @@ impl LogWriter {
         } else {
             None
         };
-        let scene = serde_json::to_vec(&scene::scene_update(model, c))?;
-        let mut w = LogWriter {
+        Ok(LogWriter {
             file,
             outputs,
             channels,
             train,
-            scene,
+            scene: Vec::new(),
             frames: (1..model.nbody())
                 .map(|b| scene::frame(model, c, b))
                 .collect(),
@@ -156,11 +175,15 @@ impl LogWriter {
             buf: Vec::with_capacity(4096),
             sequence: 0,
             next_slot_ns: 0,
-        };
-        w.buf = std::mem::take(&mut w.scene);
-        w.emit(w.channels.scene, 0)?;
-        w.scene = std::mem::take(&mut w.buf);
-        Ok(w)
+        })
+    }
+
+    /// Writes the scene at log time 0 and keeps it for late live clients.
+    fn start_scene(&mut self, model: &Model, controller: &str) -> Result<()> {
+        self.buf = serde_json::to_vec(&scene::scene_update(model, controller))?;
+        self.emit(self.channels.scene, 0)?;
+        self.scene = self.buf.clone();
+        Ok(())
     }
 
     /// Some output takes `channel`'s messages now (else they need not be serialized).
@@ -200,8 +223,94 @@ impl LogWriter {
         Ok(())
     }
 
+    /// Log time (ns) at which the next rollout starts.
+    pub fn next_slot_ns(&self) -> u64 {
+        self.next_slot_ns
+    }
+
+    /// Names the file in an error of a write.
+    fn named<T>(&self, r: Result<T>) -> Result<T> {
+        match &self.file {
+            Some(f) => r.map_err(|e| e.context(format!("cannot write {}", f.partial.display()))),
+            None => r,
+        }
+    }
+
+    /// Copies into this (new) log the messages of an earlier log of the
+    /// same run held in `bytes`: `/train/episode` of the first
+    /// `train_episodes` episodes and the first `rollouts.0` rollouts (all of
+    /// them if `None`), in their file order and byte for byte; the next
+    /// rollout then goes at log time `rollouts.1`. Returns the number of
+    /// training episodes copied. A log cut short gives what it holds.
+    pub fn copy_from(
+        &mut self,
+        bytes: &[u8],
+        controller: &str,
+        train_episodes: usize,
+        rollouts: Option<(usize, u64)>,
+    ) -> Result<usize> {
+        let map: BTreeMap<String, usize> = [
+            (format!("/{controller}/state"), self.channels.state),
+            (format!("/{controller}/event"), self.channels.event),
+            (format!("/{controller}/tf"), self.channels.tf),
+        ]
+        .into_iter()
+        .collect();
+        let mut channels: BTreeMap<u16, (usize, bool)> = BTreeMap::new();
+        let (mut copied, mut ended) = (0, 0);
+        let mut slot_end = 0;
+        let wanted = rollouts.map_or(usize::MAX, |r| r.0);
+        for record in super::reader::records(bytes) {
+            let Ok(record) = record else { break };
+            match record {
+                mcap::records::Record::Channel(c) => {
+                    if c.topic == TRAIN_TOPIC {
+                        if let Some(t) = self.train {
+                            channels.insert(c.id, (t, true));
+                        }
+                    } else if let Some(&to) = map.get(&c.topic) {
+                        channels.insert(c.id, (to, false));
+                    }
+                }
+                mcap::records::Record::Message { header, data } => {
+                    let Some(&(to, is_train)) = channels.get(&header.channel_id) else {
+                        continue;
+                    };
+                    if is_train {
+                        if header.log_time >= train_episodes as u64 * SLOT_NS {
+                            continue;
+                        }
+                        copied += 1;
+                    } else {
+                        if ended >= wanted {
+                            continue;
+                        }
+                        if to == self.channels.event
+                            && serde_json::from_slice::<EventMsg>(&data).is_ok_and(|m| m.terminal())
+                        {
+                            ended += 1;
+                        }
+                        slot_end = slot_end.max(header.log_time.max(1).div_ceil(SLOT_NS) * SLOT_NS);
+                    }
+                    self.buf.clear();
+                    self.buf.extend_from_slice(&data);
+                    let r = self.emit(to, header.log_time);
+                    self.named(r)?;
+                }
+                _ => {}
+            }
+        }
+        self.next_slot_ns = rollouts.map_or(slot_end, |r| r.1).max(self.next_slot_ns);
+        Ok(copied)
+    }
+
     /// Appends one rollout in the next free slot of log time.
     pub fn trace(&mut self, trace: &Trace) -> Result<()> {
+        let r = self.write_trace(trace);
+        self.named(r)
+    }
+
+    fn write_trace(&mut self, trace: &Trace) -> Result<()> {
         let per_sample = self.nbody * 7;
         let poses = !trace.poses.is_empty();
         if poses && trace.poses.len() != trace.samples.len() * per_sample {
@@ -211,6 +320,16 @@ impl LogWriter {
                 trace.poses.len(),
                 trace.samples.len(),
                 self.nbody
+            )));
+        }
+        // The reader ends an episode at its terminal event: one before the
+        // last state would make a file that does not read back.
+        let last = trace.samples.last().map_or(f64::NEG_INFINITY, |s| s.t);
+        if let Some(e) = trace.events.iter().find(|e| is_terminal(e) && e.t() < last) {
+            return Err(Error::new(format!(
+                "episode {}: its end at t = {} s precedes its last state at t = {last} s",
+                trace.episode,
+                e.t()
             )));
         }
         let base = self.next_slot_ns;
@@ -265,16 +384,18 @@ impl LogWriter {
         let channel = self
             .train
             .ok_or_else(|| Error::new("this log has no /train/episode channel"))?;
-        self.message(channel, ns(log_s), e)
+        let r = self.message(channel, ns(log_s), e);
+        self.named(r)
     }
 
     /// Ends the current chunk and flushes it to the file, so a kill after this
     /// loses nothing written so far.
     pub fn flush(&mut self) -> Result<()> {
-        match self.file.as_mut() {
-            Some(f) => Ok(f.mcap.flush()?),
-            None => Ok(()),
-        }
+        let Some(f) = self.file.as_mut() else {
+            return Ok(());
+        };
+        let r = f.mcap.flush().map_err(Error::from);
+        self.named(r)
     }
 
     /// Writes the `shellflip.summary` metadata record (to the file only).
@@ -284,11 +405,11 @@ impl LogWriter {
         };
         let value = push_tolerance_n.map_or_else(|| "null".to_string(), |f| format!("{f}"));
         let metadata = BTreeMap::from([("push_tolerance_n".to_string(), value)]);
-        f.mcap.write_metadata(&Metadata {
+        let r = f.mcap.write_metadata(&Metadata {
             name: SUMMARY.into(),
             metadata,
-        })?;
-        Ok(())
+        });
+        self.named(r.map_err(Error::from))
     }
 
     /// Writes the summary section, closes the file and renames it to its final
@@ -297,27 +418,55 @@ impl LogWriter {
         let Some(mut f) = self.file else {
             return Ok(());
         };
-        f.mcap.finish()?;
+        let partial = f.partial.clone();
+        f.mcap
+            .finish()
+            .map_err(|e| Error::from(e).context(format!("cannot write {}", partial.display())))?;
         let file = f.mcap.into_inner().into_inner().map_err(|e| {
             Error::new(format!(
                 "cannot write {}: {}",
-                f.partial.display(),
-                e.error()
+                partial.display(),
+                crate::files::io_cause(e.error())
             ))
         })?;
-        file.sync_all()?;
+        file.sync_all().map_err(|e| {
+            Error::new(format!(
+                "cannot write {}: {}",
+                partial.display(),
+                crate::files::io_cause(&e)
+            ))
+        })?;
         std::fs::rename(&f.partial, &f.path).context(format!(
             "cannot rename {} to {}",
             f.partial.display(),
             f.path.display()
         ))
     }
+
+    /// Gives up the file: closes and removes the partial file (after an
+    /// error, so no broken file is left behind).
+    pub fn abandon(self) {
+        let partial = self.file.as_ref().map(|f| f.partial.clone());
+        drop(self);
+        if let Some(partial) = partial {
+            let _ = std::fs::remove_file(partial);
+        }
+    }
 }
 
-/// Creates `path.partial` with the header, the metadata and the attachment.
-fn open_file(path: &Path, info: &RunInfo, edge_angle: f64) -> Result<FileOut> {
-    let partial = partial_path(path);
-    let file = File::create(&partial).context(format!("cannot create {}", partial.display()))?;
+/// An event that ends its episode (the reader closes the episode there).
+fn is_terminal(e: &crate::rollout::Event) -> bool {
+    use crate::rollout::Event;
+    matches!(
+        e,
+        Event::Recovered { .. } | Event::Truncated { .. } | Event::Unstable { .. }
+    )
+}
+
+/// Creates `partial` (the temporary name of `path`) with the header, the
+/// metadata and the attachment.
+fn open_file(path: &Path, partial: &Path, info: &RunInfo, edge_angle: f64) -> Result<FileOut> {
+    let file = File::create(partial).map_err(|e| Error::new(crate::files::io_cause(&e)))?;
     let options = WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         .compression_level(ZSTD_LEVEL)
@@ -337,7 +486,7 @@ fn open_file(path: &Path, info: &RunInfo, edge_angle: f64) -> Result<FileOut> {
     })?;
     Ok(FileOut {
         mcap,
-        partial,
+        partial: partial.to_path_buf(),
         path: path.to_path_buf(),
     })
 }
