@@ -182,15 +182,25 @@ async function openCase(browser, base, c, shots) {
   const url = `${base}/?ds=remote-file&ds.url=${encodeURIComponent(fileUrl)}&layoutId=shellflip`;
   // Generous limits: the bundle is 56 MB of JavaScript, slow to compile on a busy machine.
   page.setDefaultTimeout(900000);
-  await page.goto(url, { waitUntil: "load", timeout: 900000 });
   const t0 = Date.now();
+  await page.goto(url, { waitUntil: "load", timeout: 900000 });
   const result = { name: c.name, file: c.file, errors, seconds: {} };
-  const mark = (what) => { result.seconds[what] = (Date.now() - t0) / 1000; };
-  const hostError = await until(
-    () => page.evaluate(() => document.body.getAttribute("data-host-error") ?? (document.querySelector('[role="tab"]') ? "" : null)),
+  const mark = (what) => {
+    result.seconds[what] = (Date.now() - t0) / 1000;
+    console.error(`${c.name}: ${what} after ${result.seconds[what]} s`);
+  };
+  mark("page");
+  // The app is up when its sidebar tabs exist; the host page reports a failure to mount.
+  const state = await until(
+    () => page.evaluate(() => {
+      const error = document.body.getAttribute("data-host-error");
+      if (error !== null) return { error };
+      return document.querySelector('[role="tab"]') ? { error: null } : null;
+    }),
     900000,
   );
   mark("app");
+  const hostError = state ? state.error : "the app did not start within 15 min";
   if (hostError) {
     result.host_error = hostError;
     await page.close();
