@@ -122,3 +122,20 @@ def test_a_large_integer_number_is_rounded_by_javascript_but_a_string_is_not():
     (m,) = r["messages"]
     assert m["s"] == str(seed)
     assert m["n"] != seed
+
+
+def test_the_layout_plots_every_controller_the_binary_has(shellflip):
+    """Each plot, the event panel and the 3D panel name every controller `eval` accepts."""
+    r = subprocess.run([shellflip, "eval", ROOT / "mjcf" / "robot.xml", "--controller", "-"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "expected one of " in r.stderr, r.stderr
+    controllers = [c.strip() for c in r.stderr.split("expected one of ")[1].split(",")]
+    assert "pid" in controllers and "ddpg" in controllers
+    layout = json.loads((ROOT / "docs" / "foxglove-layout.json").read_text())
+    panels = {k: v for k, v in layout["configById"].items() if "paths" in v}
+    assert {"Plot!roll", "Plot!action", "Plot!rate", "StateTransitions!events"} <= set(panels)
+    for name, config in panels.items():
+        prefixes = sorted({p["value"].split("/")[1] for p in config["paths"]})
+        assert prefixes == sorted(controllers), name
+    scenes = set(layout["configById"]["3D!shellflip"]["topics"])
+    assert scenes == {f"/{c}/scene" for c in controllers}

@@ -24,7 +24,7 @@ from conftest import ROOT, run
 
 FOXGLOVE = ROOT / "scripts" / "foxglove"
 CHROMIUM = "/usr/bin/chromium"
-CONTROLLERS = ("pid", "lqr", "energy", "swing", "ddpg")
+CONTROLLERS = ("pid", "lqr", "energy", "swing", "bangbang", "mpc", "ddpg")
 PLOTS = ("Plot!roll", "Plot!action", "Plot!rate")
 #: Fraction of a plot panel's pixels in saturated colour: the legend's swatches alone give
 #: about 0.002, a drawn curve several times that (measured: 0.008–0.013 for one episode).
@@ -147,4 +147,5 @@ def test_a_rejected_schema_is_reported_and_its_plots_stay_blank(studio):
     assert "/pid/state" not in r["topics"]
     for p in PLOTS:
         assert panel(r, p)["colored"] < PLOT_COLORED, (p, panel(r, p))
-    assert panel(r, "3D!shellflip")["shell_orange"] > SHELL_ORANGE
+    # (Its 3D panel is not checked: Studio also drops messages read together with the rejected
+    # channel's — "Received message on channel 1 without prior channel info" — the scene among them.)
