@@ -84,6 +84,22 @@ fn client(
                         }
                         let op = serde_json::json!({"op": "subscribe", "subscriptions": subs});
                         ws.send(Message::text(op.to_string())).unwrap();
+                    } else if let Some(id) = v["message"]
+                        .as_str()
+                        .and_then(|m| m.strip_prefix("Unknown channel ID: "))
+                        .and_then(|n| n.parse::<u64>().ok())
+                    {
+                        // The foxglove crate can advertise a channel created while a client
+                        // connects before it accepts subscriptions to it: subscribe again.
+                        std::thread::sleep(Duration::from_millis(20));
+                        let sub = subscriptions
+                            .iter()
+                            .find(|(_, t)| seen.lock().unwrap().advertised[&id]["topic"] == t.as_str())
+                            .map(|(s, _)| *s)
+                            .unwrap();
+                        let subs = [serde_json::json!({"id": sub, "channelId": id})];
+                        let op = serde_json::json!({"op": "subscribe", "subscriptions": subs});
+                        ws.send(Message::text(op.to_string())).unwrap();
                     }
                 }
                 Message::Binary(data) => {

@@ -5,10 +5,13 @@
 //   node open-in-studio.js --chromium /usr/bin/chromium --files DIR --layout FILE \
 //        --cases CASES.json --shots DIR
 //
-// CASES.json: [{"name": "pid", "file": "pid.mcap"}, ...] (file relative to DIR).
+// CASES.json: [{"name": "pid", "file": "pid.mcap", "ready": {PANEL_ID: [STAT, MIN], ...}}, ...]
+// (file relative to DIR; the panels are measured until each STAT exceeds its MIN,
+// or "settle_ms", default 90 000, pass).
 // Serves host/, the bundle, React, the layout and DIR on 127.0.0.1 (a free
 // port; HTTP Range requests, as the remote-file data source needs), opens
-// ?ds=remote-file&ds.url=…&layoutId=shellflip for each case and prints one
+// ?ds=remote-file&ds.url=…&layoutId=shellflip for each case, seeks to the
+// start once the file is indexed (as a user presses ⏮) and prints one
 // JSON line per case: the Problems list, the Topics list, and for every panel
 // of the layout its title and pixel statistics of its screenshot (saved in
 // --shots). Exits 2 on bad arguments.
@@ -173,6 +176,20 @@ async function until(fn, ms, step = 250) {
   return v;
 }
 
+/** Every panel of the layout (by its layout id): its title, a screenshot and its pixel statistics. */
+async function measurePanels(page) {
+  const out = [];
+  for (const panel of await page.$$("[data-testid^='panel-mouseenter-container ']")) {
+    const { id, title } = await panel.evaluate((p) => ({
+      id: p.getAttribute("data-testid").split(" ")[1],
+      title: (p.querySelector("[data-testid='mosaic-drag-handle']")?.innerText ?? "").split("\n")[0].trim(),
+    }));
+    const png = await panel.screenshot();
+    out.push({ id, title, png, stats: await pixelStats(page, png) });
+  }
+  return out;
+}
+
 async function openCase(browser, base, c, shots) {
   const page = await browser.newPage();
   const errors = [];
@@ -219,8 +236,27 @@ async function openCase(browser, base, c, shots) {
   }, 900000, 1000);
   result.topics = topics ?? [];
   mark("topics");
-  // Give the panels time to load their data (plots preload the whole file).
-  await sleep(Number(c.settle_ms ?? 6000));
+  // Seek to the start, as a user does with ⏮: a panel that subscribed after the
+  // first messages were played (the scene, at log time 0) gets them backfilled.
+  result.seeked = await page.evaluate(() => {
+    const b = document.querySelector('button[aria-label="Seek backward"], button[title="Seek backward"]');
+    if (!b) return false;
+    b.click();
+    return true;
+  });
+  // Give the panels time to load their data (plots preload the whole file):
+  // measure them until every threshold of the case's `ready` is met, or
+  // `settle_ms` (default 90 s) passes — a blank panel then stays blank.
+  const deadline = Date.now() + Number(c.settle_ms ?? 90000);
+  let panels;
+  for (;;) {
+    await sleep(2000);
+    panels = await measurePanels(page);
+    const ready = Object.entries(c.ready ?? {}).every(([id, [stat, min]]) =>
+      panels.some((p) => p.id === id && p.stats[stat] > min));
+    if (ready || Date.now() > deadline) break;
+  }
+  mark("drawn");
   await clickTab(page, "Problems");
   await sleep(500);
   result.problems_tab = await page.evaluate(() => {
@@ -238,20 +274,11 @@ async function openCase(browser, base, c, shots) {
     const title = [...document.querySelectorAll("h2")].find((h) => h.textContent.trim() === "Data source");
     return Boolean(title?.closest(".mosaic-tile")?.innerText.includes("No problems found"));
   });
-  await clickTab(page, "Topics");
-  await sleep(500);
-  // Panels: every panel of the layout (by its layout id), its title and a screenshot.
-  const panels = await page.$$("[data-testid^='panel-mouseenter-container ']");
   result.panels = [];
-  for (const panel of panels) {
-    const { id, title } = await panel.evaluate((p) => ({
-      id: p.getAttribute("data-testid").split(" ")[1],
-      title: (p.querySelector("[data-testid='mosaic-drag-handle']")?.innerText ?? "").split("\n")[0].trim(),
-    }));
-    const png = await panel.screenshot();
-    const file = path.join(shots, `${c.name}-${id.replace(/[^A-Za-z0-9]+/g, "_")}.png`);
-    fs.writeFileSync(file, png);
-    result.panels.push({ id, title, screenshot: file, ...(await pixelStats(page, png)) });
+  for (const p of panels) {
+    const file = path.join(shots, `${c.name}-${p.id.replace(/[^A-Za-z0-9]+/g, "_")}.png`);
+    fs.writeFileSync(file, p.png);
+    result.panels.push({ id: p.id, title: p.title, screenshot: file, ...p.stats });
   }
   mark("panels");
   const full = path.join(shots, `${c.name}.png`);

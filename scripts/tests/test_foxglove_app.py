@@ -86,8 +86,12 @@ def studio(shellflip, train_run, tmp_path_factory) -> dict[str, dict]:
     rejected = json.dumps({"title": "shellflip.State", "type": "object", "properties": {
         "t": {"type": "number"}, "phi_unwrapped": {"type": ["number", "null"]}}}).encode()
     merge([files["pid"]], d / "control.mcap", replace_schema={"shellflip.State": rejected})
-    cases = [{"name": c, "file": f"{c}.mcap"} for c in CONTROLLERS]
-    cases += [{"name": n, "file": f"{n}.mcap"} for n in ("overlay", "train", "control")]
+    # The app measures the panels until these are met (or 90 s pass): the control's plots stay
+    # blank, so it waits only for its events, which do draw, to know the file was loaded.
+    drawn = {p: ["colored", PLOT_COLORED] for p in PLOTS} | {"3D!shellflip": ["shell_orange", SHELL_ORANGE]}
+    cases = [{"name": n, "file": f"{n}.mcap", "ready": drawn} for n in (*CONTROLLERS, "overlay", "train")]
+    cases.append({"name": "control", "file": "control.mcap",
+                  "ready": {"StateTransitions!events": ["colored", 0.01]}})
     (d / "cases.json").write_text(json.dumps(cases))
     proc = subprocess.run(
         [node, FOXGLOVE / "open-in-studio.js", "--chromium", CHROMIUM, "--files", d,
