@@ -10,8 +10,8 @@
 // or "settle_ms", default 90 000, pass).
 // Serves host/, the bundle, React, the layout and DIR on 127.0.0.1 (a free
 // port; HTTP Range requests, as the remote-file data source needs), opens
-// ?ds=remote-file&ds.url=…&layoutId=shellflip for each case, seeks to the
-// start once the file is indexed (as a user presses ⏮) and prints one
+// ?ds=remote-file&ds.url=…&layoutId=shellflip for each case (seeking to the
+// start, as a user presses ⏮, when the 3D panel lacks the robot) and prints one
 // JSON line per case: the Problems list, the Topics list, and for every panel
 // of the layout its title and pixel statistics of its screenshot (saved in
 // --shots). Exits 2 on bad arguments.
@@ -236,25 +236,30 @@ async function openCase(browser, base, c, shots) {
   }, 900000, 1000);
   result.topics = topics ?? [];
   mark("topics");
-  // Seek to the start, as a user does with ⏮: a panel that subscribed after the
-  // first messages were played (the scene, at log time 0) gets them backfilled.
-  result.seeked = await page.evaluate(() => {
-    const b = document.querySelector('button[aria-label="Seek backward"], button[title="Seek backward"]');
-    if (!b) return false;
-    b.click();
-    return true;
-  });
   // Give the panels time to load their data (plots preload the whole file):
   // measure them until every threshold of the case's `ready` is met, or
   // `settle_ms` (default 90 s) passes — a blank panel then stays blank.
-  const deadline = Date.now() + Number(c.settle_ms ?? 90000);
+  // A 3D panel that subscribed after the first messages were played (the scene,
+  // at log time 0) lacks the robot: after 10 s of that, seek to the start as a
+  // user does with ⏮, which backfills the last message of every topic.
+  const started = Date.now();
+  const deadline = started + Number(c.settle_ms ?? 90000);
+  const met = (panels, id, [stat, min]) => panels.some((p) => p.id === id && p.stats[stat] > min);
   let panels;
+  result.seeked = false;
   for (;;) {
     await sleep(2000);
     panels = await measurePanels(page);
-    const ready = Object.entries(c.ready ?? {}).every(([id, [stat, min]]) =>
-      panels.some((p) => p.id === id && p.stats[stat] > min));
+    const ready = Object.entries(c.ready ?? {}).every(([id, want]) => met(panels, id, want));
     if (ready || Date.now() > deadline) break;
+    const scene = c.ready?.["3D!shellflip"];
+    if (!result.seeked && scene && !met(panels, "3D!shellflip", scene) && Date.now() - started > 10000) {
+      result.seeked = await page.evaluate(() => {
+        const b = document.querySelector('button[aria-label="Seek backward"], button[title="Seek backward"]');
+        b?.click();
+        return Boolean(b);
+      });
+    }
   }
   mark("drawn");
   await clickTab(page, "Problems");
