@@ -17,10 +17,9 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from conftest import ROOT, run
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
-
-from conftest import ROOT, run
 
 FOXGLOVE = ROOT / "scripts" / "foxglove"
 CHROMIUM = "/usr/bin/chromium"
