@@ -251,6 +251,7 @@ async function openCase(browser, base, c, shots) {
     await sleep(2000);
     panels = await measurePanels(page);
     const ready = Object.entries(c.ready ?? {}).every(([id, want]) => met(panels, id, want));
+    result.ready = ready;
     if (ready || Date.now() > deadline) break;
     const scene = c.ready?.["3D!shellflip"];
     if (!result.seeked && scene && !met(panels, "3D!shellflip", scene) && Date.now() - started > 10000) {
@@ -327,7 +328,14 @@ async function main() {
     const cases = JSON.parse(fs.readFileSync(a.cases, "utf8"));
     fs.mkdirSync(a.shots, { recursive: true });
     for (const c of cases) {
-      console.log(JSON.stringify(await openCase(browser, base, c, a.shots)));
+      // A panel that stays blank is measured again in a fresh page, once: on a
+      // busy machine a plot's preload can stall (seen at a load average of 13).
+      let result = await openCase(browser, base, c, a.shots);
+      if (result.ready === false) {
+        console.error(`${c.name}: not drawn, opening it again`);
+        result = { ...(await openCase(browser, base, c, a.shots)), attempts: 2 };
+      }
+      console.log(JSON.stringify(result));
     }
   } finally {
     await browser.close();
