@@ -461,7 +461,15 @@ fn run_loop(
     } else {
         Vec::new()
     };
-    let mut log = open_log(run, opts.live, model, mjcf_text, config, &progress, old_log.as_deref())?;
+    let mut log = open_log(
+        run,
+        opts.live,
+        model,
+        mjcf_text,
+        config,
+        &progress,
+        old_log.as_deref(),
+    )?;
 
     let bar = if opts.verbose {
         indicatif::ProgressBar::new(h.steps)

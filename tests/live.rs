@@ -94,7 +94,9 @@ fn client(
                         std::thread::sleep(Duration::from_millis(20));
                         let sub = subscriptions
                             .iter()
-                            .find(|(_, t)| seen.lock().unwrap().advertised[&id]["topic"] == t.as_str())
+                            .find(|(_, t)| {
+                                seen.lock().unwrap().advertised[&id]["topic"] == t.as_str()
+                            })
                             .map(|(s, _)| *s)
                             .unwrap();
                         let subs = [serde_json::json!({"id": sub, "channelId": id})];
