@@ -12,7 +12,7 @@ use crate::ddpg::{Agent, Counters, Ddpg, Hyper, Policy};
 use crate::env::{Env, EnvConfig, Snapshot};
 use crate::error::{Context, Error, Result};
 use crate::eval::{Batch, EvalPlan};
-use crate::log::{RunInfo, TrainEpisode, TrainLog};
+use crate::log::{Live, RunInfo, TrainEpisode, TrainLog};
 use crate::metrics::Table2;
 use crate::robot::Robot;
 use crate::rundir::{check_threads, RunDir, State, MAX_EPISODES};
@@ -52,6 +52,12 @@ pub struct Args {
     /// docs/ddpg.md). Same seed and thread count give the same run.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Also stream train.mcap's channels to Foxglove over WebSocket on ADDR
+    /// (default 127.0.0.1:8765) while training.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = crate::log::live::DEFAULT_ADDR,
+          value_parser = crate::log::live::parse_addr)]
+    pub live: Option<std::net::SocketAddr>,
     /// Episodes of the final evaluation (eval.json), on the seeds of `eval --seed 0`.
     #[arg(long, default_value_t = FINAL_EPISODES)]
     pub final_episodes: usize,
@@ -84,6 +90,8 @@ pub struct Options<'a> {
     /// Episodes of the final evaluation of a new run ([`FINAL_EPISODES`];
     /// fewer only to keep tests short). Recorded in config.json.
     pub final_episodes: usize,
+    /// Stream train.mcap's channels on this server too (`--live`).
+    pub live: Option<&'a Live>,
 }
 
 /// Where a run is: the training state is the [`Agent`]; this is the rest,
@@ -455,7 +463,15 @@ fn run_loop(
     } else {
         Vec::new()
     };
-    let mut log = open_log(run, model, mjcf_text, config, &progress, old_log.as_deref())?;
+    let mut log = open_log(
+        run,
+        opts.live,
+        model,
+        mjcf_text,
+        config,
+        &progress,
+        old_log.as_deref(),
+    )?;
 
     let bar = if opts.verbose {
         indicatif::ProgressBar::new(h.steps)
@@ -516,7 +532,11 @@ fn run_loop(
         if before / h.eval_every != agent.counters.env_steps / h.eval_every {
             let policy = agent.policy().clone();
             let factory = move || Ok(Box::new(Ddpg::new(policy.clone())) as Box<dyn Controller>);
-            let traces = batch.run(&factory, validation_seed, h.eval_episodes, 0)?;
+            let validation = Batch {
+                record_poses: true,
+                ..batch
+            };
+            let mut traces = validation.run(&factory, validation_seed, h.eval_episodes, 0)?;
             let row = crate::metrics::table2("ddpg", &traces, None);
             // Success, then speed, then (while nothing recovers yet) return.
             let mean_return = traces
@@ -555,6 +575,11 @@ fn run_loop(
                         100.0 * row.success_rate
                     );
                 });
+            }
+            // The 3D topics draw the first rollout of each validation (all of
+            // them would make train.mcap tens of MB larger; docs/foxglove.md).
+            for t in traces.iter_mut().skip(1) {
+                t.poses = Vec::new();
             }
             for t in &traces {
                 log.rollout(t)?;
@@ -704,6 +729,7 @@ fn status(p: &Progress, episodes: u64) -> String {
 /// may have been cut short by a kill) from the checkpoint's history.
 fn open_log(
     run: &RunDir,
+    live: Option<&Live>,
     model: &Model,
     mjcf_text: &str,
     config: &Config,
@@ -719,6 +745,7 @@ fn open_log(
     let history = &progress.history;
     let (mut log, copied) = TrainLog::resume(
         &run.train_log(),
+        live,
         &info,
         model,
         old,
@@ -738,11 +765,16 @@ static STOP: AtomicBool = AtomicBool::new(false);
 pub fn run(args: Args) -> Result<()> {
     ctrlc::set_handler(|| STOP.store(true, Ordering::SeqCst))
         .map_err(|e| Error::new(format!("installing the Ctrl-C handler: {e}")))?;
+    let live = args.live.map(Live::start).transpose()?;
+    if let Some(l) = &live {
+        eprintln!("live: Foxglove WebSocket on ws://{}", l.addr());
+    }
     let opts = Options {
         stop: &STOP,
         stop_after_steps: None,
         verbose: true,
         final_episodes: args.final_episodes,
+        live: live.as_ref(),
     };
     let (dir, outcome) = match &args.resume {
         Some(dir) => (
