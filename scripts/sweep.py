@@ -104,11 +104,19 @@ def run_state(run_dir: Path) -> str:
     return "new"
 
 
+def run_settings(run_dir: Path) -> dict:
+    """The `train` settings of the run in `run_dir`: its config.json's learner
+    hyperparameters (`hyper`) and schedule (`schedule`; inside `hyper` in runs
+    of earlier versions) in one dict, keyed by flag name with `_`."""
+    config = json.loads((run_dir / "config.json").read_text())
+    return {**config["hyper"], **config.get("schedule", {})}
+
+
 def check_config(run_dir: Path, sets: list[tuple[str, str]]) -> None:
     """Fails if the run in `run_dir` was made with other hyperparameters than `sets`."""
     try:
-        hyper = json.loads((run_dir / "config.json").read_text())["hyper"]
-    except (OSError, ValueError, KeyError) as e:
+        hyper = run_settings(run_dir)
+    except (OSError, ValueError, KeyError, TypeError) as e:
         raise BadInput(f"{run_dir}/config.json: unreadable ({e})") from None
     for flag, value in sets:
         key = flag.replace("-", "_")
@@ -446,10 +454,9 @@ def main(argv: list[str] | None = None) -> int:
     eval_every = 10_000
     for s in runs:
         try:
-            eval_every = int(json.loads((out / f"seed_{s}" / "config.json").read_text())
-                             ["hyper"]["eval_every"])
+            eval_every = int(run_settings(out / f"seed_{s}")["eval_every"])
             break
-        except (OSError, ValueError, KeyError):
+        except (OSError, ValueError, KeyError, TypeError):
             pass
     report = {
         "mjcf": str(args.mjcf),

@@ -8,33 +8,8 @@ use crate::eval::{default_threads, evaluate, evaluate_with, Batch, EvalPlan};
 use crate::log::{EvalLog, RunInfo};
 use crate::robot::Robot;
 use crate::sim::{Data, Model};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
-
-/// Arguments of `shellflip bench`.
-#[derive(clap::Args, Debug)]
-pub struct Args {
-    /// The robot's MJCF file.
-    pub mjcf: PathBuf,
-    /// Physics steps per raw/env measurement.
-    #[arg(long, default_value_t = 200_000)]
-    pub steps: usize,
-    /// Episodes of the eval batch timed with and without logging.
-    #[arg(long, default_value_t = 20)]
-    pub log_episodes: usize,
-    /// Env steps per training-throughput measurement.
-    #[arg(long, default_value_t = 5_000)]
-    pub train_steps: u64,
-    /// Torch threads for the training measurement (default 1, as `train`).
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// Env steps of each `train` run timed with and without `--live`.
-    #[arg(long, default_value_t = 4_000)]
-    pub live_steps: u64,
-    /// Alternating repetitions of the `--live` measurement (best of each).
-    #[arg(long, default_value_t = 3)]
-    pub live_reps: usize,
-}
 
 /// Wall times (s) of the same short `train` run without and with `--live`
 /// (a server on a free loopback port, no client), best of `reps` alternating
@@ -45,15 +20,14 @@ pub fn train_live_overhead(
     threads: usize,
     reps: usize,
 ) -> Result<(f64, f64)> {
-    use crate::ddpg::Hyper;
     use std::sync::atomic::AtomicBool;
     let live = crate::log::Live::start(([127, 0, 0, 1], 0).into())?;
     let stop = AtomicBool::new(false);
-    let hyper = Hyper {
+    let schedule = crate::train::Schedule {
         steps,
         eval_every: steps.div_ceil(2).max(1),
         eval_episodes: 4,
-        ..Hyper::default()
+        ..crate::train::Schedule::default()
     };
     let scratch = std::env::temp_dir().join(format!("shellflip-bench-live-{}", std::process::id()));
     let (mut plain, mut streamed) = (f64::INFINITY, f64::INFINITY);
@@ -68,7 +42,8 @@ pub fn train_live_overhead(
                 live: with_live.then_some(&live),
             };
             let start = Instant::now();
-            crate::train::start(mjcf, &dir, 0, threads, hyper.clone(), &opts)?;
+            let hyper = crate::ddpg::Hyper::default();
+            crate::train::start(mjcf, &dir, 0, threads, hyper, schedule.clone(), &opts)?;
             let s = start.elapsed().as_secs_f64();
             if with_live {
                 streamed = streamed.min(s);
@@ -204,53 +179,35 @@ pub fn bench_logging(
     })
 }
 
-/// Runs `shellflip bench`.
-pub fn run(args: Args) -> Result<()> {
-    let bad = |what: &str| Err(crate::error::Error::new(what.to_string()));
-    if args.steps == 0 || args.steps > 1_000_000_000 || args.train_steps > 1_000_000_000 {
-        return bad("--steps must be in 1..=1000000000 and --train-steps at most 1000000000");
-    }
-    if args.log_episodes == 0 || args.log_episodes > crate::rundir::MAX_EPISODES {
-        return bad("--log-episodes must be in 1..=10000");
-    }
-    crate::rundir::check_threads(args.threads.unwrap_or(1), "--threads")?;
-    let model = Model::from_xml_file(&args.mjcf)?;
-    let robot = Robot::new(&model)?;
-    let (raw, env) = env_vs_raw(&model, &robot, args.steps)?;
-    crate::outln!("physics: raw mj_step {raw:.0} steps/s, Env::step {env:.0} physics steps/s, ratio env/raw {:.3}", env / raw)?;
-
-    let mjcf_text = std::fs::read_to_string(&args.mjcf)?;
-    let log = bench_logging(
-        &model,
-        &robot,
-        &mjcf_text,
-        args.log_episodes,
-        3,
-        &std::env::temp_dir(),
-    )?;
-    crate::outln!(
-        "logging: eval batch of {} episodes {:.3} s plain, {:.3} s with --log, ratio {:.3}; {:.1} kB per simulated second",
-        args.log_episodes,
-        log.plain_s,
-        log.logged_s,
-        log.ratio(),
-        log.bytes_per_sim_s() / 1e3
-    )?;
-
-    let threads = args.threads.unwrap_or(1);
-    let (learning, acting) =
-        crate::train::bench_training(&model, &robot, args.train_steps, threads)?;
-    crate::outln!(
-        "training: {learning:.0} env steps/s with DDPG updates, {acting:.0} acting only ({threads} torch threads), ratio {:.3}",
-        learning / acting
-    )?;
-
-    let (plain, streamed) =
-        train_live_overhead(&args.mjcf, args.live_steps, threads, args.live_reps)?;
-    crate::outln!(
-        "live: train of {} env steps {plain:.3} s plain, {streamed:.3} s with --live and no client, ratio {:.3} (goal <= 1.05)",
-        args.live_steps,
-        streamed / plain
-    )?;
-    Ok(())
+/// Training throughput on `model` with `threads` torch threads (set
+/// globally, as `train` does): env steps/s of DDPG with the default
+/// hyperparameters' updates and without any (acting through the actor with
+/// noise and storing transitions only), each over `steps` env steps.
+pub fn bench_training(
+    model: &Model,
+    robot: &Robot,
+    steps: u64,
+    threads: usize,
+) -> Result<(f64, f64)> {
+    crate::rundir::check_threads(threads, "--threads")?;
+    tch::set_num_threads(threads as i32);
+    let measure = |update_every: u64| -> Result<f64> {
+        let hyper = crate::ddpg::Hyper {
+            warmup_steps: 0,
+            update_every,
+            ..crate::ddpg::Hyper::default()
+        };
+        let mut agent = crate::ddpg::Agent::new(hyper, 0)?;
+        let mut env = Env::new(model, robot, EnvConfig::default())?;
+        let mut seed = 0;
+        let start = Instant::now();
+        while agent.counters.env_steps < steps {
+            seed += 1;
+            agent.episode(&mut env, |e| Ok(e.reset(seed)?))?;
+        }
+        Ok(agent.counters.env_steps as f64 / start.elapsed().as_secs_f64().max(1e-9))
+    };
+    let with = measure(crate::ddpg::Hyper::default().update_every)?;
+    let without = measure(u64::MAX)?;
+    Ok((with, without))
 }

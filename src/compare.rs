@@ -5,20 +5,9 @@
 //! the row `eval --json` printed for that run.
 
 use crate::error::Result;
-use crate::log::{read_run, Run};
+use crate::log::Run;
 use crate::metrics::{paper_table2, table2, Stats, Table2};
 use std::path::PathBuf;
-
-/// Arguments of `shellflip compare`.
-#[derive(clap::Args, Debug)]
-pub struct Args {
-    /// MCAP files written by `eval --log` (or `train`), one column each.
-    #[arg(required = true)]
-    pub files: Vec<PathBuf>,
-    /// Print one JSON object `{"runs": [row, …]}`, each row as `eval --json` prints it.
-    #[arg(long)]
-    pub json: bool,
-}
 
 /// Table 2 rows of the runs, in order; `push_tolerance_rel` relative to the
 /// first DDPG run's tolerance when there is one (1 for that run itself).
@@ -52,7 +41,7 @@ fn paper(controller: &str) -> Option<[f64; 4]> {
 
 /// Prints the rows as a table: one column per run, with the paper's figure and
 /// the difference under each metric the paper reports.
-fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) -> Result<()> {
+pub fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) -> Result<()> {
     let name = |p: &PathBuf| {
         p.file_name().map_or_else(
             || p.display().to_string(),
@@ -168,49 +157,6 @@ fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) -> Result<()> {
         3,
         2,
     )?;
-    Ok(())
-}
-
-/// Runs `shellflip compare`.
-pub fn run(args: Args) -> Result<()> {
-    let runs = args
-        .files
-        .iter()
-        .map(|f| read_run(f))
-        .collect::<Result<Vec<_>>>()?;
-    let rows = rows(&runs);
-    let cut: Vec<&PathBuf> = args
-        .files
-        .iter()
-        .zip(&runs)
-        .filter(|(_, r)| !r.complete)
-        .map(|(f, _)| f)
-        .collect();
-    for f in &cut {
-        use std::io::Write;
-        let _ = writeln!(
-            std::io::stderr(),
-            "warning: {} is cut short (a killed run?): only its complete episodes are used",
-            f.display()
-        );
-    }
-    if args.json {
-        // Each row serialized exactly as `eval --json` prints it (field order
-        // included); files cut short are named under "cut_short".
-        let rows = rows
-            .iter()
-            .map(serde_json::to_string)
-            .collect::<std::result::Result<Vec<_>, _>>()?;
-        let cut_short = if cut.is_empty() {
-            String::new()
-        } else {
-            let names: Vec<String> = cut.iter().map(|f| f.display().to_string()).collect();
-            format!(",\"cut_short\":{}", serde_json::to_string(&names)?)
-        };
-        crate::outln!("{{\"runs\":[{}]{cut_short}}}", rows.join(","))?;
-    } else {
-        print_table(&args.files, &runs, &rows)?;
-    }
     Ok(())
 }
 

@@ -1,4 +1,4 @@
-//! `shellflip export`: a trained actor's numbers as `.npz`, for a numpy forward pass.
+//! A trained actor's numbers as `.npz`, for a numpy forward pass (`shellflip export`).
 //!
 //! Arrays (names and forward pass in `docs/ddpg.md`): `bn.weight`, `bn.bias`,
 //! `bn.running_mean`, `bn.running_var`, `bn.eps`, then `l0.weight`,
@@ -7,33 +7,24 @@
 
 use crate::ddpg::{actor_tensors, FEATURES};
 use crate::error::{Error, Result};
-use std::path::PathBuf;
+use std::path::Path;
 use tch::Tensor;
 
-/// Arguments of `shellflip export`.
-#[derive(clap::Args, Debug)]
-pub struct Args {
-    /// A `train` run directory.
-    pub dir: PathBuf,
-    /// The .npz file to write.
-    #[arg(long)]
-    pub npz: PathBuf,
-}
-
-/// Runs `shellflip export`.
-pub fn run(args: Args) -> Result<()> {
-    if !args.dir.is_dir() {
+/// Writes the policy of the run in `dir` to the `.npz` file `npz` (never
+/// over one of the run's files); returns the number of arrays written.
+pub fn write_npz(dir: &Path, npz: &Path) -> Result<usize> {
+    if !dir.is_dir() {
         return Err(Error::new(format!(
             "run directory {} does not exist",
-            args.dir.display()
+            dir.display()
         )));
     }
-    let inputs = crate::rundir::run_files(&args.dir);
-    let inputs: Vec<&std::path::Path> = inputs.iter().map(|p| p.as_path()).collect();
-    let target = crate::files::output_target(&args.npz, "--npz", &inputs)?;
-    let checkpoint = crate::rundir::checkpoint_path(&args.dir);
+    let inputs = crate::rundir::run_files(dir);
+    let inputs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
+    let target = crate::files::output_target(npz, "--npz", &inputs)?;
+    let checkpoint = crate::rundir::checkpoint_path(dir);
     // The checkpoint must be the network its config.json describes.
-    let config = crate::rundir::read_config(&args.dir)?;
+    let config = crate::train::read_config(dir)?;
     crate::ddpg::Policy::load_for(&checkpoint, &config.hyper)?;
     let mut tensors = actor_tensors(&checkpoint)?;
     // numpy has no string tensors through tch: the feature names go in as
@@ -59,6 +50,5 @@ pub fn run(args: Args) -> Result<()> {
     let _ = std::fs::remove_file(&scratch);
     let bytes = built.map_err(|e| e.context(format!("building {}", scratch.display())))?;
     crate::files::write_bytes(&target, &bytes)?;
-    crate::outln!("wrote {} ({} arrays)", args.npz.display(), tensors.len())?;
-    Ok(())
+    Ok(tensors.len())
 }

@@ -1,21 +1,11 @@
-//! `shellflip inspect`: what the model is, as MuJoCo computed it.
+//! What the model is, as MuJoCo computes it: mass, size, joints, actuators,
+//! the shell's geometry and its rocking period (`shellflip inspect`).
 
 use crate::env::{Env, EnvConfig};
 use crate::error::Result;
 use crate::robot::Robot;
 use crate::sim::{Model, ObjType};
 use serde::Serialize;
-use std::path::PathBuf;
-
-/// Arguments of `shellflip inspect`.
-#[derive(clap::Args, Debug)]
-pub struct Args {
-    /// The robot's MJCF file.
-    pub mjcf: PathBuf,
-    /// Print one JSON object instead of text.
-    #[arg(long)]
-    pub json: bool,
-}
 
 /// One actuator as `inspect` lists it.
 #[derive(Debug, Clone, Serialize)]
@@ -110,48 +100,4 @@ pub fn measure_period(model: &Model, robot: &Robot, roll: f64) -> Result<f64> {
         ));
     }
     Ok((peaks[peaks.len() - 1] - peaks[0]) / (peaks.len() - 1) as f64)
-}
-
-/// Runs `shellflip inspect`.
-pub fn run(args: Args) -> Result<()> {
-    let model = Model::from_xml_file(&args.mjcf)?;
-    let robot = Robot::new(&model)?;
-    let r = report(&model, &robot)?;
-    if args.json {
-        crate::outln!("{}", serde_json::to_string_pretty(&r)?)?;
-        return Ok(());
-    }
-    crate::outln!(
-        "model            {} (MuJoCo {})",
-        args.mjcf.display(),
-        r.mujoco_version
-    )?;
-    crate::outln!("total mass       {:.3} kg", r.total_mass_kg)?;
-    crate::outln!(
-        "standing height  {:.3} m (ground to top of shell, settled)",
-        r.standing_height_m
-    )?;
-    crate::outln!("body length      {:.3} m", r.body_length_m)?;
-    crate::outln!("nq / nv / nu     {} / {} / {}", r.nq, r.nv, r.nu)?;
-    crate::outln!("actuators")?;
-    for a in &r.actuators {
-        crate::outln!(
-            "  {:<8} ctrl [{:+.2}, {:+.2}]  force [{:+.1}, {:+.1}]",
-            a.name,
-            a.ctrl_range[0],
-            a.ctrl_range[1],
-            a.force_range[0],
-            a.force_range[1]
-        )?;
-    }
-    crate::outln!("arc radius       {:.3} m", r.arc_radius_m)?;
-    crate::outln!("edge angle       {:.1} deg", r.edge_angle_deg)?;
-    crate::outln!("COM below centre {:.3} m (inverted)", r.com_below_centre_m)?;
-    crate::outln!("I about contact  {:.3} kg m^2", r.inertia_contact_kgm2)?;
-    crate::outln!(
-        "rocking period   {:.2} s measured (5 deg release), {:.2} s rigid rolling-shell formula",
-        r.period_measured_s,
-        r.period_formula_s
-    )?;
-    Ok(())
 }

@@ -13,14 +13,10 @@
 //!   files but no run is refused, so nothing of the user's is overwritten.
 //! - A directory with `config.json` but no checkpoint yet (killed before the
 //!   first checkpoint) resumes from step 0.
-//! - `--resume` keeps the run's settings: a flag that contradicts
-//!   `config.json` is an error, except a larger `--steps`, which extends the
-//!   run exactly as if it had been the original `--steps`.
+//! - What `config.json` holds and the rules of resuming are training's
+//!   ([`crate::train`]).
 
-use crate::ddpg::Hyper;
-use crate::env::{EnvConfig, ResetNoise};
 use crate::error::{Error, Result};
-use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::fs::{File, TryLockError};
 use std::path::{Path, PathBuf};
@@ -63,95 +59,6 @@ pub fn run_files(dir: &Path) -> Vec<PathBuf> {
         .map(|f| dir.join(f))
         .filter(|p| p.exists())
         .collect()
-}
-
-/// What defines a run besides the model: written to `config.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Config {
-    /// `shellflip` version that made the run.
-    pub program: String,
-    pub mjcf: PathBuf,
-    pub mjcf_sha256: String,
-    pub seed: u64,
-    /// Torch intra-op threads of the updates.
-    pub threads: usize,
-    pub hyper: Hyper,
-    /// Environment of the plain training episodes and of every evaluation.
-    pub env: EnvConfig,
-    /// Environment of the wide-start training episodes (only the reset noise differs).
-    pub env_wide: EnvConfig,
-    pub final_episodes: usize,
-    pub final_seed: u64,
-}
-
-impl Config {
-    /// The configuration of a new run.
-    pub fn new(
-        mjcf: &Path,
-        mjcf_text: &str,
-        seed: u64,
-        threads: usize,
-        hyper: Hyper,
-        final_episodes: usize,
-        final_seed: u64,
-    ) -> Config {
-        let env = EnvConfig::default();
-        let env_wide = EnvConfig {
-            reset_noise: ResetNoise {
-                roll: hyper.wide_roll,
-                roll_rate: hyper.wide_roll_rate,
-                leg: hyper.wide_leg,
-            },
-            ..env
-        };
-        Config {
-            program: format!("shellflip {}", env!("CARGO_PKG_VERSION")),
-            mjcf: mjcf.to_path_buf(),
-            mjcf_sha256: sha256_hex(mjcf_text.as_bytes()),
-            seed,
-            threads,
-            hyper,
-            env,
-            env_wide,
-            final_episodes,
-            final_seed,
-        }
-    }
-
-    /// A one-line error if any value is out of its range, for a model whose
-    /// physics timestep is `timestep` (s): checked before anything is allocated.
-    pub fn validate(&self, timestep: f64) -> Result<()> {
-        check_threads(self.threads, "threads")?;
-        if self.final_episodes == 0 || self.final_episodes > MAX_EPISODES {
-            return Err(Error::new(format!(
-                "final_episodes must be in 1..={MAX_EPISODES}, got {}",
-                self.final_episodes
-            )));
-        }
-        if self.hyper.eval_episodes > MAX_EPISODES {
-            return Err(Error::new(format!(
-                "invalid hyperparameter: --eval-episodes must be at most {MAX_EPISODES}"
-            )));
-        }
-        self.hyper.validate()?;
-        self.env.validate(timestep).map_err(Error::new)?;
-        self.env_wide.validate(timestep).map_err(Error::new)?;
-        Ok(())
-    }
-
-    /// The configuration with the training length left out: what must not
-    /// change between a run and its resumption.
-    fn fixed(&self) -> Config {
-        let mut c = self.clone();
-        c.hyper.steps = 0;
-        c.program = String::new();
-        c
-    }
-
-    /// The configuration that made the checkpoint is this one (up to `--steps`).
-    pub fn same_run(&self, other: &Config) -> bool {
-        self.fixed() == other.fixed()
-    }
 }
 
 /// `n` threads are within 1..=[`MAX_THREADS`]; `what` names the flag or field.
@@ -289,86 +196,11 @@ impl RunDir {
         self.path.join(EVAL)
     }
 
-    /// Reads and checks `config.json`.
-    pub fn read_config(&self) -> Result<Config> {
-        read_config(&self.path)
-    }
-
     /// Writes `name` in the directory atomically (complete or not at all).
     pub fn write(&self, name: &str, bytes: &[u8]) -> Result<()> {
         let path = self.path.join(name);
         let target = crate::files::output_target(&path, "run file", &[])?;
         crate::files::write_bytes(&target, bytes)
-    }
-
-    /// Writes `config.json`.
-    pub fn write_config(&self, config: &Config) -> Result<()> {
-        self.write(CONFIG, serde_json::to_string_pretty(config)?.as_bytes())
-    }
-}
-
-/// `config.json` of the run in `dir`, parsed (not yet validated against a model).
-pub fn read_config(dir: &Path) -> Result<Config> {
-    let path = dir.join(CONFIG);
-    let text = crate::files::read_text(&path, "the run's config", crate::files::MAX_CONFIG_BYTES)?;
-    serde_json::from_str(&text).map_err(|e| Error::new(format!("parsing {}: {e}", path.display())))
-}
-
-/// Applies the flags given with `--resume` (`given`: each flag's id, as
-/// clap names it, and its value as JSON) to the run's `config`: a flag equal
-/// to the config is fine, a larger `--steps` extends the run (returns true),
-/// anything else that differs is an error.
-pub fn apply_resume_flags(
-    config: &mut Config,
-    given: &[(String, serde_json::Value)],
-) -> Result<bool> {
-    let hyper = serde_json::to_value(&config.hyper)?;
-    let mut extended = false;
-    for (id, value) in given {
-        let flag = format!("--{}", id.replace('_', "-"));
-        let current = match id.as_str() {
-            "seed" => serde_json::json!(config.seed),
-            "threads" => serde_json::json!(config.threads),
-            "final_episodes" => serde_json::json!(config.final_episodes),
-            "steps" => {
-                let want = value.as_u64().unwrap_or(0);
-                if want > config.hyper.steps {
-                    config.hyper.steps = want;
-                    extended = true;
-                    continue;
-                }
-                if want < config.hyper.steps {
-                    return Err(Error::new(format!(
-                        "{flag} {want} is below the run's {} (config.json): a run can be extended, not shortened",
-                        config.hyper.steps
-                    )));
-                }
-                continue;
-            }
-            other => match hyper.get(other) {
-                Some(v) => v.clone(),
-                None => {
-                    return Err(Error::new(format!(
-                        "{flag} cannot be given with --resume: the run's settings come from its config.json"
-                    )))
-                }
-            },
-        };
-        if *value != current {
-            return Err(Error::new(format!(
-                "{flag} {} contradicts the run's config.json ({current}): a resumed run keeps its settings; only a larger --steps extends it",
-                show(value)
-            )));
-        }
-    }
-    Ok(extended)
-}
-
-/// A flag's value as typed (lists comma-separated).
-fn show(v: &serde_json::Value) -> String {
-    match v {
-        serde_json::Value::Array(a) => a.iter().map(show).collect::<Vec<_>>().join(","),
-        other => other.to_string(),
     }
 }
 

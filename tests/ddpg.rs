@@ -7,24 +7,31 @@ use shellflip::env::{Env, EnvConfig};
 use shellflip::rng::Rng;
 use shellflip::robot::Robot;
 use shellflip::sim::Model;
-use shellflip::train::{checkpoint_path, resume, start, Options, Outcome};
+use shellflip::train::{checkpoint_path, resume, start, Options, Outcome, Schedule};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use tch::Tensor;
 
 const MJCF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/robot.xml");
 
-/// Small networks and a short schedule: a run of a few seconds.
-fn small(steps: u64) -> Hyper {
+/// Small networks: with [`short`], a run of a few seconds.
+fn small() -> Hyper {
     Hyper {
-        steps,
         actor_hidden: vec![32, 32],
         critic_hidden: vec![64, 64],
         batch_size: 64,
         warmup_steps: 1_000,
+        ..Hyper::default()
+    }
+}
+
+/// A short schedule of `steps` env steps, validating every 2 000 on 2 episodes.
+fn short(steps: u64) -> Schedule {
+    Schedule {
+        steps,
         eval_every: 2_000,
         eval_episodes: 2,
-        ..Hyper::default()
+        ..Schedule::default()
     }
 }
 
@@ -104,7 +111,7 @@ fn weight_bits(agent: &Agent) -> Vec<(String, Vec<u32>)> {
 fn short_run_improves_returns_and_writes_a_run_directory() {
     let dir = scratch("improve");
     let stop = AtomicBool::new(false);
-    let hyper = small(8_000);
+    let hyper = small();
     let initial = Agent::new(hyper.clone(), 11).unwrap();
     let seeds = [101, 102, 103];
     let before = mean_return(initial.policy(), &seeds);
@@ -114,6 +121,7 @@ fn short_run_improves_returns_and_writes_a_run_directory() {
         11,
         1,
         hyper.clone(),
+        short(8_000),
         &options(&stop, None),
     )
     .unwrap();
@@ -135,7 +143,7 @@ fn short_run_improves_returns_and_writes_a_run_directory() {
         serde_json::from_slice(&std::fs::read(dir.join("config.json")).unwrap()).unwrap();
     assert_eq!(config["seed"], 11);
     assert_eq!(config["threads"], 1);
-    assert_eq!(config["hyper"]["steps"], 8_000);
+    assert_eq!(config["schedule"]["steps"], 8_000);
     assert_eq!(config["hyper"]["actor_hidden"], serde_json::json!([32, 32]));
     let eval: shellflip::metrics::Table2 =
         serde_json::from_slice(&std::fs::read(dir.join("eval.json")).unwrap()).unwrap();
@@ -151,7 +159,7 @@ fn checkpoint_round_trip_is_bit_identical() {
     let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
     let hyper = Hyper {
         warmup_steps: 200,
-        ..small(1_000)
+        ..small()
     };
     let mut agent = Agent::new(hyper.clone(), 5).unwrap();
     agent.episode(&mut env, |e| Ok(e.reset(1)?)).unwrap();
@@ -185,9 +193,9 @@ fn checkpoint_round_trip_is_bit_identical() {
 }
 
 #[test]
-fn resumed_run_ends_with_the_same_weights() {
+fn resumed_run_ends_with_the_same_weights_from_either_layout() {
     let stop = AtomicBool::new(false);
-    let hyper = small(5_000);
+    let hyper = small();
     let straight = scratch("straight");
     let broken = scratch("broken");
     start(
@@ -196,6 +204,7 @@ fn resumed_run_ends_with_the_same_weights() {
         7,
         1,
         hyper.clone(),
+        short(5_000),
         &options(&stop, None),
     )
     .unwrap();
@@ -205,6 +214,7 @@ fn resumed_run_ends_with_the_same_weights() {
         7,
         1,
         hyper.clone(),
+        short(5_000),
         &options(&stop, Some(2_500)),
     )
     .unwrap();
@@ -216,6 +226,10 @@ fn resumed_run_ends_with_the_same_weights() {
         "stopped at {env_steps}"
     );
     assert!(!broken.join("eval.json").exists());
+    // Written as earlier builds wrote a run: it resumes all the same.
+    to_the_earlier_layout(&broken);
+    let text = std::fs::read_to_string(broken.join("config.json")).unwrap();
+    assert!(!text.contains("schedule") && text.contains("eval_every"));
     let second = resume(Path::new(MJCF), &broken, &options(&stop, None)).unwrap();
     assert!(matches!(second, Outcome::Finished(_)));
     let (a, b) = (agent_of(&straight, &hyper), agent_of(&broken, &hyper));
@@ -247,11 +261,13 @@ fn bad_run_directories_fail_in_one_line_and_change_nothing() {
 
     // A small interrupted run to damage.
     let good = scratch("good");
-    let hyper = Hyper {
+    let hyper = small();
+    let schedule = Schedule {
         eval_every: 100_000,
-        ..small(600)
+        ..short(600)
     };
-    start(mjcf, &good, 1, 1, hyper.clone(), &options(&stop, Some(1))).unwrap();
+    let opts = options(&stop, Some(1));
+    start(mjcf, &good, 1, 1, hyper.clone(), schedule.clone(), &opts).unwrap();
 
     // Corrupt checkpoint: one flipped byte.
     let corrupt = scratch("corrupt");
@@ -281,7 +297,7 @@ fn bad_run_directories_fail_in_one_line_and_change_nothing() {
         actor_hidden: vec![16],
         ..hyper.clone()
     };
-    start(mjcf, &other, 1, 1, wide, &options(&stop, Some(1))).unwrap();
+    start(mjcf, &other, 1, 1, wide, schedule.clone(), &opts).unwrap();
     let shaped = scratch("shaped");
     std::fs::create_dir_all(&shaped).unwrap();
     std::fs::copy(good.join("config.json"), shaped.join("config.json")).unwrap();
@@ -293,7 +309,7 @@ fn bad_run_directories_fail_in_one_line_and_change_nothing() {
 
     // A new run into a directory that holds one.
     let before = snapshot(&good);
-    let err = start(mjcf, &good, 1, 1, hyper, &options(&stop, None)).unwrap_err();
+    let err = start(mjcf, &good, 1, 1, hyper, schedule, &options(&stop, None)).unwrap_err();
     assert!(one_line(&err).contains("already holds a run"), "{err}");
     assert_eq!(snapshot(&good), before);
 
@@ -381,7 +397,7 @@ fn batch_norm_in_eval_mode_is_per_sample() {
 fn training_throughput_with_and_without_updates() {
     let model = Model::from_xml_file(MJCF).unwrap();
     let robot = Robot::new(&model).unwrap();
-    let (with, without) = shellflip::train::bench_training(&model, &robot, 3_000, 1).unwrap();
+    let (with, without) = shellflip::bench::bench_training(&model, &robot, 3_000, 1).unwrap();
     eprintln!("env steps/s: {with:.0} with learning, {without:.0} without");
     assert!(with > 0.0 && without > 0.0, "{with} vs {without}"); // rates, not compared: timing varies with load
 }
@@ -408,7 +424,7 @@ fn exploration_noise_fades_so_a_standing_robot_can_recover() {
     let mut run = |upright_std: f64| {
         let hyper = Hyper {
             noise_upright_std: upright_std,
-            ..small(1_000)
+            ..small()
         };
         let mut agent = Agent::new(hyper, 5).unwrap();
         agent
@@ -441,7 +457,7 @@ fn reference_starts_span_a_whole_scripted_recovery() {
     assert!(phis.iter().filter(|&&p| p > 2.6).count() > 50);
     // From the last state (the push-up about done) a fresh agent, whose
     // actions are ≈ 0, stands: reference starts put the goal within reach.
-    let mut agent = Agent::new(small(1_000), 3).unwrap();
+    let mut agent = Agent::new(small(), 3).unwrap();
     let last = states.last().unwrap();
     let stats = agent
         .episode(&mut env, |e| Ok(e.reset_to_snapshot(last)?))
@@ -453,16 +469,27 @@ fn reference_starts_span_a_whole_scripted_recovery() {
 fn a_run_that_finds_nothing_restarts_seeded_and_resumes_exactly() {
     let stop = AtomicBool::new(false);
     // No attempt can have 1 000 recovered episodes by 1 500 steps: one restart.
-    let hyper = Hyper {
+    let hyper = small();
+    let schedule = Schedule {
         restart_after: 1_500,
         restart_min_recovered: 1_000,
         max_restarts: 1,
-        ..small(5_000)
+        ..short(5_000)
     };
     let straight = scratch("restart-straight");
     let broken = scratch("restart-broken");
     let opts = options(&stop, None);
-    start(Path::new(MJCF), &straight, 7, 1, hyper.clone(), &opts).unwrap();
+    let mjcf = Path::new(MJCF);
+    start(
+        mjcf,
+        &straight,
+        7,
+        1,
+        hyper.clone(),
+        schedule.clone(),
+        &opts,
+    )
+    .unwrap();
     let file: serde_json::Value =
         serde_json::from_slice(&std::fs::read(straight.join("validation.json")).unwrap()).unwrap();
     let restarts = file["restarts"].as_array().unwrap();
@@ -504,16 +531,17 @@ fn a_run_that_finds_nothing_restarts_seeded_and_resumes_exactly() {
     );
     // Interrupted before the restart and resumed: the same run, bit for bit.
     let first = start(
-        Path::new(MJCF),
+        mjcf,
         &broken,
         7,
         1,
         hyper.clone(),
+        schedule.clone(),
         &options(&stop, Some(1_000)),
     )
     .unwrap();
     assert!(matches!(first, Outcome::Interrupted { .. }));
-    resume(Path::new(MJCF), &broken, &opts).unwrap();
+    resume(mjcf, &broken, &opts).unwrap();
     let b = agent_of(&broken, &hyper);
     assert_eq!(a.counters, b.counters);
     assert_eq!(weight_bits(&a), weight_bits(&b));
@@ -523,28 +551,25 @@ fn a_run_that_finds_nothing_restarts_seeded_and_resumes_exactly() {
     );
     // Without restarts the same seed never restarts.
     let never = scratch("restart-never");
-    let off = Hyper {
+    let off = Schedule {
         restart_after: 0,
-        ..hyper.clone()
+        ..schedule.clone()
     };
-    start(Path::new(MJCF), &never, 7, 1, off.clone(), &opts).unwrap();
-    let c = agent_of(&never, &off);
+    start(mjcf, &never, 7, 1, hyper.clone(), off, &opts).unwrap();
+    let c = agent_of(&never, &hyper);
     assert_eq!((c.counters.restarts, c.counters.attempt_start), (0, 0));
     assert!(c.counters.updates > learning_steps / hyper.update_every + 1);
     // Later checks ask for a validation success: with 100 % asked, one more
     // restart comes 2 × 1 500 steps into the first attempt, not at 1 500.
     let strict = scratch("restart-strict");
-    let want_success = Hyper {
+    let want_success = Schedule {
         restart_min_recovered: 0,
         restart_min_success: 1.0,
-        ..small(6_000)
-    };
-    let want_success = Hyper {
         restart_after: 1_500,
         max_restarts: 1,
-        ..want_success
+        ..short(6_000)
     };
-    start(Path::new(MJCF), &strict, 7, 1, want_success, &opts).unwrap();
+    start(mjcf, &strict, 7, 1, hyper.clone(), want_success, &opts).unwrap();
     let file: serde_json::Value =
         serde_json::from_slice(&std::fs::read(strict.join("validation.json")).unwrap()).unwrap();
     let restarts = file["restarts"].as_array().unwrap();
@@ -561,31 +586,33 @@ fn a_run_that_finds_nothing_restarts_seeded_and_resumes_exactly() {
 }
 
 /// TD3's options and n-step returns together, as a sweep would try them.
-fn td3_n_step(steps: u64) -> Hyper {
+fn td3_n_step() -> Hyper {
     Hyper {
         n_step: 3,
         twin_critics: true,
         target_noise: 0.2,
         target_noise_clip: 0.5,
         policy_delay: 2,
-        ..small(steps)
+        ..small()
     }
 }
 
 #[test]
 fn twin_critic_n_step_run_checkpoints_and_resumes_bit_exactly() {
     let stop = AtomicBool::new(false);
-    let hyper = td3_n_step(5_000);
+    let hyper = td3_n_step();
     let straight = scratch("td3-straight");
     let broken = scratch("td3-broken");
     let opts = options(&stop, None);
-    start(Path::new(MJCF), &straight, 7, 1, hyper.clone(), &opts).unwrap();
+    let mjcf = Path::new(MJCF);
+    start(mjcf, &straight, 7, 1, hyper.clone(), short(5_000), &opts).unwrap();
     let first = start(
-        Path::new(MJCF),
+        mjcf,
         &broken,
         7,
         1,
         hyper.clone(),
+        short(5_000),
         &options(&stop, Some(2_500)),
     )
     .unwrap();
@@ -617,9 +644,9 @@ fn twin_critic_n_step_run_checkpoints_and_resumes_bit_exactly() {
     std::fs::remove_dir_all(&broken).unwrap();
 }
 
-/// The checkpoint at `path` rewritten as a build before n-step returns and
-/// TD3's options wrote it: without their hyperparameters in the header.
-fn strip_new_hyperparameters(path: &Path) {
+/// The checkpoint at `path` with its JSON header edited by `edit` (and its
+/// checksum renewed): a checkpoint as an earlier build wrote it.
+fn rewrite_header(path: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
     use sha2::Digest;
     let magic = b"shellflip-ddpg-checkpoint-v1\n";
     let bytes = std::fs::read(path).unwrap();
@@ -628,16 +655,7 @@ fn strip_new_hyperparameters(path: &Path) {
     let len = u64::from_le_bytes(body[at..at + 8].try_into().unwrap()) as usize;
     let mut header: serde_json::Value =
         serde_json::from_slice(&body[at + 8..at + 8 + len]).unwrap();
-    let hyper = header["hyper"].as_object_mut().unwrap();
-    for key in [
-        "n_step",
-        "twin_critics",
-        "target_noise",
-        "target_noise_clip",
-        "policy_delay",
-    ] {
-        assert!(hyper.remove(key).is_some(), "{key}");
-    }
+    edit(&mut header);
     let head = serde_json::to_vec(&header).unwrap();
     let mut out = magic.to_vec();
     out.extend_from_slice(&(head.len() as u64).to_le_bytes());
@@ -646,6 +664,48 @@ fn strip_new_hyperparameters(path: &Path) {
     let sum = sha2::Sha256::digest(&out);
     out.extend_from_slice(&sum);
     std::fs::write(path, out).unwrap();
+}
+
+/// The checkpoint at `path` rewritten as a build before n-step returns and
+/// TD3's options wrote it: without their hyperparameters in the header.
+fn strip_new_hyperparameters(path: &Path) {
+    rewrite_header(path, |header| {
+        let hyper = header["hyper"].as_object_mut().unwrap();
+        for key in [
+            "n_step",
+            "twin_critics",
+            "target_noise",
+            "target_noise_clip",
+            "policy_delay",
+        ] {
+            assert!(hyper.remove(key).is_some(), "{key}");
+        }
+    });
+}
+
+/// A config.json (as JSON) in the shape of builds before the schedule had its
+/// own object: the schedule's fields inside `hyper`.
+fn schedule_into_hyper(config: &mut serde_json::Value) {
+    let schedule = config.as_object_mut().unwrap().remove("schedule").unwrap();
+    let schedule = schedule.as_object().unwrap().clone();
+    config["hyper"].as_object_mut().unwrap().extend(schedule);
+}
+
+/// The run in `dir` rewritten as builds before the schedule had its own
+/// object wrote it: config.json, the checkpoint's copy of it and its
+/// header's hyperparameters all with the schedule inside `hyper`.
+fn to_the_earlier_layout(dir: &Path) {
+    let path = dir.join("config.json");
+    let mut config: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let schedule = config["schedule"].clone();
+    schedule_into_hyper(&mut config);
+    std::fs::write(&path, serde_json::to_vec_pretty(&config).unwrap()).unwrap();
+    rewrite_header(&checkpoint_path(dir), |header| {
+        schedule_into_hyper(&mut header["extra"]["config"]);
+        let hyper = header["hyper"].as_object_mut().unwrap();
+        hyper.extend(schedule.as_object().unwrap().clone());
+    });
 }
 
 #[test]
@@ -657,7 +717,7 @@ fn checkpoints_from_before_the_td3_options_still_load() {
     let hyper = Hyper {
         warmup_steps: 200,
         n_step: 1,
-        ..small(1_000)
+        ..small()
     };
     let mut agent = Agent::new(hyper.clone(), 5).unwrap();
     agent.episode(&mut env, |e| Ok(e.reset(1)?)).unwrap();
@@ -686,10 +746,14 @@ fn the_shaping_discount_is_the_learners_gamma() {
     let dir = scratch("gamma");
     let hyper = Hyper {
         gamma: 0.99,
-        reference_episodes: 1,
-        ..small(1_000)
+        ..small()
     };
-    let outcome = start(Path::new(MJCF), &dir, 1, 1, hyper, &options(&stop, Some(0))).unwrap();
+    let schedule = Schedule {
+        reference_episodes: 1,
+        ..short(1_000)
+    };
+    let opts = options(&stop, Some(0));
+    let outcome = start(Path::new(MJCF), &dir, 1, 1, hyper, schedule, &opts).unwrap();
     assert!(matches!(outcome, Outcome::Interrupted { env_steps: 0 }));
     let config: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("config.json")).unwrap()).unwrap();

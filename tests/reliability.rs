@@ -113,7 +113,7 @@ fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
 
 /// The online networks and counters of the run in `dir`, as raw bits.
 fn weights(dir: &Path) -> (shellflip::ddpg::Counters, Vec<Vec<u32>>) {
-    let config = shellflip::rundir::read_config(dir).unwrap();
+    let config = shellflip::train::read_config(dir).unwrap();
     let (agent, _) = Agent::load(&dir.join("checkpoint.bin"), &config.hyper).unwrap();
     let mut out = Vec::new();
     for net in [&agent.actor, &agent.critic] {
@@ -436,8 +436,8 @@ fn extending_a_finished_run_equals_running_it_that_long_and_keeps_every_record()
         ]))
     };
     assert_eq!(json(&short), json(&long));
-    let config = shellflip::rundir::read_config(&short).unwrap();
-    assert_eq!(config.hyper.steps, 2500);
+    let config = shellflip::train::read_config(&short).unwrap();
+    assert_eq!(config.schedule.steps, 2500);
     std::fs::remove_dir_all(&d).unwrap();
 }
 
@@ -450,7 +450,7 @@ fn a_run_directory_in_use_is_locked_and_sigterm_checkpoints_like_ctrl_c() {
     let child = Command::new(BIN)
         .args(["train", MJCF, "--out"])
         .arg(&dir)
-        .args(&tiny(200_000))
+        .args(tiny(200_000))
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -554,7 +554,7 @@ fn an_edited_or_out_of_range_config_is_refused_on_resume() {
     let mut child = Command::new(BIN)
         .args(["train", MJCF, "--out"])
         .arg(&good)
-        .args(&tiny(100_000))
+        .args(tiny(100_000))
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -564,7 +564,9 @@ fn an_edited_or_out_of_range_config_is_refused_on_resume() {
     assert!(child.wait().unwrap().success());
     let text = std::fs::read_to_string(good.join("config.json")).unwrap();
     let config: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>, &str)> = vec![
+    /// How a case edits config.json.
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
         (
             "threads0",
             Box::new(|c| c["threads"] = 0.into()),

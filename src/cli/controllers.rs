@@ -140,7 +140,7 @@ pub fn factory_with<'a>(
                     dir.display()
                 )));
             }
-            let config = crate::rundir::read_config(dir)?;
+            let config = crate::train::read_config(dir)?;
             let policy =
                 crate::ddpg::Policy::load_for(&crate::rundir::checkpoint_path(dir), &config.hyper)?;
             Ok(Box::new(move || {

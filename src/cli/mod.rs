@@ -1,8 +1,15 @@
 //! The command layer: each command's flags (`Args`) and what it runs. The
 //! library below never imports this module and never names a flag.
 
+pub mod bench;
+pub mod compare;
 pub mod controllers;
 pub mod eval;
+pub mod export;
+pub mod inspect;
+pub mod optimum;
+pub mod train;
+pub mod tune;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::io::Write;
@@ -22,21 +29,21 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Print the robot's mass, size, joints, actuators and measured rocking period.
-    Inspect(crate::inspect::Args),
+    Inspect(inspect::Args),
     /// Train a DDPG policy; writes a run directory (config, checkpoint, train.mcap, eval.json).
-    Train(crate::train::Args),
+    Train(train::Args),
     /// Evaluate one controller over seeded episodes and print its Table 2 row.
     Eval(eval::Args),
     /// Table 2 side by side for several logged runs, from the MCAP files alone.
-    Compare(crate::compare::Args),
+    Compare(compare::Args),
     /// Write a trained actor's weights to an .npz file for the Python scripts.
-    Export(crate::export::Args),
+    Export(export::Args),
     /// Offline time-optimal open-loop search (bang-bang switching times) for the nominal start.
-    Optimum(crate::optimum::Args),
+    Optimum(optimum::Args),
     /// The sweep that tunes the bangbang controller.
-    Tune(crate::tune::Args),
+    Tune(tune::Args),
     /// Measure speed ratios (env vs raw MuJoCo, logging overhead, training throughput).
-    Bench(crate::bench::Args),
+    Bench(bench::Args),
 }
 
 /// Parses the command line, runs the command, and turns its outcome into the
@@ -51,19 +58,19 @@ pub fn main() -> ExitCode {
         Err(e) => return clap_error(e),
     };
     let result = match cli.command {
-        Command::Inspect(a) => crate::inspect::run(a),
+        Command::Inspect(a) => inspect::run(a),
         Command::Train(mut a) => {
             if let Some(("train", m)) = matches.subcommand() {
-                a.given = given_flags(m, &a);
+                a.given = train::given_flags(m, &a);
             }
-            crate::train::run(a)
+            train::run(a)
         }
         Command::Eval(a) => eval::run(a),
-        Command::Compare(a) => crate::compare::run(a),
-        Command::Export(a) => crate::export::run(a),
-        Command::Bench(a) => crate::bench::run(a),
-        Command::Optimum(a) => crate::optimum::run(a),
-        Command::Tune(a) => crate::tune::run(a),
+        Command::Compare(a) => compare::run(a),
+        Command::Export(a) => export::run(a),
+        Command::Bench(a) => bench::run(a),
+        Command::Optimum(a) => optimum::run(a),
+        Command::Tune(a) => tune::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -96,23 +103,4 @@ fn clap_error(e: clap::Error) -> ExitCode {
     }
     let _ = writeln!(std::io::stderr(), "{line} (see --help)");
     ExitCode::from(2)
-}
-
-/// The `train` flags given on the command line, as (id, value as JSON): what
-/// `--resume` checks against the run's config.json.
-fn given_flags(m: &clap::ArgMatches, a: &crate::train::Args) -> Vec<(String, serde_json::Value)> {
-    let hyper = serde_json::to_value(&a.hyper).unwrap_or_default();
-    m.ids()
-        .filter_map(|id| {
-            let id = id.as_str();
-            let value = match id {
-                "seed" => serde_json::json!(a.seed),
-                "threads" => serde_json::json!(a.threads),
-                "final_episodes" => serde_json::json!(a.final_episodes),
-                other => hyper.get(other)?.clone(),
-            };
-            let typed = m.value_source(id) == Some(clap::parser::ValueSource::CommandLine);
-            typed.then(|| (id.to_string(), value))
-        })
-        .collect()
 }

@@ -41,7 +41,7 @@ pub struct Counters {
     pub env_steps: u64,
     pub episodes: u64,
     pub updates: u64,
-    /// Restarts made so far (see `Hyper::restart_after`).
+    /// Restarts made so far (see `train::Schedule::restart_after`).
     #[serde(default)]
     pub restarts: u64,
     /// Env steps at which the current attempt began (0 for the first).
@@ -113,7 +113,7 @@ impl Agent {
         })
     }
 
-    /// Starts the run afresh (see `Hyper::restart_after`): a new agent from
+    /// Starts the run afresh (see `train::Schedule::restart_after`): a new agent from
     /// the seed that [`restart_seed`] derives from `run_seed` and the
     /// restart's number, keeping only the counters (the step budget is
     /// shared) and the best validated actor (the run's policy so far).

@@ -87,7 +87,7 @@ impl Agent {
     pub fn load(path: &Path, hyper: &Hyper) -> Result<(Agent, serde_json::Value)> {
         let ck = Checkpoint::read(path)?;
         let what = || format!("checkpoint {}", path.display());
-        if !hyper.same_but_steps(&ck.header.hyper) {
+        if *hyper != ck.header.hyper {
             return Err(Error::new(format!(
                 "{}: its hyperparameters differ from the run's config.json",
                 what()
@@ -183,11 +183,11 @@ impl Agent {
 }
 
 impl Policy {
-    /// [`Policy::load`], refusing a checkpoint whose hyperparameters (up to
-    /// the training length) are not `hyper`, its run's `config.json`.
+    /// [`Policy::load`], refusing a checkpoint whose hyperparameters are not
+    /// `hyper`, its run's `config.json`.
     pub fn load_for(path: &Path, hyper: &Hyper) -> Result<Policy> {
         let ck = Checkpoint::read(path)?;
-        if !hyper.same_but_steps(&ck.header.hyper) {
+        if *hyper != ck.header.hyper {
             return Err(Error::new(format!(
                 "checkpoint {}: its network or hyperparameters differ from the run's config.json",
                 path.display()

@@ -1,7 +1,8 @@
-//! `shellflip train`: a DDPG run — progress bar, validation, checkpoints,
-//! Ctrl-C (and SIGTERM) and exact resume. The algorithm is in
-//! [`crate::ddpg`]; the run directory's files, lock and rules in
-//! [`crate::rundir`].
+//! A DDPG training run — progress bar, validation, checkpoints, a stop
+//! request at any time (Ctrl-C and SIGTERM, from the command line) and exact
+//! resume. What defines a run is its [`Config`] ([`config`]); the algorithm
+//! is in [`crate::ddpg`]; the run directory's files and lock in
+//! [`crate::rundir`]; the command's flags in `cli::train`.
 //!
 //! A run stops only at episode boundaries, so a checkpoint never holds half
 //! an episode and resuming replays nothing.
@@ -9,7 +10,7 @@
 use crate::control::Controller;
 use crate::control::Factory;
 use crate::ddpg::{Agent, Counters, Ddpg, Hyper, Policy};
-use crate::env::{Env, EnvConfig, Snapshot};
+use crate::env::{Env, Snapshot};
 use crate::error::{Context, Error, Result};
 use crate::eval::{Batch, EvalPlan};
 use crate::log::{Live, RunInfo, TrainEpisode, TrainLog};
@@ -18,56 +19,20 @@ use crate::robot::Robot;
 use crate::rundir::{check_threads, RunDir, State, MAX_EPISODES};
 use crate::sim::Model;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-pub use crate::rundir::{checkpoint_path, default_run_dir, utc_stamp, Config, CHECKPOINT};
+pub mod config;
+
+pub use crate::rundir::{checkpoint_path, default_run_dir, utc_stamp, CHECKPOINT};
+pub use config::{read_config, Config, Schedule};
 
 /// Episodes of the final evaluation (`eval.json`).
 pub const FINAL_EPISODES: usize = 100;
 /// Batch seed of the final evaluation: the same seeds as `shellflip eval --seed 0`,
 /// which training never resets from (its seeds come from the run's RNG).
 pub const FINAL_SEED: u64 = 0;
-
-/// Arguments of `shellflip train`.
-#[derive(clap::Args, Debug)]
-pub struct Args {
-    /// The robot's MJCF file.
-    pub mjcf: PathBuf,
-    /// Run directory to create (default: runs/<UTC time>); it must not hold a run.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Seed of everything random in the run (weights, noise, minibatches, starts).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Continue the run in DIR from its checkpoint (from step 0 if it has
-    /// none yet); seed, threads and hyperparameters come from DIR/config.json:
-    /// a flag that contradicts it is an error, except a larger --steps, which
-    /// extends the run.
-    #[arg(long, conflicts_with = "out")]
-    pub resume: Option<PathBuf>,
-    /// Torch threads for the network updates (default 1: the networks are
-    /// small and a second OpenMP thread only contends with the physics; see
-    /// docs/ddpg.md). Same seed and thread count give the same run.
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// Also stream train.mcap's channels to Foxglove over WebSocket on ADDR
-    /// (default 127.0.0.1:8765) while training.
-    #[arg(long, value_name = "ADDR", num_args = 0..=1,
-          default_missing_value = crate::log::live::DEFAULT_ADDR,
-          value_parser = crate::log::live::parse_addr)]
-    pub live: Option<std::net::SocketAddr>,
-    /// Episodes of the final evaluation (eval.json), on the seeds of `eval --seed 0`.
-    #[arg(long, default_value_t = FINAL_EPISODES)]
-    pub final_episodes: usize,
-    #[command(flatten)]
-    pub hyper: Hyper,
-    /// The flags given on the command line (clap's ids) with their values,
-    /// filled by the command line: checked against config.json on resume.
-    #[arg(skip)]
-    pub given: Vec<(String, serde_json::Value)>,
-}
 
 /// How a call to [`train`] ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -106,7 +71,7 @@ struct Progress {
     last_eval: Option<f64>,
     /// The configuration the checkpoint was made under (to notice an edited
     /// config.json on resume).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "config::config_of_any_version")]
     config: Option<Config>,
     /// Validation rollouts in train.mcap at the checkpoint, and the log time
     /// (ns) where the next one goes: a resumed log copies those.
@@ -138,7 +103,7 @@ pub struct Validation {
     pub wall_s: f64,
 }
 
-/// A restart of a run that had found no recovery (see `Hyper::restart_after`).
+/// A restart of a run that had found no recovery (see [`Schedule::restart_after`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Restart {
     /// Env steps at which the new attempt began.
@@ -181,7 +146,7 @@ impl Progress {
     }
 
     /// Why the current attempt should be given up, if it should (see
-    /// `Hyper::restart_after`). Checked when the episode that just ended (from
+    /// [`Schedule::restart_after`]). Checked when the episode that just ended (from
     /// `before` to `c.env_steps` env steps) crossed a multiple k of
     /// `h.restart_after` steps into the attempt, and only while another
     /// attempt would get past its warm-up. At k = 1: no
@@ -190,10 +155,16 @@ impl Progress {
     /// recovered (a noise-only warm-up episode from a reference start near
     /// upright can recover by luck). At k ≥ 2: no validation of the attempt
     /// reached `h.restart_min_success`.
-    fn should_restart(&self, h: &Hyper, c: &Counters, before: u64) -> Option<String> {
+    fn should_restart(
+        &self,
+        h: &Schedule,
+        warmup_steps: u64,
+        c: &Counters,
+        before: u64,
+    ) -> Option<String> {
         if h.restart_after == 0
             || c.restarts >= h.max_restarts
-            || h.steps.saturating_sub(c.env_steps) <= h.warmup_steps
+            || h.steps.saturating_sub(c.env_steps) <= warmup_steps
         {
             return None;
         }
@@ -220,7 +191,7 @@ impl Progress {
         let recovered = self
             .history
             .iter()
-            .filter(|e| e.env_steps > c.attempt_start + h.warmup_steps && e.recovered)
+            .filter(|e| e.env_steps > c.attempt_start + warmup_steps && e.recovered)
             .count();
         (best == 0.0 && recovered < h.restart_min_recovered).then(|| {
             format!(
@@ -273,16 +244,20 @@ impl Episode {
     }
 }
 
-/// Starts a new run in `dir` (created, or empty; see [`RunDir::create`]).
+/// Starts a new run in `dir` (created, or empty; see [`RunDir::create`]):
+/// the learner `hyper` on `schedule`, seeded `seed`, updating on `threads`
+/// torch threads.
 pub fn start(
     mjcf: &Path,
     dir: &Path,
     seed: u64,
     threads: usize,
     hyper: Hyper,
+    schedule: Schedule,
     opts: &Options<'_>,
 ) -> Result<Outcome> {
     hyper.validate()?;
+    schedule.validate(&hyper)?;
     check_threads(threads, "--threads")?;
     if opts.final_episodes == 0 || opts.final_episodes > MAX_EPISODES {
         return Err(Error::new(format!(
@@ -298,13 +273,14 @@ pub fn start(
         seed,
         threads,
         hyper.clone(),
+        schedule,
         opts.final_episodes,
         FINAL_SEED,
     );
     shape_with_learners_discount(&mut config);
     config.validate(model.timestep())?;
     let run = RunDir::create(dir)?;
-    run.write_config(&config)?;
+    write_config(&run, &config)?;
     tch::set_num_threads(threads as i32);
     let agent = Agent::new(hyper, seed)?;
     run_loop(
@@ -331,22 +307,32 @@ fn shape_with_learners_discount(config: &mut Config) {
     }
 }
 
+/// Writes the run's `config.json`.
+fn write_config(run: &RunDir, config: &Config) -> Result<()> {
+    run.write(
+        crate::rundir::CONFIG,
+        serde_json::to_string_pretty(config)?.as_bytes(),
+    )
+}
+
 /// Continues the run in `dir` from its checkpoint (see [`resume_with`]).
 pub fn resume(mjcf: &Path, dir: &Path, opts: &Options<'_>) -> Result<Outcome> {
-    resume_with(mjcf, dir, &[], opts)
+    resume_with(mjcf, dir, |_| Ok(()), opts)
 }
 
 /// Continues the run in `dir` from its checkpoint, or from step 0 when it
-/// has none yet; `given` are the flags of the command line (see
-/// [`crate::rundir::apply_resume_flags`]): a larger `steps` extends the run.
+/// has none yet. `amend` sees the run's config.json first (under the
+/// directory's lock) and may refuse it or raise its `schedule.steps`: a
+/// larger training length extends the run exactly as if it had been the
+/// original one. The run's settings otherwise stay what config.json says.
 pub fn resume_with(
     mjcf: &Path,
     dir: &Path,
-    given: &[(String, serde_json::Value)],
+    amend: impl FnOnce(&mut Config) -> Result<()>,
     opts: &Options<'_>,
 ) -> Result<Outcome> {
     let (run, state) = RunDir::open(dir)?;
-    let mut config = run.read_config()?;
+    let mut config = read_config(run.path())?;
     let model = Model::from_xml_file(mjcf)?;
     let text = crate::files::read_text(mjcf, "the model", crate::files::MAX_MJCF_BYTES)?;
     if crate::rundir::sha256_hex(text.as_bytes()) != config.mjcf_sha256 {
@@ -357,7 +343,9 @@ pub fn resume_with(
         )));
     }
     let robot = Robot::new(&model)?;
-    let extended = crate::rundir::apply_resume_flags(&mut config, given)?;
+    let steps_before = config.schedule.steps;
+    amend(&mut config)?;
+    let extended = config.schedule.steps > steps_before;
     let shown = run.config();
     config
         .validate(model.timestep())
@@ -374,28 +362,28 @@ pub fn resume_with(
             let progress: Progress =
                 serde_json::from_value(extra).context("reading the checkpoint's progress")?;
             if let Some(made) = &progress.config {
-                if !made.same_run(&config) || made.hyper.steps > config.hyper.steps {
+                if !made.same_run(&config) || made.schedule.steps > config.schedule.steps {
                     return Err(Error::new(format!(
                         "{} was edited after the checkpoint was made (seed, environment or settings differ); restore it or start a new run",
                         shown.display()
                     )));
                 }
             }
-            let finished = agent.counters.env_steps >= config.hyper.steps && run.eval().exists();
+            let finished = agent.counters.env_steps >= config.schedule.steps && run.eval().exists();
             if finished && !extended {
                 return Err(Error::new(format!(
                     "the run in {} is finished ({} env steps, {} written): give --steps above {} to train on",
                     dir.display(),
                     agent.counters.env_steps,
                     crate::rundir::EVAL,
-                    config.hyper.steps
+                    config.schedule.steps
                 )));
             }
             (agent, progress, richest_log(&run)?)
         }
     };
     if extended {
-        run.write_config(&config)?;
+        write_config(&run, &config)?;
         // The final evaluation of the shorter run no longer describes this one.
         if run.eval().exists() {
             std::fs::remove_file(run.eval())
@@ -429,7 +417,7 @@ fn richest_log(run: &RunDir) -> Result<Option<Vec<u8>>> {
     Ok(best.map(|(_, b)| b))
 }
 
-/// Trains until `config.hyper.steps`, validating and checkpointing on the way,
+/// Trains until `config.schedule.steps`, validating and checkpointing on the way,
 /// then evaluates the run's policy on the final seeds.
 #[allow(clippy::too_many_arguments)]
 fn run_loop(
@@ -445,7 +433,7 @@ fn run_loop(
 ) -> Result<Outcome> {
     let dir = run.path();
     progress.config = Some(config.clone());
-    let h = config.hyper.clone();
+    let h = config.schedule.clone();
     let mut env = Env::new(model, robot, config.env)?;
     let mut env_wide = Env::new(model, robot, config.env_wide)?;
     let eval_threads = crate::eval::default_threads();
@@ -587,7 +575,9 @@ fn run_loop(
             progress.log_rollouts = Some((log.rollouts(), log.next_slot_ns()));
             save(run, &agent, &progress, started)?;
         }
-        if let Some(why) = progress.should_restart(&h, &agent.counters, before) {
+        if let Some(why) =
+            progress.should_restart(&h, config.hyper.warmup_steps, &agent.counters, before)
+        {
             agent.restart(config.seed)?;
             progress.last_eval = None;
             progress.restarts.push(Restart {
@@ -756,79 +746,4 @@ fn open_log(
         log.episode(&e.record())?;
     }
     Ok(log)
-}
-
-/// Set by the Ctrl-C handler.
-static STOP: AtomicBool = AtomicBool::new(false);
-
-/// Runs `shellflip train`.
-pub fn run(args: Args) -> Result<()> {
-    ctrlc::set_handler(|| STOP.store(true, Ordering::SeqCst))
-        .map_err(|e| Error::new(format!("installing the Ctrl-C handler: {e}")))?;
-    let live = args.live.map(Live::start).transpose()?;
-    if let Some(l) = &live {
-        eprintln!("live: Foxglove WebSocket on ws://{}", l.addr());
-    }
-    let opts = Options {
-        stop: &STOP,
-        stop_after_steps: None,
-        verbose: true,
-        final_episodes: args.final_episodes,
-        live: live.as_ref(),
-    };
-    let (dir, outcome) = match &args.resume {
-        Some(dir) => (
-            dir.clone(),
-            resume_with(&args.mjcf, dir, &args.given, &opts)?,
-        ),
-        None => {
-            let dir = args.out.clone().unwrap_or_else(default_run_dir);
-            let threads = args.threads.unwrap_or(1);
-            (
-                dir.clone(),
-                start(&args.mjcf, &dir, args.seed, threads, args.hyper, &opts)?,
-            )
-        }
-    };
-    if let Outcome::Interrupted { env_steps } = outcome {
-        crate::outln!(
-            "interrupted after {env_steps} env steps; checkpoint saved. Continue with: shellflip train {} --resume {}",
-            args.mjcf.display(),
-            dir.display()
-        )?;
-    }
-    Ok(())
-}
-
-/// Training throughput on `model` with `threads` torch threads (set
-/// globally, as `train` does): env steps/s of DDPG with the default
-/// hyperparameters' updates and without any (acting through the actor with
-/// noise and storing transitions only), each over `steps` env steps.
-pub fn bench_training(
-    model: &Model,
-    robot: &Robot,
-    steps: u64,
-    threads: usize,
-) -> Result<(f64, f64)> {
-    check_threads(threads, "--threads")?;
-    tch::set_num_threads(threads as i32);
-    let measure = |update_every: u64| -> Result<f64> {
-        let hyper = Hyper {
-            warmup_steps: 0,
-            update_every,
-            ..Hyper::default()
-        };
-        let mut agent = Agent::new(hyper, 0)?;
-        let mut env = Env::new(model, robot, EnvConfig::default())?;
-        let mut seed = 0;
-        let start = Instant::now();
-        while agent.counters.env_steps < steps {
-            seed += 1;
-            agent.episode(&mut env, |e| Ok(e.reset(seed)?))?;
-        }
-        Ok(agent.counters.env_steps as f64 / start.elapsed().as_secs_f64().max(1e-9))
-    };
-    let with = measure(Hyper::default().update_every)?;
-    let without = measure(u64::MAX)?;
-    Ok((with, without))
 }

@@ -1,0 +1,99 @@
+//! `shellflip tune`: the sweep that tuned `bangbang` ([`crate::tune`]).
+
+use crate::env::EnvConfig;
+use crate::error::{Error, Result};
+use crate::eval::{default_threads, Batch};
+use crate::robot::Robot;
+use crate::sim::Model;
+use crate::tune::{sweep, Grid, FOLD_HOLD_S, KICK_AT, MIN_SWITCH_S, PUSH_RATE};
+
+/// Arguments of `shellflip tune`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The robot's MJCF file.
+    pub mjcf: std::path::PathBuf,
+    /// Seeded episodes per point of the grid.
+    #[arg(long, default_value_t = 10)]
+    pub episodes: usize,
+    /// Seed of the batch (the same starts for every point).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads (default: all cores); results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Kick angles to try (rad, comma-separated).
+    #[arg(long, value_delimiter = ',', default_values_t = KICK_AT)]
+    pub kick_at: Vec<f64>,
+    /// Debounce times of the roll-rate sign to try (s).
+    #[arg(long, value_delimiter = ',', default_values_t = MIN_SWITCH_S)]
+    pub min_switch: Vec<f64>,
+    /// Fold holds to try (s).
+    #[arg(long, value_delimiter = ',', default_values_t = FOLD_HOLD_S)]
+    pub fold_hold: Vec<f64>,
+    /// Push-up rates to try (fraction of the fold undone per second).
+    #[arg(long, value_delimiter = ',', default_values_t = PUSH_RATE)]
+    pub push_rate: Vec<f64>,
+    /// Rows of the ranking to print.
+    #[arg(long, default_value_t = 10)]
+    pub top: usize,
+    /// Print every point as JSON instead.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `shellflip tune`.
+pub fn run(args: Args) -> Result<()> {
+    if args.episodes == 0 {
+        return Err(Error::new("--episodes must be at least 1"));
+    }
+    let model = Model::from_xml_file(&args.mjcf)?;
+    let robot = Robot::new(&model)?;
+    let batch = Batch {
+        model: &model,
+        robot: &robot,
+        cfg: EnvConfig::default(),
+        threads: args.threads.unwrap_or_else(default_threads),
+        record_poses: false,
+    };
+    let grid = Grid {
+        kick_at: args.kick_at,
+        min_switch_s: args.min_switch,
+        fold_hold_s: args.fold_hold,
+        push_rate: args.push_rate,
+    };
+    let bad = |v: &[f64]| v.is_empty() || v.iter().any(|x| !x.is_finite() || *x < 0.0);
+    if bad(&grid.kick_at)
+        || bad(&grid.min_switch_s)
+        || bad(&grid.fold_hold_s)
+        || bad(&grid.push_rate)
+    {
+        return Err(Error::new(
+            "--kick-at, --min-switch, --fold-hold and --push-rate take finite values ≥ 0",
+        ));
+    }
+    let points = sweep(&batch, &grid, args.seed, args.episodes)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&points)?);
+        return Ok(());
+    }
+    println!(
+        "{} points × {} episodes (seed {}), best first:",
+        points.len(),
+        args.episodes,
+        args.seed
+    );
+    println!("kick_at  min_switch  fold_hold  push_rate  success  median    periods");
+    for p in points.iter().take(args.top) {
+        println!(
+            "{:<9.2}{:<12.2}{:<11.2}{:<11.2}{:<9.2}{:<10}{}",
+            p.kick_at,
+            p.min_switch_s,
+            p.fold_hold_s,
+            p.push_rate,
+            p.success_rate,
+            p.median_s.map_or("-".into(), |m| format!("{m:.2} s")),
+            p.swing_periods.map_or("-".into(), |m| format!("{m:.1}")),
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,302 @@
+//! What defines a training run: the learner's hyperparameters ([`Hyper`]),
+//! the run's [`Schedule`] (how long it trains, when it validates, where its
+//! episodes start, when it restarts), the environments, the seeds — all of
+//! it written to the run's `config.json`.
+
+use crate::ddpg::Hyper;
+use crate::env::{EnvConfig, ResetNoise};
+use crate::error::{Error, Result};
+use crate::rundir::{check_threads, MAX_EPISODES};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The schedule of a training run: everything about it that is not the
+/// learning algorithm. Defaults: [`Schedule::default`] (`docs/ddpg.md`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Schedule {
+    /// Environment steps to train for (the run ends at the first episode end past it).
+    pub steps: u64,
+    /// Fraction of training episodes that start from a wide random roll (exploring starts).
+    pub wide_start_fraction: f64,
+    /// Half-width of the roll angle of a wide start (rad).
+    pub wide_roll: f64,
+    /// Half-width of the roll rate of a wide start (rad/s).
+    pub wide_roll_rate: f64,
+    /// Half-width of the hip angles of a wide start (rad).
+    pub wide_leg: f64,
+    /// Fraction of training episodes that start from a state on a scripted
+    /// recovery (reference state initialization; the scripted swing only
+    /// supplies start states, never actions).
+    pub reference_start_fraction: f64,
+    /// Scripted recoveries whose states serve as reference starts.
+    pub reference_episodes: usize,
+    /// Environment steps between two evaluations on the validation seeds; the
+    /// best evaluated actor is the run's policy.
+    pub eval_every: u64,
+    /// Episodes per validation evaluation (seeds disjoint from training and from eval.json's).
+    pub eval_episodes: usize,
+    /// Environment steps into an attempt after which a run that has found no
+    /// recovery (no validation succeeded and fewer than `restart_min_recovered`
+    /// training episodes after the warm-up recovered) starts afresh: new
+    /// weights, empty replay, a new warm-up, all from a seed derived from the
+    /// run's seed and the restart's number; at every further multiple of it,
+    /// an attempt none of whose validations reached `restart_min_success`
+    /// (if above 0) starts afresh too. The step budget (`steps`) is shared by all attempts,
+    /// and the run's policy is the best validated actor of any attempt.
+    /// 0: never restart.
+    pub restart_after: u64,
+    /// Recovered training episodes (after the warm-up) an attempt needs by
+    /// `restart_after` steps, unless a validation succeeded, to be kept.
+    pub restart_min_recovered: usize,
+    /// Validation success an attempt must have reached by each further
+    /// multiple of `restart_after` steps to be kept (0: no further checks).
+    pub restart_min_success: f64,
+    /// Most restarts a run makes.
+    pub max_restarts: u64,
+}
+
+impl Default for Schedule {
+    /// The defaults of `shellflip train` (`docs/ddpg.md`).
+    fn default() -> Self {
+        Schedule {
+            steps: 250_000,
+            wide_start_fraction: 0.0,
+            wide_roll: 1.3,
+            wide_roll_rate: 3.0,
+            wide_leg: 0.5,
+            reference_start_fraction: 0.5,
+            reference_episodes: 10,
+            eval_every: 10_000,
+            eval_episodes: 20,
+            restart_after: 50_000,
+            restart_min_recovered: 2,
+            restart_min_success: 0.0,
+            max_restarts: 3,
+        }
+    }
+}
+
+impl Schedule {
+    /// A one-line error if the schedule cannot run with the learner `hyper`.
+    pub fn validate(&self, hyper: &Hyper) -> Result<()> {
+        let bad = |what: &str| Err(Error::new(format!("invalid hyperparameter: {what}")));
+        if self.steps > 1_000_000_000 {
+            return bad("--steps must be at most 1000000000");
+        }
+        if self.reference_episodes > 1_000 {
+            return bad("--reference-episodes must be at most 1000");
+        }
+        if self.eval_every == 0 || self.eval_episodes == 0 {
+            return bad("--eval-every and --eval-episodes must be at least 1");
+        }
+        if self.eval_episodes > MAX_EPISODES {
+            return bad(&format!("--eval-episodes must be at most {MAX_EPISODES}"));
+        }
+        if !(0.0..=1.0).contains(&self.wide_start_fraction)
+            || !(0.0..=1.0).contains(&self.reference_start_fraction)
+            || self.wide_start_fraction + self.reference_start_fraction > 1.0
+        {
+            return bad("--wide-start-fraction and --reference-start-fraction must be in [0, 1] and sum to at most 1");
+        }
+        if !(0.0..=1.0).contains(&self.restart_min_success) {
+            return bad("--restart-min-success must be in [0, 1]");
+        }
+        if self.restart_after > 0 && self.restart_after <= hyper.warmup_steps {
+            return bad("--restart-after must be 0 (never) or more than --warmup-steps");
+        }
+        if self.reference_start_fraction > 0.0 && self.reference_episodes == 0 {
+            return bad("--reference-start-fraction needs --reference-episodes of at least 1");
+        }
+        let widths = [self.wide_roll, self.wide_roll_rate, self.wide_leg];
+        if widths.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+            return bad("the widths of a wide start must be non-negative");
+        }
+        Ok(())
+    }
+}
+
+/// What defines a run besides the model: written to `config.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Config {
+    /// `shellflip` version that made the run.
+    pub program: String,
+    pub mjcf: PathBuf,
+    pub mjcf_sha256: String,
+    pub seed: u64,
+    /// Torch intra-op threads of the updates.
+    pub threads: usize,
+    /// The learner's hyperparameters.
+    pub hyper: Hyper,
+    /// The run's schedule. Files written before it had its own object kept
+    /// its fields in `hyper` ([`Config::from_json`] reads both).
+    pub schedule: Schedule,
+    /// Environment of the plain training episodes and of every evaluation.
+    pub env: EnvConfig,
+    /// Environment of the wide-start training episodes (only the reset noise differs).
+    pub env_wide: EnvConfig,
+    pub final_episodes: usize,
+    pub final_seed: u64,
+}
+
+impl Config {
+    /// The configuration of a new run.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        mjcf: &Path,
+        mjcf_text: &str,
+        seed: u64,
+        threads: usize,
+        hyper: Hyper,
+        schedule: Schedule,
+        final_episodes: usize,
+        final_seed: u64,
+    ) -> Config {
+        let env = EnvConfig::default();
+        let env_wide = EnvConfig {
+            reset_noise: ResetNoise {
+                roll: schedule.wide_roll,
+                roll_rate: schedule.wide_roll_rate,
+                leg: schedule.wide_leg,
+            },
+            ..env
+        };
+        Config {
+            program: format!("shellflip {}", env!("CARGO_PKG_VERSION")),
+            mjcf: mjcf.to_path_buf(),
+            mjcf_sha256: crate::rundir::sha256_hex(mjcf_text.as_bytes()),
+            seed,
+            threads,
+            hyper,
+            schedule,
+            env,
+            env_wide,
+            final_episodes,
+            final_seed,
+        }
+    }
+
+    /// A configuration from its JSON, as this version writes it or as
+    /// earlier ones did (the schedule's fields inside `hyper`).
+    pub fn from_json(mut value: serde_json::Value) -> serde_json::Result<Config> {
+        if value.get("schedule").is_none() {
+            if let Some(hyper) = value.get_mut("hyper").and_then(|h| h.as_object_mut()) {
+                let keys = serde_json::to_value(Schedule::default())?;
+                let mut schedule = serde_json::Map::new();
+                for key in keys.as_object().into_iter().flat_map(|o| o.keys()) {
+                    if let Some(v) = hyper.remove(key) {
+                        schedule.insert(key.clone(), v);
+                    }
+                }
+                value["schedule"] = serde_json::Value::Object(schedule);
+            }
+        }
+        serde_json::from_value(value)
+    }
+
+    /// A one-line error if any value is out of its range, for a model whose
+    /// physics timestep is `timestep` (s): checked before anything is allocated.
+    pub fn validate(&self, timestep: f64) -> Result<()> {
+        check_threads(self.threads, "threads")?;
+        if self.final_episodes == 0 || self.final_episodes > MAX_EPISODES {
+            return Err(Error::new(format!(
+                "final_episodes must be in 1..={MAX_EPISODES}, got {}",
+                self.final_episodes
+            )));
+        }
+        self.schedule.validate(&self.hyper)?;
+        self.hyper.validate()?;
+        self.env.validate(timestep).map_err(Error::new)?;
+        self.env_wide.validate(timestep).map_err(Error::new)?;
+        Ok(())
+    }
+
+    /// The configuration with the training length left out: what must not
+    /// change between a run and its resumption.
+    fn fixed(&self) -> Config {
+        let mut c = self.clone();
+        c.schedule.steps = 0;
+        c.program = String::new();
+        c
+    }
+
+    /// The configuration that made the checkpoint is this one (up to the
+    /// training length).
+    pub fn same_run(&self, other: &Config) -> bool {
+        self.fixed() == other.fixed()
+    }
+}
+
+/// `config.json` of the run in `dir`, parsed (not yet validated against a model).
+pub fn read_config(dir: &Path) -> Result<Config> {
+    let path = dir.join(crate::rundir::CONFIG);
+    let text = crate::files::read_text(&path, "the run's config", crate::files::MAX_CONFIG_BYTES)?;
+    serde_json::from_str(&text)
+        .and_then(Config::from_json)
+        .map_err(|e| Error::new(format!("parsing {}: {e}", path.display())))
+}
+
+/// A [`Config`] kept in JSON by earlier versions too (the checkpoint's
+/// record of the configuration it was made under): read with [`Config::from_json`].
+pub(super) fn config_of_any_version<'de, D>(d: D) -> std::result::Result<Option<Config>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    let value: Option<serde_json::Value> = Deserialize::deserialize(d)?;
+    value
+        .map(Config::from_json)
+        .transpose()
+        .map_err(serde::de::Error::custom)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_config_json_of_the_earlier_shape_reads_the_same() {
+        let now = Config::new(
+            Path::new("robot.xml"),
+            "<mujoco/>",
+            7,
+            1,
+            Hyper {
+                gamma: 0.99,
+                ..Hyper::default()
+            },
+            Schedule {
+                steps: 1234,
+                eval_every: 99,
+                ..Schedule::default()
+            },
+            10,
+            0,
+        );
+        // Earlier versions wrote the schedule's fields inside "hyper".
+        let mut old = serde_json::to_value(&now).unwrap();
+        let schedule = old["schedule"].as_object().unwrap().clone();
+        old.as_object_mut().unwrap().remove("schedule");
+        old["hyper"].as_object_mut().unwrap().extend(schedule);
+        assert_eq!(old["hyper"]["steps"], 1234);
+        assert_eq!(Config::from_json(old).unwrap(), now);
+        // This version's own shape round-trips.
+        let new = serde_json::to_value(&now).unwrap();
+        assert_eq!(Config::from_json(new).unwrap(), now);
+    }
+
+    #[test]
+    fn the_schedule_is_checked_against_the_learner() {
+        let h = Hyper::default();
+        assert!(Schedule::default().validate(&h).is_ok());
+        let early = Schedule {
+            restart_after: h.warmup_steps,
+            ..Schedule::default()
+        };
+        let err = early.validate(&h).unwrap_err().to_string();
+        assert!(err.contains("--restart-after"), "{err}");
+        let never = Schedule {
+            eval_every: 0,
+            ..Schedule::default()
+        };
+        assert!(never.validate(&h).is_err());
+    }
+}
