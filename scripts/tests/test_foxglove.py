@@ -128,8 +128,9 @@ def test_the_layout_plots_every_controller_the_binary_has(shellflip):
     """Each plot, the event panel and the 3D panel name every controller `eval` accepts."""
     r = subprocess.run([shellflip, "eval", ROOT / "mjcf" / "robot.xml", "--controller", "-"],
                        capture_output=True, text=True)
-    assert r.returncode == 2 and "expected one of " in r.stderr, r.stderr
-    controllers = [c.strip() for c in r.stderr.split("expected one of ")[1].split(",")]
+    assert r.returncode == 2 and "[possible values: " in r.stderr, r.stderr
+    listed = r.stderr.split("[possible values: ")[1].split("]")[0]
+    controllers = [c.strip() for c in listed.split(",")]
     assert "pid" in controllers and "ddpg" in controllers
     layout = json.loads((ROOT / "docs" / "foxglove-layout.json").read_text())
     panels = {k: v for k, v in layout["configById"].items() if "paths" in v}
