@@ -253,8 +253,8 @@ fn a_websocket_client_gets_the_training_curve_and_rollouts() {
             ret: -1.0,
             length: 100,
             recovered: false,
-            critic_loss: f64::NAN,
-            actor_loss: 0.5,
+            critic_loss: None,
+            actor_loss: Some(0.5),
             steps_per_s: 1000.0,
         })
         .unwrap();

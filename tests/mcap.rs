@@ -483,8 +483,8 @@ fn a_training_log_streams_episodes_and_rollouts_and_survives_being_dropped() {
         ret: -12.5,
         length: 500,
         recovered: i.is_multiple_of(2),
-        critic_loss: if i == 0 { f64::NAN } else { 0.25 },
-        actor_loss: if i == 0 { f64::NAN } else { -1.5 },
+        critic_loss: (i > 0).then_some(0.25),
+        actor_loss: (i > 0).then_some(-1.5),
         steps_per_s: 900.0,
     };
     let write = |path: &Path, finish: bool| {

@@ -35,21 +35,23 @@ pub struct RunInfo {
     pub parameters: serde_json::Value,
 }
 
-/// One finished training episode, for `/train/episode`.
+/// One finished training episode: the record `/train/episode` logs and the
+/// run's checkpoint keeps (its history, re-logged on resume).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TrainEpisode {
     pub episode: usize,
     /// Environment steps taken so far in the run.
     pub env_steps: u64,
-    /// Undiscounted return of the episode.
-    #[serde(rename = "return")]
+    /// Undiscounted return of the episode (`ret` in checkpoints of earlier versions).
+    #[serde(rename = "return", alias = "ret")]
     pub ret: f64,
     /// Control steps in the episode.
     pub length: usize,
     pub recovered: bool,
-    /// Mean losses over the updates made during the episode (NaN before learning starts).
-    pub critic_loss: f64,
-    pub actor_loss: f64,
+    /// Mean losses over the updates made during the episode (`None` before
+    /// learning starts, and for the actor when no update reached it).
+    pub critic_loss: Option<f64>,
+    pub actor_loss: Option<f64>,
     /// Environment steps per second, learning included, over the episode.
     pub steps_per_s: f64,
 }

@@ -1,0 +1,103 @@
+//! Where training episodes start: the task's own reset, a wide random roll
+//! (exploring starts) or a state of a scripted recovery (reference state
+//! initialization, Peng et al. 2018), drawn by the [`StartSampler`].
+
+use super::config::Schedule;
+use crate::env::{Env, Observation, Snapshot};
+use crate::error::{Error, Result};
+use crate::rng::Rng;
+
+/// The start of one training episode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// The task's reset from this seed.
+    Task(u64),
+    /// The wide-start environment's reset from this seed.
+    Wide(u64),
+    /// Reference state number `i` of the sampler.
+    Reference(usize),
+}
+
+/// Draws the start of each training episode from the run's RNG, in the
+/// proportions of the [`Schedule`].
+#[derive(Debug, Clone)]
+pub struct StartSampler {
+    wide_fraction: f64,
+    reference_fraction: f64,
+    references: Vec<Snapshot>,
+}
+
+impl StartSampler {
+    /// The sampler of `schedule`; its reference states are those of
+    /// [`reference_states`] on `env` from `seed` (none without reference starts).
+    pub fn new(schedule: &Schedule, env: &mut Env<'_>, seed: u64) -> Result<StartSampler> {
+        let references = if schedule.reference_start_fraction > 0.0 {
+            reference_states(env, seed, schedule.reference_episodes)?
+        } else {
+            Vec::new()
+        };
+        Ok(StartSampler {
+            wide_fraction: schedule.wide_start_fraction,
+            reference_fraction: schedule.reference_start_fraction,
+            references,
+        })
+    }
+
+    /// The next start: a reset seed, then a uniform number that picks the
+    /// kind (the seed also picks the reference state).
+    pub fn sample(&self, rng: &mut Rng) -> Start {
+        let seed = rng.next_u64();
+        let u = rng.uniform();
+        if u < self.wide_fraction {
+            Start::Wide(seed)
+        } else if u < self.wide_fraction + self.reference_fraction {
+            Start::Reference((seed % self.references.len() as u64) as usize)
+        } else {
+            Start::Task(seed)
+        }
+    }
+
+    /// Resets `env` (the task's, or for [`Start::Wide`] the wide-start one) to `start`.
+    pub fn reset(&self, env: &mut Env<'_>, start: Start) -> Result<Observation> {
+        Ok(match start {
+            Start::Task(seed) | Start::Wide(seed) => env.reset(seed)?,
+            Start::Reference(i) => env.reset_to_snapshot(&self.references[i])?,
+        })
+    }
+}
+
+/// Start states for reference state initialization: every control step of
+/// `episodes` recoveries by the scripted swing, from the task's own resets
+/// (seeds drawn from `seed`), up to the start of the recovered hold. Only
+/// the states are used; the learner never sees the swing's actions.
+pub fn reference_states(env: &mut Env<'_>, seed: u64, episodes: usize) -> Result<Vec<Snapshot>> {
+    use crate::control::swing::{Swing, SwingGains};
+    use crate::control::Controller;
+    let mut swing = Swing::new(SwingGains::default());
+    let mut states = Vec::new();
+    for i in 0..episodes {
+        swing.reset();
+        let mut obs = env.reset(crate::eval::episode_seed(seed, i))?;
+        let mut episode = Vec::new();
+        loop {
+            episode.push(env.snapshot());
+            let step = env.step(swing.act(&obs, env.dt()))?;
+            obs = step.obs;
+            if step.terminated {
+                let since = step.info.recovered_since.unwrap_or(step.info.t);
+                episode.truncate((since / env.dt()).round() as usize);
+                states.extend(episode);
+                break;
+            }
+            if step.truncated {
+                break;
+            }
+        }
+    }
+    if states.is_empty() {
+        return Err(Error::new(
+            "the scripted swing recovered in none of the reference episodes",
+        ));
+    }
+    Ok(states)
+}
