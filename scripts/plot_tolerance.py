@@ -43,6 +43,19 @@ def read_row(path: Path) -> dict:
     return row
 
 
+#: ``eval --tolerance worst``'s default push-time step (s) and force resolution (N).
+DEFAULT_SEARCH = (0.25, 5.0)
+
+
+def label(row: dict) -> str:
+    """The legend's name of a row: the controller, and the search's grid when it is not the
+    default one (rows of older binaries carry no ``search``: the controller alone)."""
+    s = row["worst_tolerance"].get("search")
+    if s is None or (s["step_s"], s["resolution_n"]) == DEFAULT_SEARCH:
+        return row["controller"]
+    return f"{row['controller']} (every {s['step_s']:g} s, {s['resolution_n']:g} N)"
+
+
 def plot(rows: list[dict]) -> Figure:
     """The figure: tolerated force (N) against push time (s), one line per controller."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -53,7 +66,7 @@ def plot(rows: list[dict]) -> Figure:
         neg = [p["negative_n"] for p in curve]
         low = [min(a, b) for a, b in zip(pos, neg)]
         high = [max(a, b) for a, b in zip(pos, neg)]
-        (line,) = ax.plot(t, low, marker=".", label=row["controller"])
+        (line,) = ax.plot(t, low, marker=".", label=label(row))
         ax.fill_between(t, low, high, color=line.get_color(), alpha=0.15, linewidth=0)
         w = row["worst_tolerance"]
         ax.plot([w["time_s"]], [w["force_n"]], marker="v", markersize=9, color=line.get_color(),

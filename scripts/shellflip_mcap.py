@@ -6,7 +6,8 @@ before the cut. The layout read here is docs/foxglove.md's:
 
 - metadata ``shellflip`` (controller, seed, model_sha256, program_version,
   mujoco_version, edge_angle, parameters as JSON) and, in eval files, a final
-  ``shellflip.summary`` (push_tolerance_n);
+  ``shellflip.summary`` (push_tolerance_n; worst_tolerance as JSON when
+  ``eval --tolerance worst`` ran, absent otherwise and in older files);
 - ``/{controller}/state``: one JSON message per 50 Hz control step;
 - ``/{controller}/event``: episode_start (seed, a decimal string — older files
   have a number; push, absent or null when none), push_start, push_end and
@@ -112,6 +113,9 @@ class Run:
     episodes: list[Episode]
     #: From ``shellflip.summary``; None when not searched or the summary is missing.
     push_tolerance_n: float | None
+    #: From ``shellflip.summary``: the worst-case tolerance as ``eval --json`` prints it
+    #: (force_n, time_s, direction, search, curve); None when not searched (or an older file).
+    worst_tolerance: dict | None
     #: The file ended before its footer (cut off); only complete episodes were kept.
     truncated: bool
     #: Episodes that started but did not end in the readable part of the file.
@@ -216,6 +220,8 @@ def read_run(path: str | Path) -> Run:
         parameters = json.loads(metadata["parameters"]) if "parameters" in metadata else {}
         tolerance = summary.get("push_tolerance_n", "null")
         push_tolerance_n = None if tolerance == "null" else float(tolerance)
+        worst = summary.get("worst_tolerance")
+        worst_tolerance = None if worst is None else json.loads(worst)
     except ValueError as e:
         raise LogError(f"{path}: malformed 'shellflip' metadata ({e})") from None
 
@@ -262,6 +268,7 @@ def read_run(path: str | Path) -> Run:
         parameters=parameters,
         episodes=episodes,
         push_tolerance_n=push_tolerance_n,
+        worst_tolerance=worst_tolerance,
         truncated=cut,
         incomplete_episodes=incomplete,
         train_episodes=train_episodes,

@@ -13,6 +13,8 @@ so ``table2.py --json`` prints what ``shellflip compare --json`` prints:
   where both recovered;
 - success rates, unstable episodes, the push tolerance from the log's summary,
   and the tolerance relative to the DDPG run's among the files given;
+- the worst-case tolerance (``eval --tolerance worst``) from the log's summary, as
+  logged: it cannot be recomputed from the episodes;
 - each time as median / mean / 90th percentile (linear interpolation, numpy's default).
 """
 
@@ -108,7 +110,7 @@ def table2_row(run: Run) -> dict:
     def rate(episodes: list[Episode]) -> float:
         return sum(e.recovered_since is not None for e in episodes) / max(len(episodes), 1)
 
-    return {
+    row = {
         "controller": run.controller,
         "episodes": len(plain),
         "success_rate": rate(plain),
@@ -120,6 +122,9 @@ def table2_row(run: Run) -> dict:
         "push_tolerance_n": run.push_tolerance_n,
         "push_tolerance_rel": None,
     }
+    if run.worst_tolerance is not None:  # absent, not null, as in `compare --json`
+        row["worst_tolerance"] = run.worst_tolerance
+    return row
 
 
 def table2(runs: list[Run]) -> dict:
@@ -151,6 +156,14 @@ def format_table(runs: list[Run], rows: list[dict]) -> str:
     def num(v: float | None, fmt: str) -> str:
         return "—" if v is None else format(v, fmt)
 
+    def worst(w: dict | None) -> str:
+        if w is None:
+            return "not measured"
+        sign = "+" if w["direction"] > 0 else "−"
+        s = w["search"]
+        return (f"{w['force_n']:.1f} N ({sign}y at {w['time_s']:.2f} s; "
+                f"every {s['step_s']:g} s, {s['resolution_n']:g} N)")
+
     lines = [
         ("", [r.label() for r in runs], [f"paper {c}" for c in PAPER]),
         ("episodes (unpushed)", [str(r["episodes"]) for r in rows], [""] * 3),
@@ -169,6 +182,7 @@ def format_table(runs: list[Run], rows: list[dict]) -> str:
                             for r in rows], [""] * 3),
         ("push tolerance / DDPG's", [num(r["push_tolerance_rel"], ".2f") for r in rows],
          [f"{p[3]:g}" for p in PAPER.values()]),
+        ("worst-case tolerance", [worst(r.get("worst_tolerance")) for r in rows], [""] * 3),
     ]
     cells = [[name, *ours, *paper] for name, ours, paper in lines]
     widths = [max(len(row[i]) for row in cells) for i in range(len(cells[0]))]

@@ -6,7 +6,7 @@
 
 use crate::error::Result;
 use crate::log::{read_run, Run};
-use crate::metrics::{paper_table2, table2, Stats, Table2};
+use crate::metrics::{paper_table2, table2, Stats, Table2, WorstTolerance};
 use std::path::PathBuf;
 
 /// Arguments of `shellflip compare`.
@@ -25,7 +25,10 @@ pub struct Args {
 pub fn rows(runs: &[Run]) -> Vec<Table2> {
     let mut rows: Vec<Table2> = runs
         .iter()
-        .map(|r| table2(&r.controller, &r.traces, r.push_tolerance_n.flatten()))
+        .map(|r| Table2 {
+            worst_tolerance: r.worst_tolerance.clone(),
+            ..table2(&r.controller, &r.traces, r.push_tolerance_n.flatten())
+        })
         .collect();
     let first_ddpg = rows.iter().position(|r| r.controller == "ddpg");
     if let Some(i) = first_ddpg {
@@ -168,6 +171,30 @@ fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) -> Result<()> {
         3,
         2,
     )?;
+    let worst = |cell: &dyn Fn(&WorstTolerance) -> String| {
+        rows.iter()
+            .map(|r| {
+                r.worst_tolerance
+                    .as_ref()
+                    .map_or_else(|| "not measured".to_string(), cell)
+            })
+            .collect::<Vec<_>>()
+    };
+    line(
+        "worst-case tolerance (N)",
+        worst(&|w| format!("{:.1}", w.force_n)),
+    )?;
+    line(
+        "  push at (s), direction",
+        worst(&|w| {
+            let sign = if w.direction > 0.0 { "+" } else { "−" };
+            format!("{:.2} {sign}y", w.time_s)
+        }),
+    )?;
+    line(
+        "  every (s) / resolution (N)",
+        worst(&|w| format!("{} / {}", w.search.step_s, w.search.resolution_n)),
+    )?;
     Ok(())
 }
 
@@ -235,6 +262,7 @@ mod tests {
             controller: controller.into(),
             traces: vec![trace],
             push_tolerance_n: Some(tolerance),
+            worst_tolerance: None,
             complete: true,
         }
     }

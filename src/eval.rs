@@ -6,6 +6,7 @@
 use crate::control::Factory;
 use crate::env::{Env, EnvConfig, Push};
 use crate::error::Result;
+pub use crate::metrics::WorstSearch;
 use crate::metrics::{table2, Table2, TolerancePoint, WorstTolerance};
 use crate::rng::Rng;
 use crate::robot::Robot;
@@ -231,17 +232,7 @@ fn largest_tolerated(
     Ok(lo as f64 * resolution)
 }
 
-/// The worst-case disturbance search's settings (`eval --tolerance worst`).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct WorstSearch {
-    /// Push start times are 0, step, 2·step, ... while a push can still act (s).
-    pub step_s: f64,
-    /// Bisection resolution of every point of the curve (N).
-    pub resolution_n: f64,
-    /// Largest force tried (N).
-    pub max_n: f64,
-}
-
+/// The search's defaults: every 0.25 s, 5 N resolution, up to [`TOLERANCE_MAX_N`].
 impl Default for WorstSearch {
     fn default() -> Self {
         WorstSearch {
@@ -290,6 +281,7 @@ pub fn worst_case(
         force_n: if times.is_empty() { 0.0 } else { worst.0 },
         time_s: worst.1,
         direction: worst.2,
+        search: *search,
         curve,
     })
 }
@@ -423,10 +415,12 @@ pub fn print_row(row: &Table2) -> Result<()> {
     }
     if let Some(w) = &row.worst_tolerance {
         crate::outln!(
-            "worst-case tolerance    {:.1} N, push at {:.2} s along {}y",
+            "worst-case tolerance    {:.1} N, push at {:.2} s along {}y (every {} s, {} N resolution)",
             w.force_n,
             w.time_s,
-            if w.direction > 0.0 { "+" } else { "−" }
+            if w.direction > 0.0 { "+" } else { "−" },
+            w.search.step_s,
+            w.search.resolution_n
         )?;
     }
     Ok(())

@@ -122,8 +122,21 @@ pub struct TolerancePoint {
     pub negative_n: f64,
 }
 
+/// The worst-case disturbance search's settings (`eval --tolerance worst`),
+/// kept with its result so a log says how coarse its figure is. The defaults
+/// are in `eval`, beside the search's other constants.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WorstSearch {
+    /// Push start times are 0, step, 2·step, ... while a push can still act (s).
+    pub step_s: f64,
+    /// Bisection resolution of every point of the curve (N).
+    pub resolution_n: f64,
+    /// Largest force tried (N).
+    pub max_n: f64,
+}
+
 /// The result of the worst-case search: the tolerated force at the worst push
-/// time and direction, and the whole curve.
+/// time and direction, the settings of the search, and the whole curve.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WorstTolerance {
     /// The smallest tolerated force over all push times and both directions (N).
@@ -132,6 +145,8 @@ pub struct WorstTolerance {
     pub time_s: f64,
     /// +1 for a push along +y, −1 along −y.
     pub direction: f64,
+    /// How the search was run.
+    pub search: WorstSearch,
     /// Tolerated force per push time.
     pub curve: Vec<TolerancePoint>,
 }

@@ -188,12 +188,19 @@ fn eval(args: &[&str]) -> (i32, String, String) {
 }
 
 #[test]
-fn eval_worst_tolerance_reports_a_curve_over_push_time() {
+fn eval_worst_tolerance_reports_a_curve_and_compare_reads_it_from_the_log() {
     // Coarse on purpose (two push times, 250 N steps): the search itself is
-    // tested on the planted case above; this checks the command end to end.
+    // tested on the planted case above; this checks the command end to end,
+    // and that the log carries the result to `compare` exactly.
+    let dir = std::env::temp_dir().join(format!("shellflip-floor-worst-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("bangbang.mcap");
     let (code, stdout, stderr) = eval(&[
         "--controller",
         "bangbang",
+        "--episodes",
+        "2",
         "--tolerance",
         "worst",
         "--tolerance-step",
@@ -201,6 +208,8 @@ fn eval_worst_tolerance_reports_a_curve_over_push_time() {
         "--tolerance-resolution",
         "250",
         "--json",
+        "--log",
+        log.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
@@ -218,10 +227,35 @@ fn eval_worst_tolerance_reports_a_curve_over_push_time() {
         .fold(f64::INFINITY, f64::min);
     assert_eq!(w["force_n"].as_f64().unwrap(), least);
     assert!(least < 1000.0, "some push at some time fails: {w}");
+    assert_eq!(
+        w["search"],
+        serde_json::json!({"step_s": 3.0, "resolution_n": 250.0, "max_n": 1000.0})
+    );
     assert!(
         v["push_tolerance_n"].is_null(),
         "the paper's search did not run"
     );
+
+    // `compare` on the log alone prints the same row, worst case included.
+    let (code, replayed, stderr) =
+        shellflip(&["compare".as_ref(), log.as_os_str(), "--json".as_ref()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(replayed.trim(), format!("{{\"runs\":[{}]}}", stdout.trim()));
+    let (code, table, stderr) = shellflip(&["compare".as_ref(), log.as_os_str()]);
+    assert_eq!(code, 0, "{stderr}");
+    let sign = if w["direction"].as_f64().unwrap() > 0.0 {
+        "+"
+    } else {
+        "−"
+    };
+    for cell in [
+        format!("{least:.1}"),
+        format!("{:.2} {sign}y", w["time_s"].as_f64().unwrap()),
+        "3 / 250".to_string(),
+    ] {
+        assert!(table.contains(&cell), "{cell} missing from:\n{table}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

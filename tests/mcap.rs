@@ -92,9 +92,13 @@ fn compare_of_the_log_gives_the_live_table2_exactly() {
         "paper",
         "difference",
         "push tolerance",
+        // No worst-case search ran: the log says so, as old logs do.
+        "worst-case tolerance (N)",
+        "not measured",
     ] {
         assert!(table.contains(word), "{word} missing from:\n{table}");
     }
+    assert!(row.get("worst_tolerance").is_none(), "{row}");
 }
 
 #[test]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -53,6 +54,17 @@ def swing_log(shellflip, tmp_path_factory) -> Path:
     run([shellflip, "eval", ROOT / "mjcf" / "robot.xml", "--controller", "swing", "--episodes", 4,
          "--push", 10, "--log", path, "--json"])
     return path
+
+
+@pytest.fixture(scope="session")
+def worst_log(shellflip, tmp_path_factory) -> tuple[Path, dict]:
+    """A tiny real worst-case search of bangbang (2 episodes; pushes at 0 s only, 500 N
+    steps), logged: the log and the row ``eval --json`` printed."""
+    path = tmp_path_factory.mktemp("logs") / "bangbang.mcap"
+    out = run([shellflip, "eval", ROOT / "mjcf" / "robot.xml", "--controller", "bangbang", "--episodes", 2,
+               "--tolerance", "worst", "--tolerance-step", 100, "--tolerance-resolution", 500,
+               "--log", path, "--json"])
+    return path, json.loads(out.stdout)
 
 
 @pytest.fixture(scope="session")

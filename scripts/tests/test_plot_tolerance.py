@@ -32,6 +32,15 @@ def test_one_line_per_controller_and_the_worst_marked(tmp_path):
     assert [tuple(m.get_data()[0]) for m in marks] == [(1.0,), (2.5,)]
 
 
+def test_a_coarse_search_is_named_in_the_legend(tmp_path):
+    row = plot_tolerance.read_row(_row(tmp_path, "mpc", 1.0, 50.0))
+    assert plot_tolerance.label(row) == "mpc"  # no settings recorded: the name alone
+    row["worst_tolerance"]["search"] = {"step_s": 0.25, "resolution_n": 5.0, "max_n": 1000.0}
+    assert plot_tolerance.label(row) == "mpc"
+    row["worst_tolerance"]["search"] = {"step_s": 1.0, "resolution_n": 50.0, "max_n": 1000.0}
+    assert plot_tolerance.label(row) == "mpc (every 1 s, 50 N)"
+
+
 def test_script_writes_a_png(tmp_path):
     out = tmp_path / "tol.png"
     script("plot_tolerance.py", _row(tmp_path, "energy", 0.5, 10.0), "--out", out, "--dpi", "40")

@@ -98,3 +98,28 @@ def test_text_table_has_one_column_per_run_and_the_paper(swing_log):
     for c in ("paper pid", "paper lqr", "paper ddpg"):
         assert c in header
     assert "adjustment time" in out and "2.25 s" in out
+
+
+def test_worst_case_from_a_real_log_equals_eval_and_compare(shellflip, worst_log):
+    path, row = worst_log
+    assert row["worst_tolerance"]["search"] == {"step_s": 100.0, "resolution_n": 500.0, "max_n": 1000.0}
+    # Read back exactly (JSON floats round-trip), as `eval --json` printed it.
+    assert read_run(path).worst_tolerance == row["worst_tolerance"]
+    ours = json.loads(script("table2.py", path, "--json").stdout)
+    theirs = json.loads(run([shellflip, "compare", path, "--json"]).stdout)
+    _close(ours, theirs)
+    assert ours["runs"][0]["worst_tolerance"] == row["worst_tolerance"]
+    w = row["worst_tolerance"]
+    sign = "+" if w["direction"] > 0 else "−"
+    cell = f"{w['force_n']:.1f} N ({sign}y at {w['time_s']:.2f} s; every 100 s, 500 N)"
+    assert cell in script("table2.py", path).stdout
+
+
+def test_a_log_without_the_worst_case_says_not_measured(tmp_path, swing_log):
+    # Older logs (and runs without --tolerance worst) have no worst_tolerance key.
+    ep = [_sine_episode(1, lambda t: 0.0 * t, None)]
+    old = read_run(write_log(tmp_path / "old.mcap", "pid", ep, push_tolerance_n=5.0))
+    assert old.worst_tolerance is None and old.push_tolerance_n == 5.0
+    assert "worst_tolerance" not in table2.table2([old])["runs"][0]
+    out = script("table2.py", swing_log).stdout
+    assert "worst-case tolerance" in out and "not measured" in out

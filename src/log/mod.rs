@@ -81,10 +81,10 @@ impl EvalLog {
         self.writer.trace(trace)
     }
 
-    /// Writes the summary (the push tolerance of `row`), completes the file and
-    /// moves it to its final name.
+    /// Writes the summary (the push tolerances of `row`), completes the file
+    /// and moves it to its final name.
     pub fn finish(mut self, row: &Table2) -> Result<()> {
-        self.writer.summary(row.push_tolerance_n)?;
+        self.writer.summary(row)?;
         self.writer.finish()
     }
 

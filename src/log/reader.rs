@@ -6,8 +6,9 @@
 //! broken record.
 
 use super::messages::{EventKind, EventMsg, StateMsg};
-use super::writer::{METADATA, SUMMARY, TRAIN_TOPIC};
+use super::writer::{METADATA, SUMMARY, TRAIN_TOPIC, WORST_TOLERANCE};
 use crate::error::{Error, Result};
+use crate::metrics::WorstTolerance;
 use crate::rollout::Trace;
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
@@ -26,6 +27,10 @@ pub struct Run {
     /// record is missing (not an eval file, or cut short), `Some(None)` when
     /// no search was run.
     pub push_tolerance_n: Option<Option<f64>>,
+    /// The worst-case tolerance of the `shellflip.summary` record (`eval
+    /// --tolerance worst`); `None` when it was not searched, or in a log
+    /// written before the summary carried it.
+    pub worst_tolerance: Option<WorstTolerance>,
     /// The file ended properly (end magic read); false for a file cut short.
     pub complete: bool,
 }
@@ -34,6 +39,7 @@ pub struct Run {
 struct State {
     metadata: Option<BTreeMap<String, String>>,
     summary: Option<Option<f64>>,
+    worst: Option<WorstTolerance>,
     edge_angle: f64,
     /// Channel id → true for state, false for event, of the run's controller.
     channels: HashMap<u16, bool>,
@@ -78,6 +84,13 @@ impl State {
                         .map_err(|_| Error::new(format!("bad push_tolerance_n '{v}'")))?,
                 )
             });
+            self.worst = map
+                .get(WORST_TOLERANCE)
+                .map(|v| {
+                    serde_json::from_str(v)
+                        .map_err(|e| Error::new(format!("bad {WORST_TOLERANCE} in {SUMMARY}: {e}")))
+                })
+                .transpose()?;
             return Ok(());
         }
         if name != METADATA || self.metadata.is_some() {
@@ -226,6 +239,7 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Run> {
     let mut st = State {
         metadata: None,
         summary: None,
+        worst: None,
         edge_angle: f64::NAN,
         channels: HashMap::new(),
         topics: None,
@@ -274,6 +288,7 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Run> {
         metadata,
         traces: st.traces,
         push_tolerance_n: st.summary,
+        worst_tolerance: st.worst,
         complete,
     })
 }

@@ -11,6 +11,7 @@ use super::live::{Live, LiveChannel};
 use super::messages::{EventKind, EventMsg, StateMsg, TfView, Time, Unwrap};
 use super::{scene, schemas, RunInfo};
 use crate::error::{Context, Error, Result};
+use crate::metrics::Table2;
 use crate::rollout::Trace;
 use crate::sim::Model;
 use mcap::records::{MessageHeader, Metadata};
@@ -32,6 +33,8 @@ pub const TRAIN_TOPIC: &str = "/train/episode";
 pub const METADATA: &str = "shellflip";
 /// Name of the metadata record closing an eval file.
 pub const SUMMARY: &str = "shellflip.summary";
+/// Key of the summary holding the worst-case tolerance (JSON, as in `eval --json`).
+pub const WORST_TOLERANCE: &str = "worst_tolerance";
 /// Name of the MJCF attachment.
 pub const ATTACHMENT: &str = "robot.xml";
 
@@ -398,13 +401,20 @@ impl LogWriter {
         self.named(r)
     }
 
-    /// Writes the `shellflip.summary` metadata record (to the file only).
-    pub fn summary(&mut self, push_tolerance_n: Option<f64>) -> Result<()> {
+    /// Writes the `shellflip.summary` metadata record (to the file only): the
+    /// figures of `row` that cannot be recomputed from the episodes, the
+    /// paper's push tolerance and the worst case (when it was searched).
+    pub fn summary(&mut self, row: &Table2) -> Result<()> {
         let Some(f) = self.file.as_mut() else {
             return Ok(());
         };
-        let value = push_tolerance_n.map_or_else(|| "null".to_string(), |f| format!("{f}"));
-        let metadata = BTreeMap::from([("push_tolerance_n".to_string(), value)]);
+        let value = row
+            .push_tolerance_n
+            .map_or_else(|| "null".to_string(), |f| format!("{f}"));
+        let mut metadata = BTreeMap::from([("push_tolerance_n".to_string(), value)]);
+        if let Some(w) = &row.worst_tolerance {
+            metadata.insert(WORST_TOLERANCE.to_string(), serde_json::to_string(w)?);
+        }
         let r = f.mcap.write_metadata(&Metadata {
             name: SUMMARY.into(),
             metadata,
