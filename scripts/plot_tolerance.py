@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Figure: the tolerated push force against the push's start time, one line per controller.
 
-Reads the JSON rows that ``shellflip eval --controller C --tolerance worst --json`` prints
-(one file per controller) and draws, for each, the largest force survived by ≥ 9 of 10
+Reads, one file per controller, the eval logs that ``shellflip eval --controller C
+--tolerance worst --log FILE.mcap`` writes (the curve is in the log's summary) or the JSON rows
+that the same command prints with ``--json``, and draws, for each, the largest force survived by ≥ 9 of 10
 seeded starts at each push time — the smaller of the two directions solid, both
 directions as a shaded band — and marks the worst time (the worst-case tolerance).
 """
@@ -19,11 +20,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
-from shellflip_mcap import LogError, run_cli
+from shellflip_mcap import LogError, read_run, run_cli
 
 
 def read_row(path: Path) -> dict:
-    """One controller's eval row with its worst-case curve; LogError if it has none."""
+    """One controller's eval row with its worst-case curve, from an eval log (``.mcap``) or
+    the JSON ``eval --json`` printed; LogError if it has none."""
+    if path.suffix == ".mcap":
+        run = read_run(path)
+        if run.truncated:
+            raise LogError(f"{path}: cut off before its summary")
+        row = {"controller": run.controller, "worst_tolerance": run.worst_tolerance}
+        return _checked(path, row)
     try:
         text = path.read_text()
     except FileNotFoundError:
@@ -34,9 +42,14 @@ def read_row(path: Path) -> dict:
         row = json.loads(text.strip().splitlines()[-1] if text.strip() else "")
     except json.JSONDecodeError:
         raise LogError(f"{path}: not the JSON of `shellflip eval --json`") from None
+    return _checked(path, row)
+
+
+def _checked(path: Path, row: object) -> dict:
+    """``row`` if it carries a well-formed worst-case curve; LogError otherwise."""
     worst = row.get("worst_tolerance") if isinstance(row, dict) else None
     if not isinstance(worst, dict) or not worst.get("curve"):
-        raise LogError(f"{path}: no worst-case curve (run eval with --tolerance worst --json)")
+        raise LogError(f"{path}: no worst-case curve (run eval with --tolerance worst)")
     for p in worst["curve"]:
         if not all(isinstance(p.get(k), (int, float)) for k in ("t_s", "positive_n", "negative_n")):
             raise LogError(f"{path}: a curve point lacks t_s, positive_n or negative_n")
@@ -84,7 +97,8 @@ def plot(rows: list[dict]) -> Figure:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("rows", nargs="+", type=Path, metavar="ROW.json",
-                        help="output of shellflip eval --tolerance worst --json, one file per controller")
+                        help="the --log (.mcap) or --json output of shellflip eval --tolerance worst, "
+                             "one file per controller")
     parser.add_argument("--out", required=True, type=Path, metavar="FILE.png", help="the figure to write")
     parser.add_argument("--dpi", type=int, default=100, help="resolution (default 100)")
     args = parser.parse_args()

@@ -1,4 +1,4 @@
-"""plot_tolerance.py: the worst-case figure from eval's JSON rows, and its one-line errors."""
+"""plot_tolerance.py: the worst-case figure from eval's logs or JSON rows, and its one-line errors."""
 
 from __future__ import annotations
 
@@ -58,3 +58,16 @@ def test_rows_without_a_curve_are_refused_in_one_line(tmp_path):
         assert proc.returncode == 2, proc.stderr
         assert proc.stderr.startswith("error: ") and needle in proc.stderr and len(proc.stderr.splitlines()) == 1
         assert not (tmp_path / "x.png").exists()
+
+
+def test_an_eval_log_gives_the_row_eval_printed(tmp_path, worst_log, swing_log):
+    path, row = worst_log
+    from_log = plot_tolerance.read_row(path)
+    assert from_log == {"controller": "bangbang", "worst_tolerance": row["worst_tolerance"]}
+    out = tmp_path / "from-log.png"
+    script("plot_tolerance.py", path, "--out", out, "--dpi", "40")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # A log of an eval without --tolerance worst has no curve: refused in one line.
+    proc = script("plot_tolerance.py", swing_log, "--out", tmp_path / "x.png", check=False)
+    assert proc.returncode == 2 and "no worst-case curve" in proc.stderr, proc.stderr
+    assert not (tmp_path / "x.png").exists()
