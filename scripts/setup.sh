@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Installs everything shellflip needs on a fresh Debian 12 machine:
-# MuJoCo, libclang and Chromium (apt), libtorch (.libtorch, from the PyPI torch
-# wheel), the Python scripts' .venv (with Gymnasium, Stable-Baselines3 and the
-# `shellflip` Python module), and the Foxglove check's npm packages
+# MuJoCo, libclang and Chromium (apt), rustfmt and clippy (rustup, for
+# scripts/lint.sh), libtorch (.libtorch, from the PyPI torch wheel), the Python
+# scripts' .venv (with Gymnasium, Stable-Baselines3, ruff and the `shellflip`
+# Python module), and the Foxglove check's npm packages
 # (scripts/foxglove: Foxglove Studio's web app, its schemas, puppeteer-core).
 # Idempotent: a second run checks and returns.
 set -euo pipefail
@@ -24,6 +25,15 @@ if [ -n "$missing" ]; then
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq $missing >/dev/null
 fi
+
+# 1b. rustfmt and clippy for scripts/lint.sh (ruff comes with .venv, pinned in requirements.txt).
+for tool in fmt clippy; do
+  if ! cargo "$tool" --version >/dev/null 2>&1; then
+    component=$([ "$tool" = fmt ] && echo rustfmt || echo clippy)
+    echo "setup: adding the rustup component $component"
+    rustup component add "$component"
+  fi
+done
 
 # 2. libtorch from the PyPI wheel (the CUDA runtime wheels are needed even on CPU).
 if [ ! -f .libtorch/.installed-$TORCH_VERSION ]; then

@@ -28,7 +28,7 @@ pub struct Args {
     /// Seed of the batch: episode i starts from episode_seed(seed, i).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Also run every episode with a push of F newtons at T s (default 1.0): F[@T].
+    /// Also run every episode with a push of F newtons at T s (default 1.0): `F[@T]`.
     #[arg(long, value_parser = parse_push)]
     pub push: Option<Push>,
     /// Search the largest tolerated push: `paper` (the default without a value:

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub struct Args {
     /// The robot's MJCF file.
     pub mjcf: PathBuf,
-    /// Run directory to create (default: runs/<UTC time>); it must not hold a run.
+    /// Run directory to create (default: `runs/<UTC time>`); it must not hold a run.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Seed of everything random in the run (weights, noise, minibatches, starts).

@@ -2,7 +2,7 @@
 //! with TD3's options (Fujimoto et al. 2018) and n-step returns.
 //!
 //! One file per part, in reading order: the hyperparameters ([`hyper`]), the
-//! input [`features`], the [`layout`] of a network's numbers, the two
+//! input [`features`](mod@features), the [`layout`] of a network's numbers, the two
 //! networks ([`net`]), [`adam`], the [`replay`]
 //! buffer, the exploration [`noise`], the trained actor as plain numbers
 //! ([`policy`]), the learner ([`agent`]: one training episode, Algorithm 1, and
