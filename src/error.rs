@@ -1,43 +1,79 @@
-//! The program's error: a message for the user, one line, with context.
+//! The program's error: a message for the user, one line, with context, and
+//! its [`ErrorKind`] for callers that act on what failed.
 
 use std::fmt;
 
+/// What failed, for the callers (and tests) that tell failures apart; the
+/// message says the rest.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// Any failure callers do not tell apart.
+    Other,
+    /// Stdout was closed by its reader (`shellflip … | head`): the program
+    /// stops quietly, as other command-line tools do.
+    BrokenPipe,
+    /// `--resume` of a directory that does not exist or holds no run.
+    NoRun,
+    /// A new run into a directory that already holds one.
+    RunExists,
+    /// A new run into a directory that holds files but no run.
+    NotEmpty,
+    /// The run directory is locked by another `shellflip train`.
+    Locked,
+    /// A checkpoint that is damaged, cut short or not a checkpoint at all.
+    CorruptCheckpoint,
+    /// A sound checkpoint of other hyperparameters or another network shape
+    /// than the run's `config.json` (or the caller's) says.
+    CheckpointMismatch,
+}
+
 /// An error as the user sees it: `shellflip` prints it on one line and exits 2.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Error(pub String);
+pub struct Error {
+    kind: ErrorKind,
+    message: String,
+}
 
 /// Result with [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
 
-/// The message of the error that stands for "stdout is a closed pipe".
-const BROKEN_PIPE: &str = "stdout is a closed pipe";
-
 impl Error {
+    /// An error of kind [`ErrorKind::Other`].
     pub fn new(msg: impl Into<String>) -> Error {
-        Error(msg.into())
+        Error::of_kind(ErrorKind::Other, msg)
     }
 
-    /// Stdout was closed by its reader (`shellflip … | head`): the program
-    /// stops quietly, as other command-line tools do.
+    /// An error of kind `kind`.
+    pub fn of_kind(kind: ErrorKind, msg: impl Into<String>) -> Error {
+        Error {
+            kind,
+            message: msg.into(),
+        }
+    }
+
+    /// Stdout is a closed pipe ([`ErrorKind::BrokenPipe`]).
     pub fn broken_pipe() -> Error {
-        Error(BROKEN_PIPE.into())
+        Error::of_kind(ErrorKind::BrokenPipe, "stdout is a closed pipe")
     }
 
-    /// This is [`Error::broken_pipe`].
-    pub fn is_broken_pipe(&self) -> bool {
-        self.0 == BROKEN_PIPE
+    /// What failed.
+    pub fn kind(&self) -> ErrorKind {
+        self.kind
     }
 
-    /// Prefixes the message with what was being done.
+    /// Prefixes the message with what was being done; the kind stays.
     pub fn context(self, what: impl fmt::Display) -> Error {
-        Error(format!("{what}: {}", self.0))
+        Error {
+            kind: self.kind,
+            message: format!("{what}: {}", self.message),
+        }
     }
 }
 
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         // Keep it to one line whatever the source said.
-        let one: Vec<&str> = self.0.split_whitespace().collect();
+        let one: Vec<&str> = self.message.split_whitespace().collect();
         write!(f, "{}", one.join(" "))
     }
 }
@@ -57,7 +93,7 @@ macro_rules! from_display {
     ($($t:ty),*) => {$(
         impl From<$t> for Error {
             fn from(e: $t) -> Error {
-                Error(e.to_string())
+                Error::new(e.to_string())
             }
         }
     )*};
@@ -69,8 +105,8 @@ impl From<mcap::McapError> for Error {
     fn from(e: mcap::McapError) -> Error {
         match e {
             // mcap's own message leaves out the cause ("No space left on device").
-            mcap::McapError::Io(io) => Error(io_cause(&io)),
-            other => Error(other.to_string()),
+            mcap::McapError::Io(io) => Error::new(io_cause(&io)),
+            other => Error::new(other.to_string()),
         }
     }
 }

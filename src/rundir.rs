@@ -16,7 +16,7 @@
 //! - What `config.json` holds and the rules of resuming are training's
 //!   ([`crate::train`]).
 
-use crate::error::{Error, Result};
+use crate::error::{Error, ErrorKind, Result};
 use sha2::{Digest, Sha256};
 use std::fs::{File, TryLockError};
 use std::path::{Path, PathBuf};
@@ -111,7 +111,7 @@ impl RunDir {
         })?;
         let dir = RunDir::lock(path)?;
         if dir.config().exists() {
-            return Err(Error::new(format!(
+            return Err(Error::of_kind(ErrorKind::RunExists, format!(
                 "{shown} already holds a run: continue it with --resume {shown} or choose another --out"
             )));
         }
@@ -128,10 +128,13 @@ impl RunDir {
         if !others.is_empty() {
             others.sort();
             others.truncate(3);
-            return Err(Error::new(format!(
+            return Err(Error::of_kind(
+                ErrorKind::NotEmpty,
+                format!(
                 "{shown} is not empty and holds no run (it has {}); choose a new or empty --out",
                 others.join(", ")
-            )));
+            ),
+            ));
         }
         Ok(dir)
     }
@@ -140,13 +143,17 @@ impl RunDir {
     pub fn open(path: &Path) -> Result<(RunDir, State)> {
         let shown = path.display();
         if !path.is_dir() {
-            return Err(Error::new(format!("run directory {shown} does not exist")));
+            return Err(Error::of_kind(
+                ErrorKind::NoRun,
+                format!("run directory {shown} does not exist"),
+            ));
         }
         let dir = RunDir::lock(path)?;
         if !dir.config().exists() {
-            return Err(Error::new(format!(
-                "{shown} holds no run (no {CONFIG}); start one with --out {shown}"
-            )));
+            return Err(Error::of_kind(
+                ErrorKind::NoRun,
+                format!("{shown} holds no run (no {CONFIG}); start one with --out {shown}"),
+            ));
         }
         let state = if dir.checkpoint().exists() {
             State::Checkpointed
@@ -170,9 +177,12 @@ impl RunDir {
                 path: path.to_path_buf(),
                 _lock: file,
             }),
-            Err(TryLockError::WouldBlock) => Err(Error::new(format!(
-                "run directory {shown} is in use by another shellflip train (it is locked)"
-            ))),
+            Err(TryLockError::WouldBlock) => Err(Error::of_kind(
+                ErrorKind::Locked,
+                format!(
+                    "run directory {shown} is in use by another shellflip train (it is locked)"
+                ),
+            )),
             Err(TryLockError::Error(e)) => Err(Error::new(format!(
                 "cannot lock run directory {shown}: {}",
                 crate::error::io_cause(&e)
@@ -232,4 +242,27 @@ pub fn utc_stamp(secs: u64) -> String {
         rem / 60 % 60,
         rem % 60
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_refusal_has_its_kind() {
+        let dir = std::env::temp_dir().join(format!("shellflip-rundir-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let kind = |r: Result<RunDir>| r.unwrap_err().kind();
+        assert_eq!(kind(RunDir::open(&dir).map(|(d, _)| d)), ErrorKind::NoRun);
+        let run = RunDir::create(&dir).unwrap();
+        assert_eq!(kind(RunDir::create(&dir)), ErrorKind::Locked);
+        run.write(CONFIG, b"{}").unwrap();
+        drop(run);
+        assert_eq!(kind(RunDir::create(&dir)), ErrorKind::RunExists);
+        std::fs::remove_file(dir.join(CONFIG)).unwrap();
+        std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+        assert_eq!(kind(RunDir::create(&dir)), ErrorKind::NotEmpty);
+        assert_eq!(kind(RunDir::open(&dir).map(|(d, _)| d)), ErrorKind::NoRun);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -4,6 +4,7 @@
 use shellflip::control::Controller;
 use shellflip::ddpg::{features, Agent, Hyper, Net, Policy, Role, FEAT_DIM};
 use shellflip::env::{Env, EnvConfig};
+use shellflip::error::ErrorKind;
 use shellflip::rng::Rng;
 use shellflip::robot::Robot;
 use shellflip::sim::Model;
@@ -250,13 +251,13 @@ fn bad_run_directories_fail_in_one_line_and_change_nothing() {
     let one_line = |e: &shellflip::error::Error| {
         let s = e.to_string();
         assert!(!s.contains('\n') && !s.is_empty(), "not one line: {s:?}");
-        s
     };
 
     // Missing run directory.
     let missing = scratch("missing");
     let err = resume(mjcf, &missing, &options(&stop, None)).unwrap_err();
-    assert!(one_line(&err).contains("does not exist"), "{err}");
+    one_line(&err);
+    assert_eq!(err.kind(), ErrorKind::NoRun, "{err}");
     assert!(!missing.exists());
 
     // A small interrupted run to damage.
@@ -281,14 +282,16 @@ fn bad_run_directories_fail_in_one_line_and_change_nothing() {
     std::fs::write(corrupt.join("checkpoint.bin"), &bytes).unwrap();
     let before = snapshot(&corrupt);
     let err = resume(mjcf, &corrupt, &options(&stop, None)).unwrap_err();
-    assert!(one_line(&err).contains("corrupt"), "{err}");
+    one_line(&err);
+    assert_eq!(err.kind(), ErrorKind::CorruptCheckpoint, "{err}");
     assert_eq!(snapshot(&corrupt), before);
 
     // Truncated checkpoint.
     std::fs::write(corrupt.join("checkpoint.bin"), &bytes[..100]).unwrap();
     let before = snapshot(&corrupt);
     let err = resume(mjcf, &corrupt, &options(&stop, None)).unwrap_err();
-    assert!(one_line(&err).contains("corrupt"), "{err}");
+    one_line(&err);
+    assert_eq!(err.kind(), ErrorKind::CorruptCheckpoint, "{err}");
     assert_eq!(snapshot(&corrupt), before);
 
     // A checkpoint of another network shape under this run's config.json.
@@ -304,13 +307,15 @@ fn bad_run_directories_fail_in_one_line_and_change_nothing() {
     std::fs::copy(other.join("checkpoint.bin"), shaped.join("checkpoint.bin")).unwrap();
     let before = snapshot(&shaped);
     let err = resume(mjcf, &shaped, &options(&stop, None)).unwrap_err();
-    assert!(one_line(&err).contains("shape"), "{err}");
+    one_line(&err);
+    assert_eq!(err.kind(), ErrorKind::CheckpointMismatch, "{err}");
     assert_eq!(snapshot(&shaped), before);
 
     // A new run into a directory that holds one.
     let before = snapshot(&good);
     let err = start(mjcf, &good, 1, 1, hyper, schedule, &options(&stop, None)).unwrap_err();
-    assert!(one_line(&err).contains("already holds a run"), "{err}");
+    one_line(&err);
+    assert_eq!(err.kind(), ErrorKind::RunExists, "{err}");
     assert_eq!(snapshot(&good), before);
 
     // The binary: `error: …` on one line, exit code 2, nothing written.
@@ -639,7 +644,7 @@ fn twin_critic_n_step_run_checkpoints_and_resumes_bit_exactly() {
     let err = Agent::load(&checkpoint_path(&straight), &one)
         .err()
         .unwrap();
-    assert!(err.to_string().contains("differ"), "{err}");
+    assert_eq!(err.kind(), ErrorKind::CheckpointMismatch, "{err}");
     std::fs::remove_dir_all(&straight).unwrap();
     std::fs::remove_dir_all(&broken).unwrap();
 }

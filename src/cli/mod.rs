@@ -75,7 +75,7 @@ pub fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         // The reader of stdout went away (`| head`): stop quietly, as other tools do.
-        Err(e) if e.is_broken_pipe() => ExitCode::from(141),
+        Err(e) if e.kind() == crate::error::ErrorKind::BrokenPipe => ExitCode::from(141),
         Err(e) => {
             let _ = writeln!(std::io::stderr(), "error: {e}");
             ExitCode::from(2)

@@ -7,7 +7,7 @@ use super::layout::{Layout, Role, STATS};
 use super::net::Net;
 use super::noise::OuNoise;
 use super::policy::Policy;
-use crate::error::{Context, Error, Result};
+use crate::error::{Context, Error, ErrorKind, Result};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -88,10 +88,13 @@ impl Agent {
         let ck = Checkpoint::read(path)?;
         let what = || format!("checkpoint {}", path.display());
         if *hyper != ck.header.hyper {
-            return Err(Error::new(format!(
-                "{}: its hyperparameters differ from the run's config.json",
-                what()
-            )));
+            return Err(Error::of_kind(
+                ErrorKind::CheckpointMismatch,
+                format!(
+                    "{}: its hyperparameters differ from the run's config.json",
+                    what()
+                ),
+            ));
         }
         let mut agent = Agent::new(hyper.clone(), 0)?;
         for (prefix, role, hidden) in [
@@ -120,10 +123,10 @@ impl Agent {
             c2.opt.m = ck.tensor("critic2_adam.m", &shape).context(what())?;
             c2.opt.v = ck.tensor("critic2_adam.v", &shape).context(what())?;
             c2.opt.t = ck.header.critic2_adam_t.ok_or_else(|| {
-                Error::new(format!(
-                    "{}: corrupt (no Adam step count of critic2)",
-                    what()
-                ))
+                Error::of_kind(
+                    ErrorKind::CorruptCheckpoint,
+                    format!("{}: corrupt (no Adam step count of critic2)", what()),
+                )
             })?;
         }
         if ck.index("best_actor.l0.weight").is_ok() {
@@ -150,10 +153,10 @@ impl Agent {
             .copied()
             .unwrap_or(-1);
         if n < 0 || n as usize > hyper.buffer_size || ck.header.replay_next >= hyper.buffer_size {
-            return Err(Error::new(format!(
-                "{}: replay buffer does not fit --buffer-size",
-                what()
-            )));
+            return Err(Error::of_kind(
+                ErrorKind::CorruptCheckpoint,
+                format!("{}: replay buffer does not fit --buffer-size", what()),
+            ));
         }
         let rp = &mut agent.replay;
         rp.len = n as usize;
@@ -188,10 +191,13 @@ impl Policy {
     pub fn load_for(path: &Path, hyper: &Hyper) -> Result<Policy> {
         let ck = Checkpoint::read(path)?;
         if *hyper != ck.header.hyper {
-            return Err(Error::new(format!(
+            return Err(Error::of_kind(
+                ErrorKind::CheckpointMismatch,
+                format!(
                 "checkpoint {}: its network or hyperparameters differ from the run's config.json",
                 path.display()
-            )));
+            ),
+            ));
         }
         let actor = ck
             .net(ck.policy_prefix(), Role::Actor, &hyper.actor_hidden)
@@ -290,7 +296,12 @@ impl Checkpoint {
             crate::files::MAX_CHECKPOINT_BYTES,
             Some(MAGIC),
         )?;
-        let corrupt = |why: &str| Error::new(format!("{}: corrupt ({why})", what()));
+        let corrupt = |why: &str| {
+            Error::of_kind(
+                ErrorKind::CorruptCheckpoint,
+                format!("{}: corrupt ({why})", what()),
+            )
+        };
         if bytes.len() < MAGIC.len() + 8 + 32 || !bytes.starts_with(MAGIC) {
             return Err(corrupt("not a shellflip checkpoint"));
         }
@@ -350,7 +361,12 @@ impl Checkpoint {
             .tensors
             .iter()
             .position(|(n, _)| n == name)
-            .ok_or_else(|| Error::new(format!("has no tensor {name}")))
+            .ok_or_else(|| {
+                Error::of_kind(
+                    ErrorKind::CorruptCheckpoint,
+                    format!("has no tensor {name}"),
+                )
+            })
     }
 
     pub(super) fn shape(&self, name: &str) -> Result<Vec<i64>> {
@@ -362,9 +378,12 @@ impl Checkpoint {
         let i = self.index(name)?;
         let found = &self.header.tensors[i].1;
         if found != shape {
-            return Err(Error::new(format!(
-                "{name} has shape {found:?}, expected {shape:?} (a network of another shape?)"
-            )));
+            return Err(Error::of_kind(
+                ErrorKind::CheckpointMismatch,
+                format!(
+                    "{name} has shape {found:?}, expected {shape:?} (a network of another shape?)"
+                ),
+            ));
         }
         Ok(&self.data[i])
     }
@@ -393,9 +412,12 @@ impl Checkpoint {
             .filter(|(n, _)| n.strip_prefix(prefix).is_some_and(|r| r.starts_with('.')))
             .count();
         if found != expected {
-            return Err(Error::new(format!(
+            return Err(Error::of_kind(
+                ErrorKind::CheckpointMismatch,
+                format!(
                 "{prefix} has {found} tensors, expected {expected} (a network of another depth?)"
-            )));
+            ),
+            ));
         }
         Ok(Net::from_numbers(layout, &params, &stats))
     }
