@@ -22,7 +22,9 @@ pub trait Controller {
     fn act(&mut self, obs: &Observation, dt: f64) -> f64;
     /// The action with the environment's full simulator state at hand as well.
     /// [`crate::rollout`] calls this; only a planner that simulates ahead
-    /// (the MPC oracle) reads `env`, every other controller acts on `obs` alone.
+    /// (the MPC oracle) reads `env`, every other controller acts on `obs`
+    /// alone (training's reference states are recorded here too:
+    /// `train::reference_states`).
     fn act_in(&mut self, env: &Env<'_>, obs: &Observation, dt: f64) -> f64 {
         let _ = env;
         self.act(obs, dt)

@@ -3,9 +3,12 @@
 //! initialization, Peng et al. 2018), drawn by the [`StartSampler`].
 
 use super::config::Schedule;
+use crate::control::swing::{Swing, SwingGains};
+use crate::control::Controller;
 use crate::env::{Env, Observation, Snapshot};
 use crate::error::{Error, Result};
 use crate::rng::Rng;
+use crate::rollout::run_episode;
 
 /// The start of one training episode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -69,29 +72,22 @@ impl StartSampler {
 /// Start states for reference state initialization: every control step of
 /// `episodes` recoveries by the scripted swing, from the task's own resets
 /// (seeds drawn from `seed`), up to the start of the recovered hold. Only
-/// the states are used; the learner never sees the swing's actions.
+/// the states are used; the learner never sees the swing's actions. The
+/// episodes run through evaluation's loop ([`crate::rollout::run_episode`]).
 pub fn reference_states(env: &mut Env<'_>, seed: u64, episodes: usize) -> Result<Vec<Snapshot>> {
-    use crate::control::swing::{Swing, SwingGains};
-    use crate::control::Controller;
     let mut swing = Swing::new(SwingGains::default());
+    let mut recorder = Snapshots {
+        ctrl: &mut swing,
+        states: Vec::new(),
+    };
     let mut states = Vec::new();
     for i in 0..episodes {
-        swing.reset();
-        let mut obs = env.reset(crate::eval::episode_seed(seed, i))?;
-        let mut episode = Vec::new();
-        loop {
-            episode.push(env.snapshot());
-            let step = env.step(swing.act(&obs, env.dt()))?;
-            obs = step.obs;
-            if step.terminated {
-                let since = step.info.recovered_since.unwrap_or(step.info.t);
-                episode.truncate((since / env.dt()).round() as usize);
-                states.extend(episode);
-                break;
-            }
-            if step.truncated {
-                break;
-            }
+        let trace = run_episode(env, &mut recorder, i, crate::eval::episode_seed(seed, i))?;
+        if let Some(since) = trace.recovered_since() {
+            recorder
+                .states
+                .truncate((since / env.dt()).round() as usize);
+            states.append(&mut recorder.states);
         }
     }
     if states.is_empty() {
@@ -100,4 +96,27 @@ pub fn reference_states(env: &mut Env<'_>, seed: u64, episodes: usize) -> Result
         ));
     }
     Ok(states)
+}
+
+/// `ctrl`, keeping the simulator's state before each of its actions.
+struct Snapshots<'c> {
+    ctrl: &'c mut dyn Controller,
+    states: Vec<Snapshot>,
+}
+
+impl Controller for Snapshots<'_> {
+    fn name(&self) -> &'static str {
+        self.ctrl.name()
+    }
+    fn reset(&mut self) {
+        self.ctrl.reset();
+        self.states.clear();
+    }
+    fn act(&mut self, obs: &Observation, dt: f64) -> f64 {
+        self.ctrl.act(obs, dt)
+    }
+    fn act_in(&mut self, env: &Env<'_>, obs: &Observation, dt: f64) -> f64 {
+        self.states.push(env.snapshot());
+        self.ctrl.act_in(env, obs, dt)
+    }
 }
