@@ -1,12 +1,14 @@
 //! The checkpoint: the whole training state in one verified file, for exact resume.
 
-use super::agent::{Agent, Counters};
+use super::adam::Adam;
+use super::agent::{Agent, Counters, SecondCritic};
 use super::features::FEAT_DIM;
 use super::hyper::Hyper;
 use super::layout::{Layout, Role, STATS};
 use super::net::Net;
 use super::noise::OuNoise;
 use super::policy::Policy;
+use super::replay::{Minibatch, Replay};
 use crate::error::{Context, Error, ErrorKind, Result};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
@@ -96,56 +98,69 @@ impl Agent {
                 ),
             ));
         }
-        let mut agent = Agent::new(hyper.clone(), 0)?;
-        for (prefix, role, hidden) in [
-            ("actor", Role::Actor, &hyper.actor_hidden),
-            ("critic", Role::Critic, &hyper.critic_hidden),
-            ("target_actor", Role::Actor, &hyper.actor_hidden),
-            ("target_critic", Role::Critic, &hyper.critic_hidden),
-        ] {
-            let net = ck.net(prefix, role, hidden).context(what())?;
-            match prefix {
-                "actor" => agent.actor = net,
-                "critic" => agent.critic = net,
-                "target_actor" => agent.target_actor = net.detached_copy(),
-                _ => agent.target_critic = net.detached_copy(),
-            }
-        }
-        if let Some(c2) = &mut agent.critic2 {
-            c2.net = ck
-                .net("critic2", Role::Critic, &hyper.critic_hidden)
-                .context(what())?;
-            c2.target = ck
-                .net("target_critic2", Role::Critic, &hyper.critic_hidden)
-                .context(what())?
-                .detached_copy();
-            let shape = c2.opt.m.size();
-            c2.opt.m = ck.tensor("critic2_adam.m", &shape).context(what())?;
-            c2.opt.v = ck.tensor("critic2_adam.v", &shape).context(what())?;
-            c2.opt.t = ck.header.critic2_adam_t.ok_or_else(|| {
+        // Every network and optimizer comes from the checkpoint's numbers;
+        // nothing is drawn at random first.
+        hyper.validate()?;
+        let net = |prefix: &str, role: Role| {
+            let hidden = match role {
+                Role::Actor => &hyper.actor_hidden,
+                Role::Critic => &hyper.critic_hidden,
+            };
+            ck.net(prefix, role, hidden).context(what())
+        };
+        let adam = |prefix: &str, net: &Net, lr: f64, t: i64| -> Result<Adam> {
+            let mut opt = Adam::new(net, lr);
+            let shape = opt.m.size();
+            opt.m = ck.tensor(&format!("{prefix}.m"), &shape).context(what())?;
+            opt.v = ck.tensor(&format!("{prefix}.v"), &shape).context(what())?;
+            opt.t = t;
+            Ok(opt)
+        };
+        let actor = net("actor", Role::Actor)?;
+        let critic = net("critic", Role::Critic)?;
+        let critic2 = if hyper.twin_critics {
+            let c2 = net("critic2", Role::Critic)?;
+            let t = ck.header.critic2_adam_t.ok_or_else(|| {
                 Error::of_kind(
                     ErrorKind::CorruptCheckpoint,
                     format!("{}: corrupt (no Adam step count of critic2)", what()),
                 )
             })?;
-        }
-        if ck.index("best_actor.l0.weight").is_ok() {
-            agent.best = Some(
-                ck.net("best_actor", Role::Actor, &hyper.actor_hidden)
-                    .context(what())?
-                    .detached_copy(),
-            );
-        }
-        for (prefix, opt) in [
-            ("actor_adam", &mut agent.actor_opt),
-            ("critic_adam", &mut agent.critic_opt),
-        ] {
-            let shape = opt.m.size();
-            opt.m = ck.tensor(&format!("{prefix}.m"), &shape).context(what())?;
-            opt.v = ck.tensor(&format!("{prefix}.v"), &shape).context(what())?;
-        }
-        agent.actor_opt.t = ck.header.actor_adam_t;
-        agent.critic_opt.t = ck.header.critic_adam_t;
+            Some(SecondCritic {
+                target: net("target_critic2", Role::Critic)?.detached_copy(),
+                opt: adam("critic2_adam", &c2, hyper.critic_lr, t)?,
+                net: c2,
+            })
+        } else {
+            None
+        };
+        let best = if ck.index("best_actor.l0.weight").is_ok() {
+            Some(net("best_actor", Role::Actor)?.detached_copy())
+        } else {
+            None
+        };
+        let mut agent = Agent {
+            hyper: hyper.clone(),
+            target_actor: net("target_actor", Role::Actor)?.detached_copy(),
+            target_critic: net("target_critic", Role::Critic)?.detached_copy(),
+            actor_opt: adam("actor_adam", &actor, hyper.actor_lr, ck.header.actor_adam_t)?,
+            critic_opt: adam(
+                "critic_adam",
+                &critic,
+                hyper.critic_lr,
+                ck.header.critic_adam_t,
+            )?,
+            critic2,
+            replay: Replay::new(hyper.buffer_size),
+            rng: ck.header.rng.clone(),
+            noise: ck.header.noise,
+            policy: Policy::from_actor(&actor, hyper.bn_eps)?,
+            batch: Minibatch::new(hyper.batch_size),
+            best,
+            counters: ck.header.counters,
+            actor,
+            critic,
+        };
         let n = ck
             .shape("replay.act")
             .context(what())?
@@ -177,10 +192,6 @@ impl Agent {
         } else {
             rp.discount.fill(hyper.gamma as f32);
         }
-        agent.rng = ck.header.rng.clone();
-        agent.noise = ck.header.noise;
-        agent.counters = ck.header.counters;
-        agent.policy.sync(&agent.actor)?;
         Ok((agent, ck.header.extra))
     }
 }
