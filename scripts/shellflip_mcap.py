@@ -45,6 +45,9 @@ from shellflip import OBS_FIELDS
 #: the networks see it (:data:`OBS_FIELDS`, ``Observation::to_array``'s, from
 #: the Rust side), then what the controller did and got.
 STATE_FIELDS = ("t", *OBS_FIELDS, "action", "reward")
+#: Per-step effort fields, absent (read as NaN) in logs written before they were
+#: recorded: the step's actuator energy (J) and its largest |hip torque| (N·m).
+EFFORT_FIELDS = ("actuator_energy", "peak_hip_torque")
 #: Event kinds that end an episode.
 TERMINAL_KINDS = ("recovered", "truncated", "unstable")
 #: Keys the ``shellflip`` metadata record must have for the scripts to work.
@@ -131,6 +134,17 @@ class Run:
         """The episodes with a push."""
         return [e for e in self.episodes if e.push is not None]
 
+    @property
+    def task(self) -> str:
+        """The task the episodes were drawn from (``nominal`` or ``randomized``):
+        the parameters' ``task``, else ``randomized`` when the environment had
+        randomization ranges, else ``nominal`` (logs older than the randomized task)."""
+        if isinstance(self.parameters.get("task"), str):
+            return self.parameters["task"]
+        env = self.parameters.get("env")
+        randomized = isinstance(env, dict) and isinstance(env.get("randomization"), dict)
+        return "randomized" if randomized else "nominal"
+
     def label(self) -> str:
         """A short name for tables and legends: the controller, and the file's
         stem when that is not just the controller's name."""
@@ -161,6 +175,8 @@ class _EpisodeBuilder:
 
     def build(self) -> Episode:
         states = {k: np.array([r[k] for r in self.rows], dtype=float) for k in STATE_FIELDS}
+        for k in EFFORT_FIELDS:
+            states[k] = np.array([r.get(k) for r in self.rows], dtype=float)
         return Episode(
             index=self.index,
             seed=int(self.start["seed"]),

@@ -13,6 +13,10 @@ so ``table2.py --json`` prints what ``shellflip compare --json`` prints:
   where both recovered;
 - success rates, unstable episodes, the push tolerance from the log's summary,
   and the tolerance relative to the DDPG run's among the files given;
+- effort and smoothness over the unpushed episodes: actuator energy (the sum of the
+  steps' ∫Σ|τ·q̇| dt), peak hip torque, and action rate (Σ|a_k − a_(k−1)| over the
+  episode's duration, up to its end event);
+- the task of the run (``nominal`` or ``randomized``, from the log's parameters);
 - each time as median / mean / 90th percentile (linear interpolation, numpy's default).
 """
 
@@ -65,6 +69,35 @@ def swing_periods(ep: Episode, edge_angle: float) -> float | None:
     return None
 
 
+def actuator_energy_j(ep: Episode) -> float | None:
+    """The episode's actuator energy (J), None for a log without it (``metrics::actuator_energy_j``)."""
+    total = 0.0
+    for e in ep.states["actuator_energy"]:
+        total += float(e)
+    return total if len(ep.t) and math.isfinite(total) else None
+
+
+def peak_hip_torque_nm(ep: Episode) -> float | None:
+    """The episode's largest |hip torque| (N·m), None for a log without it."""
+    v = ep.states["peak_hip_torque"]
+    if not len(v) or not all(math.isfinite(x) for x in v):
+        return None
+    return float(max(v))
+
+
+def action_rate_per_s(ep: Episode) -> float | None:
+    """Σ|a_k − a_(k−1)| over the episode's duration (first step to its end event), per second."""
+    a, t = ep.states["action"], ep.t
+    end = float(ep.events[-1]["t"]) if ep.events else float(t[-1])
+    duration = end - float(t[0])
+    if len(a) < 2 or not duration > 0:
+        return None
+    total = 0.0
+    for x, y in zip(a[:-1], a[1:]):
+        total += abs(float(y) - float(x))
+    return total / duration if math.isfinite(total) else None
+
+
 def stats(values: list[float]) -> dict | None:
     """Median, mean and 90th percentile, or None for no values.
 
@@ -108,8 +141,12 @@ def table2_row(run: Run) -> dict:
     def rate(episodes: list[Episode]) -> float:
         return sum(e.recovered_since is not None for e in episodes) / max(len(episodes), 1)
 
+    def per_episode(f) -> dict | None:
+        return stats([v for v in map(f, plain) if v is not None])
+
     return {
         "controller": run.controller,
+        "task": run.task,
         "episodes": len(plain),
         "success_rate": rate(plain),
         "unstable_episodes": sum(e.unstable for e in run.episodes),
@@ -119,6 +156,9 @@ def table2_row(run: Run) -> dict:
         "push_success_rate": rate(pushed) if pushed else None,
         "push_tolerance_n": run.push_tolerance_n,
         "push_tolerance_rel": None,
+        "actuator_energy_j": per_episode(actuator_energy_j),
+        "peak_hip_torque_nm": per_episode(peak_hip_torque_nm),
+        "action_rate_per_s": per_episode(action_rate_per_s),
     }
 
 
@@ -153,6 +193,7 @@ def format_table(runs: list[Run], rows: list[dict]) -> str:
 
     lines = [
         ("", [r.label() for r in runs], [f"paper {c}" for c in PAPER]),
+        ("task", [r["task"] for r in rows], [""] * 3),
         ("episodes (unpushed)", [str(r["episodes"]) for r in rows], [""] * 3),
         ("success rate", [f"{100 * r['success_rate']:.0f} %" for r in rows], [""] * 3),
         ("unstable episodes", [str(r["unstable_episodes"]) for r in rows], [""] * 3),
@@ -169,6 +210,9 @@ def format_table(runs: list[Run], rows: list[dict]) -> str:
                             for r in rows], [""] * 3),
         ("push tolerance / DDPG's", [num(r["push_tolerance_rel"], ".2f") for r in rows],
          [f"{p[3]:g}" for p in PAPER.values()]),
+        ("actuator energy", [stat(r["actuator_energy_j"], " J") for r in rows], [""] * 3),
+        ("peak hip torque", [stat(r["peak_hip_torque_nm"], " N·m") for r in rows], [""] * 3),
+        ("action rate", [stat(r["action_rate_per_s"], " /s") for r in rows], [""] * 3),
     ]
     cells = [[name, *ours, *paper] for name, ours, paper in lines]
     widths = [max(len(row[i]) for row in cells) for i in range(len(cells[0]))]

@@ -25,7 +25,10 @@ pub struct Args {
 pub fn rows(runs: &[Run]) -> Vec<Table2> {
     let mut rows: Vec<Table2> = runs
         .iter()
-        .map(|r| table2(&r.controller, &r.traces, r.push_tolerance_n.flatten()))
+        .map(|r| Table2 {
+            task: r.task(),
+            ..table2(&r.controller, &r.traces, r.push_tolerance_n.flatten())
+        })
         .collect();
     let first_ddpg = rows.iter().position(|r| r.controller == "ddpg");
     if let Some(i) = first_ddpg {
@@ -105,6 +108,7 @@ fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) -> Result<()> {
         };
     line("", rows.iter().map(|r| r.controller.clone()).collect())?;
     line("file", files.iter().map(name).collect())?;
+    line("task", rows.iter().map(|r| r.task.clone()).collect())?;
     line(
         "episodes (unstable)",
         rows.iter()
@@ -167,6 +171,24 @@ fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) -> Result<()> {
         rows.iter().map(|r| r.push_tolerance_rel).collect(),
         3,
         2,
+    )?;
+    line(
+        "actuator energy, median (J)",
+        rows.iter()
+            .map(|r| num(median(&r.actuator_energy_j), 1))
+            .collect(),
+    )?;
+    line(
+        "peak hip torque, median (N·m)",
+        rows.iter()
+            .map(|r| num(median(&r.peak_hip_torque_nm), 2))
+            .collect(),
+    )?;
+    line(
+        "action rate, median (1/s)",
+        rows.iter()
+            .map(|r| num(median(&r.action_rate_per_s), 2))
+            .collect(),
     )?;
     Ok(())
 }

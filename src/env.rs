@@ -4,6 +4,10 @@
 //! [`Env::step`] → [`Step`]. One control step holds the action for
 //! `physics_hz / control_hz` MuJoCo steps. Nothing is allocated per step.
 
+pub mod randomized;
+
+pub use randomized::{Episode, Randomization};
+
 use crate::rng::Rng;
 use crate::robot::{Robot, Rolling};
 use crate::sim::{Data, Model, SimError};
@@ -193,6 +197,35 @@ pub struct EnvConfig {
     pub push: Option<Push>,
     pub reward: RewardWeights,
     pub recovery: RecoveryCriterion,
+    /// The randomized task's ranges; `None` is the nominal task (the reset above).
+    #[serde(default)]
+    pub randomization: Option<Randomization>,
+}
+
+/// The two tasks: `nominal` (one pose with tiny noise, flat ground, the exact
+/// model; Table 2's task) and `randomized` (`docs/task.md`, "The randomized task").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Task {
+    #[default]
+    Nominal,
+    Randomized,
+}
+
+impl Task {
+    /// The name on the command line, in logs and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Task::Nominal => "nominal",
+            Task::Randomized => "randomized",
+        }
+    }
+
+    /// The environment of this task: the default config, with the default
+    /// [`Randomization`] for `randomized`.
+    pub fn config(self) -> EnvConfig {
+        EnvConfig::default().with_task(self)
+    }
 }
 
 impl Default for EnvConfig {
@@ -204,6 +237,7 @@ impl Default for EnvConfig {
             push: None,
             reward: RewardWeights::default(),
             recovery: RecoveryCriterion::default(),
+            randomization: None,
         }
     }
 }
@@ -214,6 +248,27 @@ pub const MAX_SUBSTEPS: f64 = 10_000.0;
 pub const MAX_PUSH_N: f64 = 1e5;
 
 impl EnvConfig {
+    /// Which task this config is.
+    pub fn task(&self) -> Task {
+        if self.randomization.is_some() {
+            Task::Randomized
+        } else {
+            Task::Nominal
+        }
+    }
+
+    /// This config on `task`: keeps its randomization ranges if it has some
+    /// and `task` is randomized, takes the defaults if it has none.
+    pub fn with_task(self, task: Task) -> EnvConfig {
+        EnvConfig {
+            randomization: match task {
+                Task::Nominal => None,
+                Task::Randomized => Some(self.randomization.unwrap_or_default()),
+            },
+            ..self
+        }
+    }
+
     /// A one-line error unless every value is finite and in its range, for a
     /// model of physics timestep `timestep` (s): the control period must be at
     /// least one and at most [`MAX_SUBSTEPS`] physics steps, the time limit
@@ -277,6 +332,9 @@ impl EnvConfig {
             return bad(
                 "recovery criterion out of range (finite, non-negative, at most 4 feet)".into(),
             );
+        }
+        if let Some(r) = &self.randomization {
+            r.validate().or_else(bad)?;
         }
         Ok(())
     }
@@ -358,6 +416,10 @@ pub struct StepInfo {
     pub recovered_since: Option<f64>,
     /// Feet touching the ground now.
     pub feet_down: usize,
+    /// Actuator energy of this step, ∫ Σ|τ·q̇| dt over every actuator (J).
+    pub actuator_energy_j: f64,
+    /// Largest |hip torque| of any hip servo during this step (N·m).
+    pub peak_hip_torque_nm: f64,
 }
 
 /// The result of one control step, as Gymnasium's `step` returns it.
@@ -392,6 +454,14 @@ pub struct Env<'m> {
     recovered_since: Option<f64>,
     over: bool,
     warnings: u64,
+    /// The randomized task's draw for this episode (`None`: nominal).
+    episode: Option<Episode>,
+    /// The observation noise of this episode (randomized task).
+    noise: Rng,
+    /// The observation as the controller sees it: `obs` plus sensor noise.
+    seen: Observation,
+    /// The action chosen last step, applied this step when the episode acts late.
+    pending: f64,
 }
 
 impl<'m> Env<'m> {
@@ -410,6 +480,10 @@ impl<'m> Env<'m> {
             recovered_since: None,
             over: true,
             warnings: 0,
+            episode: None,
+            noise: Rng::new(0),
+            seen: Observation::default(),
+            pending: 0.0,
         })
     }
 
@@ -445,13 +519,30 @@ impl<'m> Env<'m> {
         self.substeps as f64 * self.model.timestep()
     }
 
-    /// The latest observation.
+    /// The latest observation, as the controller sees it (with the
+    /// randomized task's sensor noise).
     pub fn observation(&self) -> Observation {
+        self.seen
+    }
+
+    /// The latest observation without sensor noise (what the reward and
+    /// the recovered criterion use).
+    pub fn true_observation(&self) -> Observation {
         self.obs
     }
 
-    /// Starts an episode: `inverted` plus a perturbation drawn from `seed`.
+    /// The randomized task's draw for the current episode (`None` on the nominal task).
+    pub fn episode(&self) -> Option<&Episode> {
+        self.episode.as_ref()
+    }
+
+    /// Starts an episode from `seed`: on the nominal task `inverted` plus a
+    /// small perturbation, on the randomized task a random fall, body, ground
+    /// and sensing ([`Episode::draw`]).
     pub fn reset(&mut self, seed: u64) -> Result<Observation, SimError> {
+        if let Some(r) = self.cfg.randomization {
+            return self.reset_randomized(seed, &r);
+        }
         let noise = self.cfg.reset_noise;
         let mut rng = Rng::new(seed);
         let roll = rng.range(-noise.roll, noise.roll);
@@ -464,13 +555,70 @@ impl<'m> Env<'m> {
     }
 
     /// Starts an episode from `inverted` rolled by `roll` (rad) at `roll_rate`
-    /// (rad/s), with the hips at `legs` (rad).
+    /// (rad/s), with the hips at `legs` (rad), with the nominal model.
     pub fn reset_to(
         &mut self,
         roll: f64,
         roll_rate: f64,
         legs: [f64; 4],
     ) -> Result<Observation, SimError> {
+        self.nominal_world();
+        self.pose(roll, roll_rate, legs);
+        self.begin()
+    }
+
+    /// The nominal model, no sensor noise, no latency.
+    fn nominal_world(&mut self) {
+        self.data.use_shared_model();
+        self.episode = None;
+    }
+
+    /// A randomized episode: draws it from `seed`, applies its body and
+    /// ground to this environment's private model copy (re-copied from the
+    /// nominal model first), places the fall, and lets it settle.
+    fn reset_randomized(&mut self, seed: u64, r: &Randomization) -> Result<Observation, SimError> {
+        let ep = Episode::draw(r, seed);
+        let robot = self.robot;
+        self.data.use_changed_model(|m| ep.apply(m, robot))?;
+        self.episode = Some(ep);
+        self.noise = Rng::derive(seed, randomized::RANDOMIZED_STREAM + 1);
+        self.pose(ep.roll, ep.roll_rate, ep.hips);
+        for (&a, &k) in robot.knee_qpos.iter().zip(&ep.knees) {
+            self.data.qpos_mut()[a] = k;
+        }
+        // Lift it out of the ground (a side start's legs, a bent knee), then drop it.
+        self.data.forward()?;
+        let depth = (0..self.data.ncon())
+            .map(|i| -self.data.contact(i).dist)
+            .fold(0.0, f64::max);
+        self.data.qpos_mut()[robot.root_qpos + 2] += depth + ep.drop_height_m;
+        {
+            let ctrl = self.data.ctrl_mut();
+            for (&i, &h) in robot.hip_act.iter().zip(&ep.hips) {
+                ctrl[i] = h;
+            }
+            for (&i, &k) in robot.knee_act.iter().zip(&ep.knees) {
+                ctrl[i] = k;
+            }
+        }
+        // Unstable settling leaves the warning count above this baseline,
+        // so the first step ends the episode as unstable.
+        let baseline = self.data.warning_count();
+        let steps = (r.settle_s / self.model.timestep()).round() as usize;
+        for _ in 0..steps {
+            self.data.step()?;
+            if self.data.warning_count() != baseline || !self.data.is_finite() {
+                break;
+            }
+        }
+        self.data.set_time(0.0);
+        self.begin()?;
+        self.warnings = baseline;
+        Ok(self.seen)
+    }
+
+    /// Sets `inverted` rolled by `roll` at `roll_rate` with the hips at `legs`.
+    fn pose(&mut self, roll: f64, roll_rate: f64, legs: [f64; 4]) {
         let r = self.robot;
         self.data.reset_keyframe(r.key_inverted);
         {
@@ -501,7 +649,6 @@ impl<'m> Env<'m> {
             v[r.root_dof + 3] = roll_rate;
             v[r.root_dof + 1] = -r.arc_radius * roll_rate;
         }
-        self.begin()
     }
 
     /// The current physical state.
@@ -513,8 +660,9 @@ impl<'m> Env<'m> {
     }
 
     /// Starts an episode (at time 0, everything else reset) from the positions
-    /// and velocities of `snap`.
+    /// and velocities of `snap`, with the nominal model.
     pub fn reset_to_snapshot(&mut self, snap: &Snapshot) -> Result<Observation, SimError> {
+        self.nominal_world();
         self.data.reset_keyframe(self.robot.key_inverted);
         self.data.qpos_mut().copy_from_slice(&snap.qpos);
         self.data.qvel_mut().copy_from_slice(&snap.qvel);
@@ -523,7 +671,8 @@ impl<'m> Env<'m> {
 
     /// Makes this environment an exact copy of `other`'s episode so far: the
     /// full MuJoCo state (`mj_copyData`), the last observation, the recovered
-    /// clock and the warning baseline. Both must share one model. The
+    /// clock and the warning baseline, and the randomized task's episode
+    /// (its model, sensor noise and latency). Both must share one model. The
     /// configuration (push, time limit) stays this environment's own, so a
     /// planner can look ahead from a live episode without its future push.
     pub fn copy_state_from(&mut self, other: &Env<'_>) {
@@ -532,11 +681,16 @@ impl<'m> Env<'m> {
         self.recovered_since = other.recovered_since;
         self.over = other.over;
         self.warnings = other.warnings;
+        self.episode = other.episode;
+        self.noise = other.noise.clone();
+        self.seen = other.seen;
+        self.pending = other.pending;
     }
 
     /// Starts an episode from keyframe `key` as it is (e.g. `standing`, for tests
-    /// of the recovered criterion).
+    /// of the recovered criterion), with the nominal model.
     pub fn reset_keyframe(&mut self, key: usize) -> Result<Observation, SimError> {
+        self.nominal_world();
         self.data.reset_keyframe(key);
         self.begin()
     }
@@ -549,8 +703,23 @@ impl<'m> Env<'m> {
         self.recovered_since = None;
         self.over = false;
         self.warnings = self.data.warning_count();
+        self.pending = 0.0;
         self.obs = self.measure();
-        Ok(self.obs)
+        self.seen = self.sense(self.obs);
+        Ok(self.seen)
+    }
+
+    /// What the controller sees of `obs`: the randomized task adds Gaussian
+    /// noise to the roll and to the gyro's roll rate.
+    fn sense(&mut self, obs: Observation) -> Observation {
+        match (self.episode, self.cfg.randomization) {
+            (Some(_), Some(r)) => Observation {
+                phi: obs.phi + r.roll_noise_rad * self.noise.normal(),
+                phi_dot: obs.phi_dot + r.gyro_noise_rad_s * self.noise.normal(),
+                ..obs
+            },
+            _ => obs,
+        }
     }
 
     /// Applies action `a` ∈ [−1, 1] (clipped) for one control period.
@@ -567,7 +736,13 @@ impl<'m> Env<'m> {
             return Err(EnvError::EpisodeOver);
         }
         let r = self.robot;
-        let target = a.clamp(-1.0, 1.0) * r.hip_target_max;
+        let a = a.clamp(-1.0, 1.0);
+        // A late episode applies the action chosen one step before.
+        let applied = match self.episode {
+            Some(ep) if ep.latency => std::mem::replace(&mut self.pending, a),
+            _ => a,
+        };
+        let target = applied * r.hip_target_max;
         {
             let ctrl = self.data.ctrl_mut();
             for &i in &r.hip_act {
@@ -579,6 +754,9 @@ impl<'m> Env<'m> {
         }
         let mut pushing = false;
         let mut unstable = false;
+        let mut energy = 0.0;
+        let mut peak_torque: f64 = 0.0;
+        let h = self.model.timestep();
         // Sim time kept here too: MuJoCo resets its state (clock included)
         // when it detects instability, so `data.time()` is then meaningless.
         let start = self.data.time();
@@ -603,6 +781,16 @@ impl<'m> Env<'m> {
                 unstable = true;
                 break;
             }
+            // Forces and velocities of the state the step started from.
+            let (force, vel) = (self.data.actuator_force(), self.data.actuator_velocity());
+            energy += h * force
+                .iter()
+                .zip(vel)
+                .map(|(f, v)| (f * v).abs())
+                .sum::<f64>();
+            for &i in &r.hip_act {
+                peak_torque = peak_torque.max(force[i].abs());
+            }
         }
         let t = if unstable {
             start + done as f64 * self.model.timestep()
@@ -613,7 +801,7 @@ impl<'m> Env<'m> {
             // Keep the last good observation: no NaN leaves the environment.
             self.over = true;
             return Ok(Step {
-                obs: self.obs,
+                obs: self.seen,
                 reward: 0.0,
                 terminated: false,
                 truncated: true,
@@ -623,6 +811,8 @@ impl<'m> Env<'m> {
                     unstable: true,
                     recovered_since: None,
                     feet_down: 0,
+                    actuator_energy_j: energy,
+                    peak_hip_torque_nm: peak_torque,
                 },
             });
         }
@@ -649,8 +839,9 @@ impl<'m> Env<'m> {
             } else {
                 0.0
             };
+        self.seen = self.sense(obs);
         Ok(Step {
-            obs,
+            obs: self.seen,
             reward,
             terminated,
             truncated,
@@ -660,6 +851,8 @@ impl<'m> Env<'m> {
                 unstable: false,
                 recovered_since: self.recovered_since,
                 feet_down,
+                actuator_energy_j: energy,
+                peak_hip_torque_nm: peak_torque,
             },
         })
     }

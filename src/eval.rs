@@ -396,6 +396,7 @@ pub fn print_row(row: &Table2) -> Result<()> {
         None => "n/a (nothing recovered)".into(),
     };
     crate::outln!("controller              {}", row.controller)?;
+    crate::outln!("task                    {}", row.task)?;
     crate::outln!(
         "episodes                {} ({} unstable)",
         row.episodes,
@@ -407,6 +408,25 @@ pub fn print_row(row: &Table2) -> Result<()> {
         stat(&row.adjustment_time_s, " s")
     )?;
     crate::outln!("swing periods           {}", stat(&row.swing_periods, ""))?;
+    let effort = |s: &Option<crate::metrics::Stats>, unit: &str| match s {
+        Some(s) => format!(
+            "median {:.2}{unit}  mean {:.2}{unit}  p90 {:.2}{unit}",
+            s.median, s.mean, s.p90
+        ),
+        None => "not recorded".into(),
+    };
+    crate::outln!(
+        "actuator energy         {}",
+        effort(&row.actuator_energy_j, " J")
+    )?;
+    crate::outln!(
+        "peak hip torque         {}",
+        effort(&row.peak_hip_torque_nm, " N·m")
+    )?;
+    crate::outln!(
+        "action rate             {}",
+        effort(&row.action_rate_per_s, " /s")
+    )?;
     match row.push_success_rate {
         Some(r) => {
             crate::outln!(

@@ -55,6 +55,46 @@ pub fn swing_periods(trace: &Trace) -> Option<f64> {
     None
 }
 
+/// Actuator energy of the episode, ∫ Σ|τ·q̇| dt over every actuator (J);
+/// `None` for a trace without it (a log written before it was recorded).
+pub fn actuator_energy_j(trace: &Trace) -> Option<f64> {
+    let e: f64 = trace.samples.iter().map(|s| s.actuator_energy_j).sum();
+    (e.is_finite() && !trace.samples.is_empty()).then_some(e)
+}
+
+/// Largest |hip torque| of the episode (N·m); `None` as for [`actuator_energy_j`].
+pub fn peak_hip_torque_nm(trace: &Trace) -> Option<f64> {
+    let mut peak: Option<f64> = None;
+    for s in &trace.samples {
+        if !s.peak_hip_torque_nm.is_finite() {
+            return None;
+        }
+        peak = Some(peak.map_or(s.peak_hip_torque_nm, |p| p.max(s.peak_hip_torque_nm)));
+    }
+    peak
+}
+
+/// Action rate: Σ|a_k − a_{k−1}| over the episode divided by its duration
+/// (per second; an action jumping from −1 to 1 and back once a second is 4/s).
+/// `None` for an episode of fewer than two steps.
+pub fn action_rate_per_s(trace: &Trace) -> Option<f64> {
+    let first = trace.samples.first()?;
+    let end = trace
+        .events
+        .last()
+        .map_or(trace.samples.last()?.t, |e| e.t());
+    let duration = end - first.t;
+    if trace.samples.len() < 2 || duration.is_nan() || duration <= 0.0 {
+        return None;
+    }
+    let total: f64 = trace
+        .samples
+        .windows(2)
+        .map(|w| (w[1].action - w[0].action).abs())
+        .sum();
+    total.is_finite().then_some(total / duration)
+}
+
 /// Median, mean and 90th percentile of a set of values.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Stats {
@@ -92,6 +132,9 @@ fn percentile(v: &[f64], q: f64) -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Table2 {
     pub controller: String,
+    /// The task the episodes were drawn from: `nominal` or `randomized`.
+    #[serde(default = "nominal")]
+    pub task: String,
     /// Episodes without a push.
     pub episodes: usize,
     /// Fraction of the unpushed episodes that recovered.
@@ -106,6 +149,15 @@ pub struct Table2 {
     pub push_success_rate: Option<f64>,
     pub push_tolerance_n: Option<f64>,
     pub push_tolerance_rel: Option<f64>,
+    /// Actuator energy per unpushed episode (J, [`actuator_energy_j`]).
+    #[serde(default)]
+    pub actuator_energy_j: Option<Stats>,
+    /// Peak hip torque per unpushed episode (N·m, [`peak_hip_torque_nm`]).
+    #[serde(default)]
+    pub peak_hip_torque_nm: Option<Stats>,
+    /// Action rate per unpushed episode (per s, [`action_rate_per_s`]).
+    #[serde(default)]
+    pub action_rate_per_s: Option<Stats>,
     /// The worst-case push tolerance (`eval --tolerance worst`), with its curve over push time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub worst_tolerance: Option<WorstTolerance>,
@@ -157,8 +209,12 @@ pub fn table2(controller: &str, traces: &[Trace], push_tolerance_n: Option<f64>)
         set.iter().filter(|t| t.recovered_since().is_some()).count() as f64
             / set.len().max(1) as f64
     };
+    let per_episode = |f: fn(&Trace) -> Option<f64>| {
+        Stats::of(&plain.iter().filter_map(|t| f(t)).collect::<Vec<_>>())
+    };
     Table2 {
         controller: controller.to_string(),
+        task: nominal(),
         episodes: plain.len(),
         success_rate: rate(&plain),
         unstable_episodes: traces.iter().filter(|t| t.unstable()).count(),
@@ -168,8 +224,16 @@ pub fn table2(controller: &str, traces: &[Trace], push_tolerance_n: Option<f64>)
         push_success_rate: (!pushed.is_empty()).then(|| rate(&pushed)),
         push_tolerance_n,
         push_tolerance_rel: None,
+        actuator_energy_j: per_episode(actuator_energy_j),
+        peak_hip_torque_nm: per_episode(peak_hip_torque_nm),
+        action_rate_per_s: per_episode(action_rate_per_s),
         worst_tolerance: None,
     }
+}
+
+/// The task name of rows without one (written before the randomized task existed).
+fn nominal() -> String {
+    "nominal".into()
 }
 
 /// The paper's Table 2 (PID, LQR, DDPG), for reference columns.
@@ -205,6 +269,8 @@ mod tests {
                     },
                     action: 0.0,
                     reward: 0.0,
+                    actuator_energy_j: 0.0,
+                    peak_hip_torque_nm: 0.0,
                 }
             })
             .collect();

@@ -23,6 +23,8 @@ pub struct Robot {
     pub hip_qpos: [usize; 4],
     pub hip_dof: [usize; 4],
     pub hip_act: [usize; 4],
+    pub knee_qpos: [usize; 4],
+    pub knee_dof: [usize; 4],
     pub knee_act: [usize; 4],
     /// Body ids of the thighs (the hip frames).
     pub thighs: [usize; 4],
@@ -135,6 +137,8 @@ impl Robot {
             hip_qpos: hips.map(|j| model.jnt_qposadr(j)),
             hip_dof: hips.map(|j| model.jnt_dofadr(j)),
             hip_act,
+            knee_qpos: knees.map(|j| model.jnt_qposadr(j)),
+            knee_dof: knees.map(|j| model.jnt_dofadr(j)),
             knee_act: per_leg(ObjType::Actuator, "knee")?,
             thighs: per_leg(ObjType::Body, "thigh")?,
             gyro: model.sensor_span(gyro_sensor).0,

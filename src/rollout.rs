@@ -17,6 +17,18 @@ pub struct Sample {
     pub action: f64,
     /// Reward received for this action.
     pub reward: f64,
+    /// Actuator energy spent during this step, ∫ Σ|τ·q̇| dt (J; NaN in logs
+    /// written before it was recorded).
+    #[serde(default = "nan")]
+    pub actuator_energy_j: f64,
+    /// Largest |hip torque| during this step (N·m; NaN in older logs).
+    #[serde(default = "nan")]
+    pub peak_hip_torque_nm: f64,
+}
+
+/// NaN, for a field that older records do not have.
+fn nan() -> f64 {
+    f64::NAN
 }
 
 /// Something that happened at a point in sim time.
@@ -137,6 +149,8 @@ impl Recorder {
             obs,
             action: action.clamp(-1.0, 1.0),
             reward: step.reward,
+            actuator_energy_j: step.info.actuator_energy_j,
+            peak_hip_torque_nm: step.info.peak_hip_torque_nm,
         });
         if step.info.pushing != self.was_pushing {
             let push = env.config().push.expect("pushing without a push");

@@ -15,10 +15,12 @@ from shellflip import _core
 #: The observation's entries in order: the paper's state S plus the contact force.
 OBS_FIELDS = _core.OBS_FIELDS
 
-#: Task variants: ``recover`` (lying inverted, no push unless ``push`` is given)
-#: and ``push`` (the same with the standard push, 10 N for 0.2 s from 1.0 s,
-#: the one behind Table 2's push adjustment time).
-TASKS = ("recover", "push")
+#: Task variants: ``recover`` (lying inverted, no push unless ``push`` is given),
+#: ``push`` (the same with the standard push, 10 N for 0.2 s from 1.0 s,
+#: the one behind Table 2's push adjustment time) and ``randomized`` (random
+#: falls, body, ground, sensor noise and latency, every draw from the reset's
+#: seed; the ranges are the env config's ``randomization``, ``docs/task.md``).
+TASKS = ("recover", "push", "randomized")
 
 #: The standard push of ``shellflip eval --push`` (a copy of the Rust side's).
 STANDARD_PUSH = dict(_core.STANDARD_PUSH)
@@ -83,6 +85,8 @@ class RecoveryEnv(gymnasium.Env):
             cfg["push"] = _push(push)
         elif task == "push":
             cfg["push"] = dict(STANDARD_PUSH)
+        if task == "randomized" and cfg.get("randomization") is None:
+            cfg["randomization"] = {}
         try:
             text = json.dumps(cfg, allow_nan=False)
         except (TypeError, ValueError) as e:

@@ -253,3 +253,30 @@ def test_sb3_example_bad_input_is_one_line(tmp_path):
     proc = subprocess.run([sys.executable, ROOT / "scripts" / "examples" / "sb3_sac.py", tmp_path / "nope.xml",
                            "--log", tmp_path / "x.mcap"], capture_output=True, text=True)
     assert proc.returncode == 2 and proc.stderr.startswith("error: ") and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_randomized_task_passes_the_checker_and_replays_a_rust_log(shellflip, tmp_path):
+    """``task="randomized"`` is the Rust randomized task: Gymnasium's checker
+    passes, and a `shellflip eval --task randomized` log replays bit for bit."""
+    env = make(task="randomized").unwrapped
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env, skip_render_check=True)
+    assert len(caught) == 2, sorted(str(w.message) for w in caught)
+    assert env.config["randomization"]["friction"] == [0.3, 1.2]
+    log = tmp_path / "bangbang.mcap"
+    run([shellflip, "eval", MJCF, "--controller", "bangbang", "--task", "randomized",
+         "--episodes", 3, "--log", log, "--json"])
+    run_ = read_run(log)
+    assert run_.task == "randomized" and len(run_.episodes) == 3
+    env = make(task="randomized")
+    for ep in run_.episodes:
+        obs, _ = env.reset(seed=ep.seed)
+        for i in range(len(ep.t)):
+            logged = np.array([ep.states[k][i] for k in OBS_FIELDS])
+            assert obs.tobytes() == logged.tobytes(), (ep.index, i)
+            obs, reward, *_ = env.step(np.array([ep.states["action"][i]]))
+            assert reward == ep.states["reward"][i], (ep.index, i)
+    # The nominal task's first observation differs: the draw is the task's.
+    nominal, _ = make().reset(seed=run_.episodes[0].seed)
+    assert nominal.tobytes() != make(task="randomized").reset(seed=run_.episodes[0].seed)[0].tobytes()

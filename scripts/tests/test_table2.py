@@ -6,7 +6,7 @@ import json
 import math
 
 import numpy as np
-from conftest import run, script
+from conftest import ROOT, run, script
 from synthlog import SynthEpisode, write_log
 
 import table2
@@ -98,3 +98,17 @@ def test_text_table_has_one_column_per_run_and_the_paper(swing_log):
     for c in ("paper pid", "paper lqr", "paper ddpg"):
         assert c in header
     assert "adjustment time" in out and "2.25 s" in out
+
+
+def test_table2_matches_compare_on_a_randomized_log(shellflip, tmp_path):
+    """The task field and the effort rows (energy, peak torque, action rate) agree too."""
+    log = tmp_path / "energy.mcap"
+    run([shellflip, "eval", ROOT / "mjcf" / "robot.xml", "--controller", "energy", "--task", "randomized",
+         "--episodes", 3, "--log", log, "--json"])
+    ours = json.loads(script("table2.py", log, "--json").stdout)
+    theirs = json.loads(run([shellflip, "compare", log, "--json"]).stdout)
+    _close(ours, theirs)
+    row = ours["runs"][0]
+    assert row["task"] == "randomized"
+    assert row["actuator_energy_j"]["median"] > 0 and row["action_rate_per_s"]["median"] > 0
+    assert "actuator energy" in script("table2.py", log).stdout

@@ -2,7 +2,7 @@
 
 use super::controllers::{factory_with, ControllerKind};
 use crate::control::mpc::MpcConfig;
-use crate::env::{EnvConfig, Push};
+use crate::env::{Push, Task};
 use crate::error::{Error, Result};
 use crate::eval::{
     default_threads, evaluate_with, print_row, worst_tolerance, Batch, EvalPlan, WorstSearch,
@@ -28,6 +28,10 @@ pub struct Args {
     /// Seed of the batch: episode i starts from episode_seed(seed, i).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// The task: `nominal` (Table 2's) or `randomized` (random falls, body,
+    /// ground, sensing; `docs/task.md`).
+    #[arg(long, value_enum, default_value_t = Task::Nominal)]
+    pub task: Task,
     /// Also run every episode with a push of F newtons at T s (default 1.0): F[@T].
     #[arg(long, value_parser = parse_push)]
     pub push: Option<Push>,
@@ -112,7 +116,7 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(n) = args.threads {
         crate::rundir::check_threads(n, "--threads")?;
     }
-    let cfg = EnvConfig::default();
+    let cfg = args.task.config();
     if let Some(p) = args.push {
         p.validate(cfg.time_limit_s)
             .map_err(|e| Error::new(format!("--push: {e}")))?;
@@ -186,6 +190,7 @@ pub fn run(args: Args) -> Result<()> {
                 )?,
                 parameters: serde_json::json!({
                     "controller": args.controller.name(),
+                    "task": args.task.name(),
                     "policy": args.policy,
                     "env": batch.cfg,
                     "plan": {"episodes": plan.episodes, "seed": plan.seed, "push": plan.push, "tolerance": plan.tolerance},
@@ -256,6 +261,7 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
     }
+    row.task = args.task.name().to_string();
     if args.controller == ControllerKind::Ddpg {
         row.push_tolerance_rel = row.push_tolerance_n.map(|_| 1.0);
     }

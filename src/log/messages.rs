@@ -40,6 +40,12 @@ pub struct StateMsg {
     pub action: f64,
     #[serde(deserialize_with = "nan_if_null")]
     pub reward: f64,
+    /// Actuator energy of the step (J); NaN in logs written before it was recorded.
+    #[serde(deserialize_with = "nan_if_null", default = "nan")]
+    pub actuator_energy: f64,
+    /// Largest |hip torque| during the step (N·m); NaN in older logs.
+    #[serde(deserialize_with = "nan_if_null", default = "nan")]
+    pub peak_hip_torque: f64,
     pub episode: usize,
 }
 
@@ -59,6 +65,8 @@ impl StateMsg {
             contact_force: o.contact_force,
             action: s.action,
             reward: s.reward,
+            actuator_energy: s.actuator_energy_j,
+            peak_hip_torque: s.peak_hip_torque_nm,
             episode,
         }
     }
@@ -77,6 +85,8 @@ impl StateMsg {
             },
             action: self.action,
             reward: self.reward,
+            actuator_energy_j: self.actuator_energy,
+            peak_hip_torque_nm: self.peak_hip_torque,
         }
     }
 }

@@ -30,6 +30,27 @@ pub struct Run {
     pub complete: bool,
 }
 
+impl Run {
+    /// The task the run's episodes were drawn from, from its `parameters`:
+    /// their `task`, else `randomized` when the environment had
+    /// randomization ranges, else `nominal` (logs older than the randomized task).
+    pub fn task(&self) -> String {
+        let params: serde_json::Value = self
+            .metadata
+            .get("parameters")
+            .and_then(|p| serde_json::from_str(p).ok())
+            .unwrap_or_default();
+        if let Some(t) = params["task"].as_str() {
+            return t.to_string();
+        }
+        if params["env"]["randomization"].is_object() {
+            "randomized".into()
+        } else {
+            "nominal".into()
+        }
+    }
+}
+
 /// What the reader knows while going through the records.
 struct State {
     metadata: Option<BTreeMap<String, String>>,

@@ -31,7 +31,7 @@ pub const FRAME_TRANSFORMS: &str = "foxglove.FrameTransforms";
 pub const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
 
 /// The per-step fields of `/{c}/state` besides `t` and `episode`, in message order.
-pub const STATE_NUMBERS: [&str; 10] = [
+pub const STATE_NUMBERS: [&str; 12] = [
     "x",
     "x_dot",
     "theta",
@@ -42,6 +42,8 @@ pub const STATE_NUMBERS: [&str; 10] = [
     "contact_force",
     "action",
     "reward",
+    "actuator_energy",
+    "peak_hip_torque",
 ];
 
 /// The schema text of `name` (one of the constants above).
@@ -110,6 +112,8 @@ fn state() -> Value {
         "Shell–ground normal contact force (N)",
         "Action in [-1, 1] (×40 N)",
         "Reward received for the action",
+        "Actuator energy spent during the step, integral of sum |torque x joint speed| dt (J)",
+        "Largest |hip torque| during the step (N m)",
     ];
     for (name, d) in STATE_NUMBERS.iter().zip(described) {
         props.insert((*name).into(), nullable(d));

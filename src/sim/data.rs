@@ -15,11 +15,20 @@ pub struct Contact {
     pub normal_force: f64,
     /// Contact point in world coordinates.
     pub pos: [f64; 3],
+    /// Signed distance between the geoms (m): negative where they penetrate.
+    pub dist: f64,
 }
 
 /// The state of one simulation. Borrows its [`Model`]; many `Data` may share one.
+///
+/// A `Data` may also step with a private copy of its model whose parameters
+/// (masses, friction, gravity, gains ...) differ per episode
+/// ([`Data::use_changed_model`]): the copy belongs to this `Data` alone, so
+/// nothing changed in it reaches another `Data`, thread or the shared model.
 pub struct Data<'m> {
     model: &'m Model,
+    /// The per-episode copy of `model` that stepping uses, when there is one.
+    private: Option<Model>,
     ptr: NonNull<ffi::mjData>,
 }
 
@@ -70,12 +79,45 @@ impl<'m> Data<'m> {
         let raw = guard(|| unsafe { ffi::mj_makeData(model.as_ptr()) })?;
         let ptr = NonNull::new(raw)
             .ok_or_else(|| SimError::Mujoco("mj_makeData returned NULL".into()))?;
-        Ok(Data { model, ptr })
+        Ok(Data {
+            model,
+            private: None,
+            ptr,
+        })
     }
 
-    /// The model this state belongs to.
+    /// The model this state belongs to (the shared one, never changed).
     pub fn model(&self) -> &'m Model {
         self.model
+    }
+
+    /// The model stepping uses: the private copy while one is in use, else [`Data::model`].
+    pub fn physics_model(&self) -> &Model {
+        self.private.as_ref().unwrap_or(self.model)
+    }
+
+    /// The MuJoCo model pointer every call on this state passes.
+    fn m(&self) -> *const ffi::mjModel {
+        self.physics_model().as_ptr()
+    }
+
+    /// From now on steps with a private copy of the shared model, freshly
+    /// re-copied from it (so nothing of an earlier change survives) and then
+    /// changed by `change`. The copy is allocated once and reused.
+    pub fn use_changed_model(&mut self, change: impl FnOnce(&mut Model)) -> Result<(), SimError> {
+        match &mut self.private {
+            Some(m) => m.copy_from(self.model)?,
+            None => self.private = Some(self.model.try_clone()?),
+        }
+        if let Some(m) = self.private.as_mut() {
+            change(m);
+        }
+        Ok(())
+    }
+
+    /// From now on steps with the shared model again, as a fresh `Data` does.
+    pub fn use_shared_model(&mut self) {
+        self.private = None;
     }
 
     fn raw(&self) -> &ffi::mjData {
@@ -92,19 +134,19 @@ impl<'m> Data<'m> {
     pub fn reset_keyframe(&mut self, key: usize) {
         assert!(key < self.model.nkey(), "keyframe id out of range");
         // SAFETY: valid model and data; key checked above.
-        unsafe { ffi::mj_resetDataKeyframe(self.model.as_ptr(), self.ptr.as_ptr(), key as i32) }
+        unsafe { ffi::mj_resetDataKeyframe(self.m(), self.ptr.as_ptr(), key as i32) }
     }
 
     /// Advances the simulation by one time step (`mj_step`).
     pub fn step(&mut self) -> Result<(), SimError> {
-        let (m, d) = (self.model.as_ptr(), self.ptr.as_ptr());
+        let (m, d) = (self.m(), self.ptr.as_ptr());
         // SAFETY: valid model and data.
         guard(|| unsafe { ffi::mj_step(m, d) })
     }
 
     /// Computes all derived quantities without advancing time (`mj_forward`).
     pub fn forward(&mut self) -> Result<(), SimError> {
-        let (m, d) = (self.model.as_ptr(), self.ptr.as_ptr());
+        let (m, d) = (self.m(), self.ptr.as_ptr());
         // SAFETY: valid model and data.
         guard(|| unsafe { ffi::mj_forward(m, d) })
     }
@@ -112,6 +154,11 @@ impl<'m> Data<'m> {
     /// Simulation time in seconds.
     pub fn time(&self) -> f64 {
         self.raw().time
+    }
+
+    /// Sets the simulation clock (s), e.g. back to 0 after a settling phase.
+    pub fn set_time(&mut self, t: f64) {
+        self.raw_mut().time = t;
     }
 
     data_slices! {
@@ -135,6 +182,10 @@ impl<'m> Data<'m> {
         geom_xpos, geom_xpos, |m: &Model| 3 * m.ngeom();
         /// Centre of mass of each body's subtree (nbody × 3).
         subtree_com, subtree_com, |m: &Model| 3 * m.nbody();
+        /// Force (torque for a hinge) each actuator applies (nu).
+        actuator_force, actuator_force, |m: &Model| m.nu();
+        /// Velocity of each actuator's transmission (joint speed for a hinge, nu).
+        actuator_velocity, actuator_velocity, |m: &Model| m.nu();
     }
 
     data_slices_mut! {
@@ -173,19 +224,13 @@ impl<'m> Data<'m> {
         let c = unsafe { &*self.raw().contact.add(i) };
         let mut f = [0.0f64; 6];
         // SAFETY: valid model/data, i < ncon, f has 6 elements.
-        unsafe {
-            ffi::mj_contactForce(
-                self.model.as_ptr(),
-                self.ptr.as_ptr(),
-                i as i32,
-                f.as_mut_ptr(),
-            )
-        };
+        unsafe { ffi::mj_contactForce(self.m(), self.ptr.as_ptr(), i as i32, f.as_mut_ptr()) };
         Contact {
             geom1: c.geom1 as usize,
             geom2: c.geom2 as usize,
             normal_force: f[0],
             pos: c.pos,
+            dist: c.dist,
         }
     }
 
@@ -233,14 +278,28 @@ impl<'m> Data<'m> {
     }
 
     /// Copies the full state (time, qpos, qvel, act, ctrl, applied forces, warnings)
-    /// of `other`, which must belong to the same model.
+    /// of `other`, which must belong to the same model, and the model it steps
+    /// with (its private copy, if it uses one).
     pub fn copy_from(&mut self, other: &Data<'_>) {
         assert!(
             std::ptr::eq(self.model, other.model),
             "copy_from across models"
         );
+        // Both private copies are copies of the one shared model, so their
+        // sizes agree and MuJoCo copies in place; only allocation can fail.
+        match &other.private {
+            Some(src) => match &mut self.private {
+                Some(m) => m
+                    .copy_from(src)
+                    .expect("copies of one model have equal sizes"),
+                None => {
+                    self.private = Some(src.try_clone().expect("out of memory copying a model"))
+                }
+            },
+            None => self.private = None,
+        }
         // SAFETY: same model, so mj_copyData's sizes match.
-        unsafe { ffi::mj_copyData(self.ptr.as_ptr(), self.model.as_ptr(), other.ptr.as_ptr()) };
+        unsafe { ffi::mj_copyData(self.ptr.as_ptr(), self.m(), other.ptr.as_ptr()) };
     }
 
     pub(super) fn as_mut_ptr(&mut self) -> *mut ffi::mjData {

@@ -55,8 +55,9 @@ pub struct Model {
     ptr: NonNull<ffi::mjModel>,
 }
 
-// SAFETY: an mjModel is never mutated after loading through this wrapper, and
-// MuJoCo only reads it during simulation, so sharing it across threads is sound.
+// SAFETY: an mjModel is only mutated through `&mut Model` (the setters below),
+// which Rust makes exclusive; MuJoCo only reads it during simulation, so
+// sharing a `&Model` across threads is sound.
 unsafe impl Send for Model {}
 unsafe impl Sync for Model {}
 
@@ -176,6 +177,30 @@ impl Model {
         }
     }
 
+    /// An independent copy of the whole model (`mj_copyModel` into a new one),
+    /// to change per episode without touching the original.
+    pub fn try_clone(&self) -> Result<Model, SimError> {
+        // SAFETY: valid source model; NULL destination makes MuJoCo allocate.
+        let raw = guard(|| unsafe { ffi::mj_copyModel(std::ptr::null_mut(), self.as_ptr()) })?;
+        NonNull::new(raw)
+            .map(|ptr| Model { ptr })
+            .ok_or_else(|| SimError::Mujoco("mj_copyModel returned NULL".into()))
+    }
+
+    /// Overwrites every field of this model with `src`'s (`mj_copyModel` into
+    /// the existing buffer); both must have the same sizes (one a copy of the other).
+    pub fn copy_from(&mut self, src: &Model) -> Result<(), SimError> {
+        if self.raw().nbuffer != src.raw().nbuffer || self.nbody() != src.nbody() {
+            return Err(SimError::Invalid(
+                "cannot copy a model into one of different sizes".into(),
+            ));
+        }
+        let (dst, from) = (self.ptr.as_ptr(), src.as_ptr());
+        // SAFETY: both valid; equal buffer sizes, so MuJoCo copies in place.
+        guard(|| unsafe { ffi::mj_copyModel(dst, from) })?;
+        Ok(())
+    }
+
     /// The raw struct, for the other wrapper files of this module.
     pub(super) fn raw(&self) -> &ffi::mjModel {
         // SAFETY: the pointer is valid for the lifetime of self.
@@ -277,6 +302,93 @@ impl Model {
         // documentation gives (the callers pass exactly that), and the model
         // is never mutated while `self` is borrowed.
         unsafe { std::slice::from_raw_parts(ptr, len) }
+    }
+
+    /// A whole model array, writable: as [`Model::array`], with `&mut self`
+    /// making the write exclusive. Indexing it is bounds-checked.
+    fn array_mut<T>(&mut self, ptr: *mut T, len: usize) -> &mut [T] {
+        if len == 0 || ptr.is_null() {
+            return &mut [];
+        }
+        // SAFETY: as in `array`; `&mut self` guarantees no other reader.
+        unsafe { std::slice::from_raw_parts_mut(ptr, len) }
+    }
+
+    /// Gravity (`opt.gravity`, m/s², world frame).
+    pub fn gravity(&self) -> [f64; 3] {
+        self.raw().opt.gravity
+    }
+    /// Sets gravity (`opt.gravity`); a tilted vector is an exactly sloped plane.
+    pub fn set_gravity(&mut self, g: [f64; 3]) {
+        // SAFETY: `&mut self` is exclusive; opt is plain data inside the struct.
+        unsafe { self.ptr.as_mut() }.opt.gravity = g;
+    }
+    /// Writable `body_mass` (nbody).
+    pub fn body_mass_mut(&mut self) -> &mut [f64] {
+        let (p, n) = (self.raw().body_mass, self.nbody());
+        self.array_mut(p, n)
+    }
+    /// Writable `body_inertia` (nbody × 3).
+    pub fn body_inertia_mut(&mut self) -> &mut [f64] {
+        let (p, n) = (self.raw().body_inertia, 3 * self.nbody());
+        self.array_mut(p, n)
+    }
+    /// Centre of mass of each body in its frame (`body_ipos`, nbody × 3).
+    pub fn body_ipos(&self) -> &[f64] {
+        self.array(self.raw().body_ipos, 3 * self.nbody())
+    }
+    /// Writable `body_ipos` (nbody × 3).
+    pub fn body_ipos_mut(&mut self) -> &mut [f64] {
+        let (p, n) = (self.raw().body_ipos, 3 * self.nbody());
+        self.array_mut(p, n)
+    }
+    /// Friction of each geom: sliding, torsional, rolling (`geom_friction`, ngeom × 3).
+    pub fn geom_friction(&self) -> &[f64] {
+        self.array(self.raw().geom_friction, 3 * self.ngeom())
+    }
+    /// Writable `geom_friction` (ngeom × 3).
+    pub fn geom_friction_mut(&mut self) -> &mut [f64] {
+        let (p, n) = (self.raw().geom_friction, 3 * self.ngeom());
+        self.array_mut(p, n)
+    }
+    /// Damping of each degree of freedom (`dof_damping`, nv).
+    pub fn dof_damping(&self) -> &[f64] {
+        self.array(self.raw().dof_damping, self.nv())
+    }
+    /// Writable `dof_damping` (nv).
+    pub fn dof_damping_mut(&mut self) -> &mut [f64] {
+        let (p, n) = (self.raw().dof_damping, self.nv());
+        self.array_mut(p, n)
+    }
+    /// Gain parameters of actuator `act` (`actuator_gainprm`, mjNGAIN = 10 each;
+    /// a position servo's kp is entry 0).
+    pub fn actuator_gainprm(&self, act: usize) -> &[f64] {
+        const N: usize = ffi::mjNGAIN as usize;
+        &self.array(self.raw().actuator_gainprm, N * self.nu())[N * act..N * act + N]
+    }
+    /// Writable gain parameters of actuator `act`.
+    pub fn actuator_gainprm_mut(&mut self, act: usize) -> &mut [f64] {
+        const N: usize = ffi::mjNGAIN as usize;
+        let (p, n) = (self.raw().actuator_gainprm, N * self.nu());
+        &mut self.array_mut(p, n)[N * act..N * act + N]
+    }
+    /// Bias parameters of actuator `act` (`actuator_biasprm`, mjNBIAS = 10 each;
+    /// a position servo's −kp and −kv are entries 1 and 2).
+    pub fn actuator_biasprm(&self, act: usize) -> &[f64] {
+        const N: usize = ffi::mjNBIAS as usize;
+        &self.array(self.raw().actuator_biasprm, N * self.nu())[N * act..N * act + N]
+    }
+    /// Writable bias parameters of actuator `act`.
+    pub fn actuator_biasprm_mut(&mut self, act: usize) -> &mut [f64] {
+        const N: usize = ffi::mjNBIAS as usize;
+        let (p, n) = (self.raw().actuator_biasprm, N * self.nu());
+        &mut self.array_mut(p, n)[N * act..N * act + N]
+    }
+    /// Writable force range `[lo, hi]` of actuator `act` (`actuator_forcerange`;
+    /// it acts only where the actuator is force-limited).
+    pub fn actuator_forcerange_mut(&mut self, act: usize) -> &mut [f64] {
+        let (p, n) = (self.raw().actuator_forcerange, 2 * self.nu());
+        &mut self.array_mut(p, n)[2 * act..2 * act + 2]
     }
 
     /// Mass of each body (`body_mass`, nbody values; body 0 is the world).
