@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from synthlog import SynthEpisode, write_log
 
-from shellflip_mcap import STATE_FIELDS, LogError, read_run
+from shellflip_mcap import EFFORT_FIELDS, STATE_FIELDS, LogError, read_run
 
 
 def test_real_log_rebuilds_its_episodes(swing_log):
@@ -17,7 +17,8 @@ def test_real_log_rebuilds_its_episodes(swing_log):
     assert r.robot_xml and b"<mujoco" in r.robot_xml
     assert 0.5 < r.edge_angle < 3.0
     for e in r.episodes:
-        assert set(e.states) == set(STATE_FIELDS)
+        assert set(e.states) == set(STATE_FIELDS) | set(EFFORT_FIELDS)
+        assert np.all(np.isfinite(e.states["actuator_energy"])) and np.all(e.states["peak_hip_torque"] >= 0)
         assert np.all(np.diff(e.t) > 0) and e.t[0] == 0.0
         assert e.events[0]["kind"] == "episode_start" and e.end in ("recovered", "truncated", "unstable")
         assert e.observations().shape == (len(e.t), 7)
