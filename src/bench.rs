@@ -87,6 +87,39 @@ pub fn env_vs_raw(model: &Model, robot: &Robot, steps: usize) -> Result<(f64, f6
     Ok((raw, wrapped))
 }
 
+/// Env steps per wall second of the scripted swing over `episodes` whole
+/// episodes (resets, settling and per-episode model copies included), on the
+/// nominal task and on the randomized one, one thread, best of `reps`
+/// alternating repetitions; returns (nominal, randomized).
+pub fn randomized_vs_nominal(
+    model: &Model,
+    robot: &Robot,
+    episodes: usize,
+    reps: usize,
+) -> Result<(f64, f64)> {
+    use crate::env::Task;
+    let mut best = [0.0f64; 2];
+    for _ in 0..reps.max(1) {
+        for (k, task) in [Task::Nominal, Task::Randomized].into_iter().enumerate() {
+            let mut env = Env::new(model, robot, task.config())?;
+            let mut ctrl = Swing::new(SwingGains::default());
+            let start = Instant::now();
+            let mut steps = 0usize;
+            for i in 0..episodes {
+                let trace = crate::rollout::run_episode(
+                    &mut env,
+                    &mut ctrl,
+                    i,
+                    crate::eval::episode_seed(0, i),
+                )?;
+                steps += trace.samples.len();
+            }
+            best[k] = best[k].max(steps as f64 / start.elapsed().as_secs_f64());
+        }
+    }
+    Ok((best[0], best[1]))
+}
+
 /// Timings of one eval batch without and with logging.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoggingBench {

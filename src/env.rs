@@ -133,7 +133,8 @@ impl Default for ResetNoise {
 /// energy E of [`crate::robot::Rolling`] pays for the work the legs pump into
 /// the rocking; with γ = `shaping_discount` equal to the learner's discount it
 /// leaves the best policy unchanged and only makes "swing in phase with the
-/// roll" visible to learning.
+/// roll" visible to learning. `action_rate` (0 by default) subtracts
+/// `action_rate·|a_k − a_(k−1)|` per step, a price on chattering actions.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RewardWeights {
     pub leg_angle: f64,
@@ -144,6 +145,9 @@ pub struct RewardWeights {
     pub energy_shaping: f64,
     /// γ of the shaping term: the discount of the learner (DDPG's default).
     pub shaping_discount: f64,
+    /// Weight of the action-rate penalty, per unit of |a_k − a_(k−1)| (0: none).
+    #[serde(default)]
+    pub action_rate: f64,
 }
 
 impl Default for RewardWeights {
@@ -155,6 +159,7 @@ impl Default for RewardWeights {
             recovery_bonus: 20.0,
             energy_shaping: 5.0,
             shaping_discount: 0.995,
+            action_rate: 0.0,
         }
     }
 }
@@ -315,6 +320,7 @@ impl EnvConfig {
             w.recovery_bonus,
             w.energy_shaping,
             w.shaping_discount,
+            w.action_rate,
         ]
         .iter()
         .any(|v| !v.is_finite())
@@ -462,6 +468,8 @@ pub struct Env<'m> {
     seen: Observation,
     /// The action chosen last step, applied this step when the episode acts late.
     pending: f64,
+    /// The action chosen last step (0 before the first), for the action-rate penalty.
+    last_action: f64,
 }
 
 impl<'m> Env<'m> {
@@ -484,6 +492,7 @@ impl<'m> Env<'m> {
             noise: Rng::new(0),
             seen: Observation::default(),
             pending: 0.0,
+            last_action: 0.0,
         })
     }
 
@@ -573,15 +582,24 @@ impl<'m> Env<'m> {
         self.episode = None;
     }
 
-    /// A randomized episode: draws it from `seed`, applies its body and
-    /// ground to this environment's private model copy (re-copied from the
-    /// nominal model first), places the fall, and lets it settle.
-    fn reset_randomized(&mut self, seed: u64, r: &Randomization) -> Result<Observation, SimError> {
+    /// Draws the episode of `seed` from `r`, applies its body and ground to
+    /// this environment's private model copy (re-copied from the nominal
+    /// model first) and seeds its sensing noise; returns the draw.
+    fn randomized_world(&mut self, seed: u64, r: &Randomization) -> Result<Episode, SimError> {
         let ep = Episode::draw(r, seed);
         let robot = self.robot;
         self.data.use_changed_model(|m| ep.apply(m, robot))?;
         self.episode = Some(ep);
         self.noise = Rng::derive(seed, randomized::RANDOMIZED_STREAM + 1);
+        Ok(ep)
+    }
+
+    /// A randomized episode: draws it from `seed`, applies its body and
+    /// ground to this environment's private model copy (re-copied from the
+    /// nominal model first), places the fall, and lets it settle.
+    fn reset_randomized(&mut self, seed: u64, r: &Randomization) -> Result<Observation, SimError> {
+        let ep = self.randomized_world(seed, r)?;
+        let robot = self.robot;
         self.pose(ep.roll, ep.roll_rate, ep.hips);
         for (&a, &k) in robot.knee_qpos.iter().zip(&ep.knees) {
             self.data.qpos_mut()[a] = k;
@@ -663,6 +681,29 @@ impl<'m> Env<'m> {
     /// and velocities of `snap`, with the nominal model.
     pub fn reset_to_snapshot(&mut self, snap: &Snapshot) -> Result<Observation, SimError> {
         self.nominal_world();
+        self.snapshot_start(snap)
+    }
+
+    /// [`Env::reset_to_snapshot`] on this environment's task: on the
+    /// randomized task the body, ground, sensing and latency are drawn from
+    /// `seed` (the start is the snapshot's, without a drop); on the nominal
+    /// task the same as `reset_to_snapshot`.
+    pub fn reset_to_snapshot_seeded(
+        &mut self,
+        snap: &Snapshot,
+        seed: u64,
+    ) -> Result<Observation, SimError> {
+        match self.cfg.randomization {
+            Some(r) => {
+                self.randomized_world(seed, &r)?;
+                self.snapshot_start(snap)
+            }
+            None => self.reset_to_snapshot(snap),
+        }
+    }
+
+    /// Starts at time 0 from `snap`'s positions and velocities, with the model in use.
+    fn snapshot_start(&mut self, snap: &Snapshot) -> Result<Observation, SimError> {
         self.data.reset_keyframe(self.robot.key_inverted);
         self.data.qpos_mut().copy_from_slice(&snap.qpos);
         self.data.qvel_mut().copy_from_slice(&snap.qvel);
@@ -685,6 +726,7 @@ impl<'m> Env<'m> {
         self.noise = other.noise.clone();
         self.seen = other.seen;
         self.pending = other.pending;
+        self.last_action = other.last_action;
     }
 
     /// Starts an episode from keyframe `key` as it is (e.g. `standing`, for tests
@@ -704,6 +746,7 @@ impl<'m> Env<'m> {
         self.over = false;
         self.warnings = self.data.warning_count();
         self.pending = 0.0;
+        self.last_action = 0.0;
         self.obs = self.measure();
         self.seen = self.sense(self.obs);
         Ok(self.seen)
@@ -833,7 +876,8 @@ impl<'m> Env<'m> {
             .is_some_and(|since| t - since >= self.cfg.recovery.hold_s - 1e-9);
         let truncated = !terminated && t >= self.cfg.time_limit_s - 1e-9;
         self.over = terminated || truncated;
-        let reward = self.reward(&prev, &obs)
+        let change = (a - std::mem::replace(&mut self.last_action, a)).abs();
+        let reward = self.reward(&prev, &obs) - self.cfg.reward.action_rate * change
             + if terminated {
                 self.cfg.reward.recovery_bonus
             } else {

@@ -359,3 +359,54 @@ fn eval_and_compare_report_the_task_and_the_effort_rows() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_action_rate_penalty_charges_every_change_of_action() {
+    let (model, robot) = load();
+    let mut plain = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    let mut cfg = EnvConfig::default();
+    cfg.reward.action_rate = 0.5;
+    let mut charged = Env::new(&model, &robot, cfg).unwrap();
+    plain.reset(4).unwrap();
+    charged.reset(4).unwrap();
+    let mut last = 0.0;
+    for k in 0..40 {
+        let a: f64 = if (k / 3) % 2 == 0 { 0.9 } else { -0.4 };
+        let (p, c) = (plain.step(a).unwrap(), charged.step(a).unwrap());
+        assert_eq!(p.obs, c.obs, "the penalty changes only the reward");
+        let want = p.reward - 0.5 * (a - last).abs();
+        assert!(
+            (c.reward - want).abs() < 1e-12,
+            "step {k}: {} vs {want}",
+            c.reward
+        );
+        last = a;
+    }
+}
+
+#[test]
+fn a_snapshot_start_on_the_randomized_task_draws_its_body_and_ground_from_the_seed() {
+    let (model, robot) = load();
+    let mut nominal = Env::new(&model, &robot, EnvConfig::default()).unwrap();
+    nominal.reset(2).unwrap();
+    for _ in 0..30 {
+        nominal.step(0.7).unwrap();
+    }
+    let snap = nominal.snapshot();
+    let mut env = Env::new(&model, &robot, Task::Randomized.config()).unwrap();
+    env.reset_to_snapshot_seeded(&snap, 99).unwrap();
+    assert_eq!(
+        env.episode(),
+        Some(&Episode::draw(&Randomization::default(), 99))
+    );
+    // The start is the snapshot's (up to the quaternion's renormalization).
+    for (a, b) in env.data().qpos().iter().zip(&snap.qpos) {
+        assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+    }
+    let friction = env.data().physics_model().geom_friction()[0];
+    assert_eq!(friction, env.episode().unwrap().friction);
+    // On the nominal task it is the plain snapshot start.
+    nominal.reset_to_snapshot_seeded(&snap, 99).unwrap();
+    assert!(nominal.episode().is_none());
+    assert!(std::ptr::eq(nominal.data().physics_model(), &model));
+}

@@ -46,6 +46,13 @@ pub fn run(args: Args) -> Result<()> {
     let (raw, env) = bench::env_vs_raw(&model, &robot, args.steps)?;
     crate::outln!("physics: raw mj_step {raw:.0} steps/s, Env::step {env:.0} physics steps/s, ratio env/raw {:.3}", env / raw)?;
 
+    let (nominal, randomized) = bench::randomized_vs_nominal(&model, &robot, args.log_episodes, 3)?;
+    crate::outln!(
+        "randomized task: {randomized:.0} env steps/s, nominal {nominal:.0} (scripted swing, {} episodes, one thread), ratio {:.3} (goal >= 0.95)",
+        args.log_episodes,
+        randomized / nominal
+    )?;
+
     let mjcf_text = std::fs::read_to_string(&args.mjcf)?;
     let log = bench::bench_logging(
         &model,

@@ -32,6 +32,10 @@ pub struct Args {
     /// ground, sensing; `docs/task.md`).
     #[arg(long, value_enum, default_value_t = Task::Nominal)]
     pub task: Task,
+    /// The randomized task (implied) with the ranges of this JSON file (keys
+    /// of `Randomization`, `docs/task.md`; a missing key keeps its default).
+    #[arg(long, value_name = "FILE.json")]
+    pub randomization: Option<std::path::PathBuf>,
     /// Also run every episode with a push of F newtons at T s (default 1.0): F[@T].
     #[arg(long, value_parser = parse_push)]
     pub push: Option<Push>,
@@ -116,7 +120,18 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(n) = args.threads {
         crate::rundir::check_threads(n, "--threads")?;
     }
-    let cfg = args.task.config();
+    let task = if args.randomization.is_some() {
+        Task::Randomized
+    } else {
+        args.task
+    };
+    let cfg = crate::env::EnvConfig {
+        randomization: match &args.randomization {
+            Some(path) => Some(crate::env::Randomization::from_file(path)?),
+            None => task.config().randomization,
+        },
+        ..crate::env::EnvConfig::default()
+    };
     if let Some(p) = args.push {
         p.validate(cfg.time_limit_s)
             .map_err(|e| Error::new(format!("--push: {e}")))?;
@@ -190,7 +205,7 @@ pub fn run(args: Args) -> Result<()> {
                 )?,
                 parameters: serde_json::json!({
                     "controller": args.controller.name(),
-                    "task": args.task.name(),
+                    "task": task.name(),
                     "policy": args.policy,
                     "env": batch.cfg,
                     "plan": {"episodes": plan.episodes, "seed": plan.seed, "push": plan.push, "tolerance": plan.tolerance},
@@ -261,7 +276,7 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
     }
-    row.task = args.task.name().to_string();
+    row.task = task.name().to_string();
     if args.controller == ControllerKind::Ddpg {
         row.push_tolerance_rel = row.push_tolerance_n.map(|_| 1.0);
     }

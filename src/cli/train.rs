@@ -230,6 +230,12 @@ pub struct ScheduleArgs {
     /// Most restarts a run makes.
     #[arg(long, default_value_t = Schedule::default().max_restarts)]
     pub max_restarts: u64,
+    /// The task to train and validate on: `nominal` or `randomized` (`docs/task.md`).
+    #[arg(long, value_enum, default_value_t = Schedule::default().task)]
+    pub task: crate::env::Task,
+    /// Weight of the reward's action-rate penalty per unit of |a_k − a_(k−1)| (0: none).
+    #[arg(long, default_value_t = Schedule::default().action_rate_penalty)]
+    pub action_rate_penalty: f64,
 }
 
 impl ScheduleArgs {
@@ -249,6 +255,8 @@ impl ScheduleArgs {
             restart_min_recovered: self.restart_min_recovered,
             restart_min_success: self.restart_min_success,
             max_restarts: self.max_restarts,
+            task: self.task,
+            action_rate_penalty: self.action_rate_penalty,
         }
     }
 }

@@ -131,6 +131,24 @@ impl Randomization {
     }
 }
 
+impl Randomization {
+    /// Reads ranges from the JSON object in file `path` (a missing key keeps
+    /// its default, an unknown key is an error), checked by [`Randomization::validate`].
+    pub fn from_file(path: &std::path::Path) -> crate::error::Result<Randomization> {
+        let text = crate::files::read_text(
+            path,
+            "the randomization ranges",
+            crate::files::MAX_CONFIG_BYTES,
+        )?;
+        let r: Randomization = serde_json::from_str(&text).map_err(|e| {
+            crate::error::Error::new(format!("{}: not randomization ranges: {e}", path.display()))
+        })?;
+        r.validate()
+            .map_err(|e| crate::error::Error::new(format!("{}: {e}", path.display())))?;
+        Ok(r)
+    }
+}
+
 /// One episode's draw from a [`Randomization`]: everything that differs from the nominal task.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Episode {

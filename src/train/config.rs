@@ -4,7 +4,7 @@
 //! it written to the run's `config.json`.
 
 use crate::ddpg::Hyper;
-use crate::env::{EnvConfig, ResetNoise};
+use crate::env::{EnvConfig, ResetNoise, Task};
 use crate::error::{Error, Result};
 use crate::rundir::{check_threads, MAX_EPISODES};
 use serde::{Deserialize, Serialize};
@@ -53,6 +53,12 @@ pub struct Schedule {
     pub restart_min_success: f64,
     /// Most restarts a run makes.
     pub max_restarts: u64,
+    /// The task the run trains and validates on (`docs/task.md`).
+    #[serde(default)]
+    pub task: Task,
+    /// Weight of the reward's action-rate penalty, per unit of |a_k − a_(k−1)| (`docs/model.md`).
+    #[serde(default)]
+    pub action_rate_penalty: f64,
 }
 
 impl Default for Schedule {
@@ -72,6 +78,8 @@ impl Default for Schedule {
             restart_min_recovered: 2,
             restart_min_success: 0.0,
             max_restarts: 3,
+            task: Task::Nominal,
+            action_rate_penalty: 0.0,
         }
     }
 }
@@ -97,6 +105,9 @@ impl Schedule {
             || self.wide_start_fraction + self.reference_start_fraction > 1.0
         {
             return bad("--wide-start-fraction and --reference-start-fraction must be in [0, 1] and sum to at most 1");
+        }
+        if !(self.action_rate_penalty.is_finite() && self.action_rate_penalty >= 0.0) {
+            return bad("--action-rate-penalty must be finite and at least 0");
         }
         if !(0.0..=1.0).contains(&self.restart_min_success) {
             return bad("--restart-min-success must be in [0, 1]");
@@ -151,7 +162,8 @@ impl Config {
         final_episodes: usize,
         final_seed: u64,
     ) -> Config {
-        let env = EnvConfig::default();
+        let mut env = schedule.task.config();
+        env.reward.action_rate = schedule.action_rate_penalty;
         let env_wide = EnvConfig {
             reset_noise: ResetNoise {
                 roll: schedule.wide_roll,

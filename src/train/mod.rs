@@ -500,7 +500,7 @@ fn run_loop(
             agent.episode(&mut env_wide, |e| Ok(e.reset(seed)?))?
         } else if u < h.wide_start_fraction + h.reference_start_fraction {
             let snap = &references[(seed % references.len() as u64) as usize];
-            agent.episode(&mut env, |e| Ok(e.reset_to_snapshot(snap)?))?
+            agent.episode(&mut env, |e| Ok(e.reset_to_snapshot_seeded(snap, seed)?))?
         } else {
             agent.episode(&mut env, |e| Ok(e.reset(seed)?))?
         };
