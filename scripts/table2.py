@@ -17,6 +17,8 @@ so ``table2.py --json`` prints what ``shellflip compare --json`` prints:
   steps' ∫Σ|τ·q̇| dt), peak hip torque, and action rate (Σ|a_k − a_(k−1)| over the
   episode's duration, up to its end event);
 - the task of the run (``nominal`` or ``randomized``, from the log's parameters);
+- the worst-case tolerance (``eval --tolerance worst``) from the log's summary, as
+  logged: it cannot be recomputed from the episodes;
 - each time as median / mean / 90th percentile (linear interpolation, numpy's default).
 """
 
@@ -144,7 +146,7 @@ def table2_row(run: Run) -> dict:
     def per_episode(f) -> dict | None:
         return stats([v for v in map(f, plain) if v is not None])
 
-    return {
+    row = {
         "controller": run.controller,
         "task": run.task,
         "episodes": len(plain),
@@ -160,6 +162,9 @@ def table2_row(run: Run) -> dict:
         "peak_hip_torque_nm": per_episode(peak_hip_torque_nm),
         "action_rate_per_s": per_episode(action_rate_per_s),
     }
+    if run.worst_tolerance is not None:  # absent, not null, as in `compare --json`
+        row["worst_tolerance"] = run.worst_tolerance
+    return row
 
 
 def table2(runs: list[Run]) -> dict:
@@ -191,6 +196,14 @@ def format_table(runs: list[Run], rows: list[dict]) -> str:
     def num(v: float | None, fmt: str) -> str:
         return "—" if v is None else format(v, fmt)
 
+    def worst(w: dict | None) -> str:
+        if w is None:
+            return "not measured"
+        sign = "+" if w["direction"] > 0 else "−"
+        s = w["search"]
+        return (f"{w['force_n']:.1f} N ({sign}y at {w['time_s']:.2f} s; "
+                f"every {s['step_s']:g} s, {s['resolution_n']:g} N)")
+
     lines = [
         ("", [r.label() for r in runs], [f"paper {c}" for c in PAPER]),
         ("task", [r["task"] for r in rows], [""] * 3),
@@ -213,6 +226,7 @@ def format_table(runs: list[Run], rows: list[dict]) -> str:
         ("actuator energy", [stat(r["actuator_energy_j"], " J") for r in rows], [""] * 3),
         ("peak hip torque", [stat(r["peak_hip_torque_nm"], " N·m") for r in rows], [""] * 3),
         ("action rate", [stat(r["action_rate_per_s"], " /s") for r in rows], [""] * 3),
+        ("worst-case tolerance", [worst(r.get("worst_tolerance")) for r in rows], [""] * 3),
     ]
     cells = [[name, *ours, *paper] for name, ours, paper in lines]
     widths = [max(len(row[i]) for row in cells) for i in range(len(cells[0]))]

@@ -6,7 +6,7 @@
 
 use crate::error::Result;
 use crate::log::Run;
-use crate::metrics::{paper_table2, table2, Stats, Table2};
+use crate::metrics::{paper_table2, table2, Stats, Table2, WorstTolerance};
 use std::path::PathBuf;
 
 /// Table 2 rows of the runs, in order; `push_tolerance_rel` relative to the
@@ -16,6 +16,7 @@ pub fn rows(runs: &[Run]) -> Vec<Table2> {
         .iter()
         .map(|r| Table2 {
             task: r.task(),
+            worst_tolerance: r.worst_tolerance.clone(),
             ..table2(&r.controller, &r.traces, r.push_tolerance_n.flatten())
         })
         .collect();
@@ -179,6 +180,30 @@ pub fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) -> Result<(
             .map(|r| num(median(&r.action_rate_per_s), 2))
             .collect(),
     )?;
+    let worst = |cell: &dyn Fn(&WorstTolerance) -> String| {
+        rows.iter()
+            .map(|r| {
+                r.worst_tolerance
+                    .as_ref()
+                    .map_or_else(|| "not measured".to_string(), cell)
+            })
+            .collect::<Vec<_>>()
+    };
+    line(
+        "worst-case tolerance (N)",
+        worst(&|w| format!("{:.1}", w.force_n)),
+    )?;
+    line(
+        "  push at (s), direction",
+        worst(&|w| {
+            let sign = if w.direction > 0.0 { "+" } else { "−" };
+            format!("{:.2} {sign}y", w.time_s)
+        }),
+    )?;
+    line(
+        "  every (s) / resolution (N)",
+        worst(&|w| format!("{} / {}", w.search.step_s, w.search.resolution_n)),
+    )?;
     Ok(())
 }
 
@@ -203,6 +228,7 @@ mod tests {
             controller: controller.into(),
             traces: vec![trace],
             push_tolerance_n: Some(tolerance),
+            worst_tolerance: None,
             complete: true,
         }
     }
