@@ -36,7 +36,7 @@ pub struct Args {
     /// of `Randomization`, `docs/task.md`; a missing key keeps its default).
     #[arg(long, value_name = "FILE.json")]
     pub randomization: Option<std::path::PathBuf>,
-    /// Also run every episode with a push of F newtons at T s (default 1.0): F[@T].
+    /// Also run every episode with a push of F newtons at T s (default 1.0): `F[@T]`.
     #[arg(long, value_parser = parse_push)]
     pub push: Option<Push>,
     /// Search the largest tolerated push: `paper` (the default without a value:
