@@ -15,6 +15,7 @@ pub fn rows(runs: &[Run]) -> Vec<Table2> {
     let mut rows: Vec<Table2> = runs
         .iter()
         .map(|r| Table2 {
+            task: r.task(),
             worst_tolerance: r.worst_tolerance.clone(),
             ..table2(&r.controller, &r.traces, r.push_tolerance_n.flatten())
         })
@@ -97,6 +98,7 @@ pub fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) -> Result<(
         };
     line("", rows.iter().map(|r| r.controller.clone()).collect())?;
     line("file", files.iter().map(name).collect())?;
+    line("task", rows.iter().map(|r| r.task.clone()).collect())?;
     line(
         "episodes (unstable)",
         rows.iter()
@@ -159,6 +161,24 @@ pub fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) -> Result<(
         rows.iter().map(|r| r.push_tolerance_rel).collect(),
         3,
         2,
+    )?;
+    line(
+        "actuator energy, median (J)",
+        rows.iter()
+            .map(|r| num(median(&r.actuator_energy_j), 1))
+            .collect(),
+    )?;
+    line(
+        "peak hip torque, median (N·m)",
+        rows.iter()
+            .map(|r| num(median(&r.peak_hip_torque_nm), 2))
+            .collect(),
+    )?;
+    line(
+        "action rate, median (1/s)",
+        rows.iter()
+            .map(|r| num(median(&r.action_rate_per_s), 2))
+            .collect(),
     )?;
     let worst = |cell: &dyn Fn(&WorstTolerance) -> String| {
         rows.iter()

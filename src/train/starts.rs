@@ -17,8 +17,9 @@ pub enum Start {
     Task(u64),
     /// The wide-start environment's reset from this seed.
     Wide(u64),
-    /// Reference state number `i` of the sampler.
-    Reference(usize),
+    /// Reference state number `state` of the sampler, with the task's body,
+    /// ground and sensing drawn from `seed` (on the randomized task).
+    Reference { state: usize, seed: u64 },
 }
 
 /// Draws the start of each training episode from the run's RNG, in the
@@ -54,7 +55,10 @@ impl StartSampler {
         if u < self.wide_fraction {
             Start::Wide(seed)
         } else if u < self.wide_fraction + self.reference_fraction {
-            Start::Reference((seed % self.references.len() as u64) as usize)
+            Start::Reference {
+                state: (seed % self.references.len() as u64) as usize,
+                seed,
+            }
         } else {
             Start::Task(seed)
         }
@@ -64,7 +68,9 @@ impl StartSampler {
     pub fn reset(&self, env: &mut Env<'_>, start: Start) -> Result<Observation> {
         Ok(match start {
             Start::Task(seed) | Start::Wide(seed) => env.reset(seed)?,
-            Start::Reference(i) => env.reset_to_snapshot(&self.references[i])?,
+            Start::Reference { state, seed } => {
+                env.reset_to_snapshot_seeded(&self.references[state], seed)?
+            }
         })
     }
 }

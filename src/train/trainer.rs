@@ -106,7 +106,7 @@ impl<'a> Trainer<'a> {
         let start = self.starts.sample(self.agent.rng());
         let env = match start {
             Start::Wide(_) => &mut self.env_wide,
-            Start::Task(_) | Start::Reference(_) => &mut self.env,
+            Start::Task(_) | Start::Reference { .. } => &mut self.env,
         };
         let t0 = Instant::now();
         let starts = &self.starts;
