@@ -222,7 +222,7 @@ pub fn bench_training(
     steps: u64,
     threads: usize,
 ) -> Result<(f64, f64)> {
-    crate::rundir::check_threads(threads, "--threads")?;
+    crate::rundir::check_threads(threads, "threads")?;
     tch::set_num_threads(threads as i32);
     let measure = |update_every: u64| -> Result<f64> {
         let hyper = crate::ddpg::Hyper {

@@ -25,6 +25,11 @@ pub enum ErrorKind {
     /// A sound checkpoint of other hyperparameters or another network shape
     /// than the run's `config.json` (or the caller's) says.
     CheckpointMismatch,
+    /// A setting out of its range: a field of one of the library's settings
+    /// types (`Hyper`, `Schedule`, `MpcConfig`, …), named by
+    /// [`Error::settings`]. The command line renames it to its flag
+    /// ([`Error::rename_settings`]).
+    Invalid,
 }
 
 /// An error as the user sees it: `shellflip` prints it on one line and exits 2.
@@ -32,6 +37,8 @@ pub enum ErrorKind {
 pub struct Error {
     kind: ErrorKind,
     message: String,
+    /// The settings the message names, each written `` `field` `` in it.
+    settings: Vec<&'static str>,
 }
 
 /// Result with [`Error`].
@@ -48,7 +55,41 @@ impl Error {
         Error {
             kind,
             message: msg.into(),
+            settings: Vec::new(),
         }
+    }
+
+    /// A refused setting ([`ErrorKind::Invalid`]): `msg` names each of
+    /// `settings` — field names as the library's types and `config.json`
+    /// spell them — in backticks, e.g.
+    /// `` Error::invalid(&["buffer_size", "batch_size"], "`buffer_size` must be at least `batch_size`") ``.
+    pub fn invalid(settings: &[&'static str], msg: impl Into<String>) -> Error {
+        let message = msg.into();
+        debug_assert!(
+            settings.iter().all(|s| message.contains(&format!("`{s}`"))),
+            "{message} must name {settings:?} in backticks"
+        );
+        Error {
+            kind: ErrorKind::Invalid,
+            message,
+            settings: settings.to_vec(),
+        }
+    }
+
+    /// The settings (field names) the message names: empty unless the
+    /// error is [`ErrorKind::Invalid`] and not yet renamed.
+    pub fn settings(&self) -> &[&'static str] {
+        &self.settings
+    }
+
+    /// The message with each setting it names written as `name(setting)`
+    /// instead (the command line: the flag that sets it); the settings are
+    /// then words of the message only, and [`Error::settings`] is empty.
+    pub fn rename_settings(mut self, name: impl Fn(&str) -> String) -> Error {
+        for s in std::mem::take(&mut self.settings) {
+            self.message = self.message.replace(&format!("`{s}`"), &name(s));
+        }
+        self
     }
 
     /// Stdout is a closed pipe ([`ErrorKind::BrokenPipe`]).
@@ -66,6 +107,7 @@ impl Error {
         Error {
             kind: self.kind,
             message: format!("{what}: {}", self.message),
+            settings: self.settings,
         }
     }
 }
@@ -144,4 +186,21 @@ macro_rules! outln {
     ($($arg:tt)*) => {
         $crate::error::stdout_line(format_args!($($arg)*))
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_refused_setting_is_renamed_through_its_context() {
+        let e = Error::invalid(&["eval_every"], "`eval_every` must be at least 1").context("run");
+        assert_eq!(e.kind(), ErrorKind::Invalid);
+        assert_eq!(e.settings(), ["eval_every"]);
+        assert_eq!(e.to_string(), "run: `eval_every` must be at least 1");
+        let e = e.rename_settings(|s| format!("<{}>", s.replace('_', "-")));
+        assert_eq!(e.to_string(), "run: <eval-every> must be at least 1");
+        assert!(e.settings().is_empty());
+        assert_eq!(e.kind(), ErrorKind::Invalid);
+    }
 }

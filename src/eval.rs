@@ -427,11 +427,11 @@ pub fn print_row(row: &Table2) -> Result<()> {
             )?;
             crate::outln!("success rate, pushed    {:.1} %", 100.0 * r)?;
         }
-        None => crate::outln!("push adjustment time    not run (use --push F[@T])")?,
+        None => crate::outln!("push adjustment time    not run (no push given)")?,
     }
     match row.push_tolerance_n {
         Some(f) => crate::outln!("push tolerance          {f:.1} N")?,
-        None => crate::outln!("push tolerance          not run (use --tolerance)")?,
+        None => crate::outln!("push tolerance          not run (no tolerance search)")?,
     }
     if let Some(w) = &row.worst_tolerance {
         crate::outln!(

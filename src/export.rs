@@ -21,7 +21,7 @@ pub fn write_npz(dir: &Path, npz: &Path) -> Result<usize> {
     }
     let inputs = crate::rundir::run_files(dir);
     let inputs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
-    let target = crate::files::output_target(npz, "--npz", &inputs)?;
+    let target = crate::files::output_target(npz, "output", &inputs)?;
     let checkpoint = crate::rundir::checkpoint_path(dir);
     // The checkpoint must be the network its config.json describes.
     let config = crate::train::read_config(dir)?;

@@ -120,16 +120,16 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 /// Checks `path` against the output rule and returns the file to write (the
-/// link's target for a symbolic link). `flag` names the output in errors
-/// ("--log", "--npz", "the run's config.json"); `inputs` are every file the
+/// link's target for a symbolic link). `what` names the output in errors
+/// (the caller's word for it: "output", "run file"; the command line's flag); `inputs` are every file the
 /// command reads.
-pub fn output_target(path: &Path, flag: &str, inputs: &[&Path]) -> Result<PathBuf> {
+pub fn output_target(path: &Path, what: &str, inputs: &[&Path]) -> Result<PathBuf> {
     let shown = path.display();
     let target = match std::fs::symlink_metadata(path) {
         Err(_) => path.to_path_buf(),
         Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path).map_err(|_| {
             Error::new(format!(
-                "{flag} {shown} is a symbolic link to a missing file; give the path of a file to write"
+                "{what} {shown} is a symbolic link to a missing file; give the path of a file to write"
             ))
         })?,
         Ok(_) => path.to_path_buf(),
@@ -137,13 +137,13 @@ pub fn output_target(path: &Path, flag: &str, inputs: &[&Path]) -> Result<PathBu
     if let Ok(meta) = std::fs::metadata(&target) {
         if !meta.is_file() {
             return Err(Error::new(format!(
-                "{flag} {shown} is {}; only a regular file is written (or replaced)",
+                "{what} {shown} is {}; only a regular file is written (or replaced)",
                 kind(&meta)
             )));
         }
         if let Some(input) = inputs.iter().find(|i| same_file(i, &target)) {
             return Err(Error::new(format!(
-                "{flag} {shown} is {}, an input of this command; it would be destroyed",
+                "{what} {shown} is {}, an input of this command; it would be destroyed",
                 input.display()
             )));
         }

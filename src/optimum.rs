@@ -191,8 +191,9 @@ pub fn search(
     cap_s: f64,
 ) -> Result<Optimum> {
     if cem.population < 5 || cem.iterations == 0 {
-        return Err(Error::new(
-            "the search needs --population ≥ 5 and --iterations ≥ 1",
+        return Err(Error::invalid(
+            &["population", "iterations"],
+            "the search needs `population` ≥ 5 and `iterations` ≥ 1",
         ));
     }
     let threads = cem.threads.clamp(1, cem.population);

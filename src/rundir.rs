@@ -61,12 +61,14 @@ pub fn run_files(dir: &Path) -> Vec<PathBuf> {
         .collect()
 }
 
-/// `n` threads are within 1..=[`MAX_THREADS`]; `what` names the flag or field.
-pub fn check_threads(n: usize, what: &str) -> Result<()> {
+/// `n` threads are within 1..=[`MAX_THREADS`]; `setting` names the field
+/// that holds them (an [`ErrorKind::Invalid`] error).
+pub fn check_threads(n: usize, setting: &'static str) -> Result<()> {
     if n == 0 || n > MAX_THREADS {
-        return Err(Error::new(format!(
-            "{what} must be in 1..={MAX_THREADS}, got {n}"
-        )));
+        return Err(Error::invalid(
+            &[setting],
+            format!("`{setting}` must be in 1..={MAX_THREADS}, got {n}"),
+        ));
     }
     Ok(())
 }
@@ -101,7 +103,9 @@ impl RunDir {
     pub fn create(path: &Path) -> Result<RunDir> {
         let shown = path.display();
         if path.exists() && !path.is_dir() {
-            return Err(Error::new(format!("--out {shown} is not a directory")));
+            return Err(Error::new(format!(
+                "run directory {shown} is not a directory"
+            )));
         }
         std::fs::create_dir_all(path).map_err(|e| {
             Error::new(format!(
@@ -111,9 +115,10 @@ impl RunDir {
         })?;
         let dir = RunDir::lock(path)?;
         if dir.config().exists() {
-            return Err(Error::of_kind(ErrorKind::RunExists, format!(
-                "{shown} already holds a run: continue it with --resume {shown} or choose another --out"
-            )));
+            return Err(Error::of_kind(
+                ErrorKind::RunExists,
+                format!("{shown} already holds a run"),
+            ));
         }
         let mut others: Vec<String> = std::fs::read_dir(path)
             .map_err(|e| {
@@ -131,15 +136,15 @@ impl RunDir {
             return Err(Error::of_kind(
                 ErrorKind::NotEmpty,
                 format!(
-                "{shown} is not empty and holds no run (it has {}); choose a new or empty --out",
-                others.join(", ")
-            ),
+                    "{shown} is not empty and holds no run (it has {})",
+                    others.join(", ")
+                ),
             ));
         }
         Ok(dir)
     }
 
-    /// Opens the run in `path` for `--resume` and locks it.
+    /// Opens the run in `path` to resume it and locks it.
     pub fn open(path: &Path) -> Result<(RunDir, State)> {
         let shown = path.display();
         if !path.is_dir() {
@@ -152,7 +157,7 @@ impl RunDir {
         if !dir.config().exists() {
             return Err(Error::of_kind(
                 ErrorKind::NoRun,
-                format!("{shown} holds no run (no {CONFIG}); start one with --out {shown}"),
+                format!("{shown} holds no run (no {CONFIG})"),
             ));
         }
         let state = if dir.checkpoint().exists() {

@@ -190,3 +190,143 @@ fn the_parser_sees_grouped_and_plain_imports() {
         ["env", "error", "rng", "metrics"]
     );
 }
+
+/// The string literals of Rust source `text` (contents as written, escapes
+/// left in), comments skipped: `"…"`, `b"…"`, `r"…"`, `r#"…"#`; char
+/// literals (`'"'`) and lifetimes are stepped over.
+fn string_literals(text: &str) -> Vec<String> {
+    let b = text.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < b.len() {
+        match b[i] {
+            b'/' if b.get(i + 1) == Some(&b'/') => {
+                while i < b.len() && b[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            b'/' if b.get(i + 1) == Some(&b'*') => {
+                i = text[i + 2..].find("*/").map_or(b.len(), |j| i + 2 + j + 2);
+            }
+            b'\'' => {
+                // A char literal ('x', '\n', '\'', '"'); otherwise a lifetime.
+                if b.get(i + 1) == Some(&b'\\') {
+                    i = text[i + 3..].find('\'').map_or(b.len(), |j| i + 3 + j + 1);
+                } else {
+                    let c = text[i + 1..].chars().next().map_or(0, |c| c.len_utf8());
+                    i += if b.get(i + 1 + c) == Some(&b'\'') {
+                        c + 2
+                    } else {
+                        1
+                    };
+                }
+            }
+            b'r' if matches!(b.get(i + 1), Some(b'"' | b'#')) && raw_start(b, i) => {
+                let hashes = b[i + 1..].iter().take_while(|&&c| c == b'#').count();
+                let open = i + 1 + hashes;
+                if b.get(open) != Some(&b'"') {
+                    i += 1;
+                    continue;
+                }
+                let close = format!("\"{}", "#".repeat(hashes));
+                let end = text[open + 1..]
+                    .find(&close)
+                    .map_or(b.len(), |j| open + 1 + j);
+                out.push(text[open + 1..end].to_string());
+                i = end + close.len();
+            }
+            b'"' => {
+                let mut j = i + 1;
+                while j < b.len() && b[j] != b'"' {
+                    j += if b[j] == b'\\' { 2 } else { 1 };
+                }
+                out.push(text[i + 1..j.min(b.len())].to_string());
+                i = j + 1;
+            }
+            _ => i += 1,
+        }
+    }
+    out
+}
+
+/// The `r` at `i` opens a raw string: it starts a token (`r"…"`) or follows
+/// the `b` that does (`br"…"`).
+fn raw_start(b: &[u8], i: usize) -> bool {
+    let ident = |p: usize| b[p].is_ascii_alphanumeric() || b[p] == b'_';
+    match i.checked_sub(1) {
+        None => true,
+        Some(p) if !ident(p) => true,
+        Some(p) => b[p] == b'b' && p.checked_sub(1).is_none_or(|q| !ident(q)),
+    }
+}
+
+/// The `--flag`s a string names: `--` then a lower-case letter, not inside
+/// a word or a longer run of dashes.
+fn flags_in(s: &str) -> Vec<String> {
+    let b = s.as_bytes();
+    let mut out = Vec::new();
+    for (i, _) in s.match_indices("--") {
+        let before = i.checked_sub(1).map(|p| b[p]);
+        if before.is_some_and(|c| c.is_ascii_alphanumeric() || c == b'-') {
+            continue;
+        }
+        let rest = &s[i + 2..];
+        if !rest.starts_with(|c: char| c.is_ascii_lowercase()) {
+            continue;
+        }
+        let name: String = rest
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '-')
+            .collect();
+        out.push(format!("--{name}"));
+    }
+    out
+}
+
+#[test]
+fn no_library_module_names_a_flag() {
+    // The library refuses a value by naming its field (`ErrorKind::Invalid`);
+    // only `cli` (and `main`) speak of flags. Comments may explain them.
+    let mut files = Vec::new();
+    sources(&Path::new(ROOT).join("src"), &mut files);
+    files.sort();
+    let mut named = Vec::new();
+    for file in &files {
+        if matches!(module_of(file).as_deref(), Some("cli" | "main")) {
+            continue;
+        }
+        let text = std::fs::read_to_string(file).unwrap();
+        for lit in string_literals(&text) {
+            for flag in flags_in(&lit) {
+                named.push(format!(
+                    "{}: {flag} in \"{lit}\"",
+                    file.strip_prefix(ROOT).unwrap().display()
+                ));
+            }
+        }
+    }
+    assert!(
+        named.is_empty(),
+        "library modules naming flags (name the field; let cli name the flag):\n{}",
+        named.join("\n")
+    );
+}
+
+#[test]
+fn the_scanner_sees_flags_in_strings_only() {
+    let code = "/// --doc\n// --line \"--q\"\nlet c = '\"'; fn f<'a>() {}\n\
+                /* --block */ let s = \"use --steps, not a--b or ---x or --\\\"\";\n\
+                let r = r#\"--raw \"q\" \"#; let u = \"http://x\"; let v = br\"--b\";";
+    let lits = string_literals(code);
+    assert_eq!(
+        lits,
+        [
+            "use --steps, not a--b or ---x or --\\\"",
+            "--raw \"q\" ",
+            "http://x",
+            "--b"
+        ]
+    );
+    let flags: Vec<String> = lits.iter().flat_map(|l| flags_in(l)).collect();
+    assert_eq!(flags, ["--steps", "--raw", "--b"]);
+}

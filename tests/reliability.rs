@@ -590,7 +590,7 @@ fn an_edited_or_out_of_range_config_is_refused_on_resume() {
         (
             "buffer",
             Box::new(|c| c["hyper"]["buffer_size"] = 1_000_000_000_000u64.into()),
-            "buffer-size",
+            "buffer_size at most 10000000",
         ),
         ("seed", Box::new(|c| c["seed"] = 9.into()), "was edited"),
         (

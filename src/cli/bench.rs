@@ -40,7 +40,7 @@ pub fn run(args: Args) -> Result<()> {
     if args.log_episodes == 0 || args.log_episodes > crate::rundir::MAX_EPISODES {
         return bad("--log-episodes must be in 1..=10000");
     }
-    crate::rundir::check_threads(args.threads.unwrap_or(1), "--threads")?;
+    crate::rundir::check_threads(args.threads.unwrap_or(1), "threads")?;
     let model = Model::from_xml_file(&args.mjcf)?;
     let robot = Robot::new(&model)?;
     let (raw, env) = bench::env_vs_raw(&model, &robot, args.steps)?;

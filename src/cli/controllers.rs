@@ -98,7 +98,7 @@ pub fn factory_with<'a>(
             )) as Box<dyn Controller>)
         })),
         ControllerKind::Mpc => {
-            mpc.validate()?;
+            mpc.validate().map_err(|e| e.rename_settings(mpc_flag))?;
             Ok(Box::new(move || {
                 Ok(Box::new(mpc::Mpc::new(
                     mpc,
@@ -146,6 +146,62 @@ pub fn factory_with<'a>(
             Ok(Box::new(move || {
                 Ok(Box::new(crate::ddpg::Ddpg::new(policy.clone())) as Box<dyn Controller>)
             }))
+        }
+    }
+}
+
+/// The `eval` flag that sets the MPC planner's field `setting`
+/// (`mpc::MpcConfig`): `--mpc-` and the field's name, shortened where the
+/// flag is (`horizon_s` → `--mpc-horizon`, `replan_every` → `--mpc-replan`).
+pub fn mpc_flag(setting: &str) -> String {
+    match setting {
+        "horizon_s" => "--mpc-horizon".into(),
+        "replan_every" => "--mpc-replan".into(),
+        other => format!("--mpc-{}", other.replace('_', "-")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_refused_planner_size_names_an_eval_flag() {
+        use clap::CommandFactory;
+        #[derive(clap::Parser)]
+        struct Eval {
+            #[command(flatten)]
+            args: crate::cli::eval::Args,
+        }
+        let longs: Vec<String> = Eval::command()
+            .get_arguments()
+            .filter_map(|a| a.get_long())
+            .map(|l| format!("--{l}"))
+            .collect();
+        let ok = mpc::MpcConfig::default();
+        let refused = [
+            mpc::MpcConfig { samples: 1, ..ok },
+            mpc::MpcConfig {
+                horizon_s: 0.0,
+                ..ok
+            },
+            mpc::MpcConfig {
+                replan_every: 0,
+                ..ok
+            },
+            mpc::MpcConfig { knots: 1, ..ok },
+            mpc::MpcConfig { noise: -1.0, ..ok },
+            mpc::MpcConfig { threads: 0, ..ok },
+        ];
+        for cfg in refused {
+            let err = cfg.validate().unwrap_err();
+            let [field] = err.settings() else {
+                panic!("{err}: one setting expected");
+            };
+            let flag = mpc_flag(field);
+            assert!(longs.contains(&flag), "{field}: no {flag}");
+            let line = err.rename_settings(mpc_flag).to_string();
+            assert!(line.starts_with(&flag), "{line}");
         }
     }
 }

@@ -118,7 +118,7 @@ pub fn run(args: Args) -> Result<()> {
         )));
     }
     if let Some(n) = args.threads {
-        crate::rundir::check_threads(n, "--threads")?;
+        crate::rundir::check_threads(n, "threads")?;
     }
     let task = if args.randomization.is_some() {
         Task::Randomized

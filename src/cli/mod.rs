@@ -1,5 +1,9 @@
 //! The command layer: each command's flags (`Args`) and what it runs. The
-//! library below never imports this module and never names a flag.
+//! library below never imports this module and never names a flag: it
+//! refuses a value by naming its field ([`crate::error::ErrorKind::Invalid`]),
+//! and this layer names the flag the user typed instead ([`flag`]; the
+//! commands whose flags are not their fields' names rename first, as
+//! `eval` does for the MPC planner's `--mpc-*`).
 
 pub mod bench;
 pub mod compare;
@@ -11,6 +15,7 @@ pub mod optimum;
 pub mod train;
 pub mod tune;
 
+use crate::error::Error;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::io::Write;
 use std::process::ExitCode;
@@ -72,7 +77,7 @@ pub fn main() -> ExitCode {
         Command::Optimum(a) => optimum::run(a),
         Command::Tune(a) => tune::run(a),
     };
-    match result {
+    match result.map_err(in_flags) {
         Ok(()) => ExitCode::SUCCESS,
         // The reader of stdout went away (`| head`): stop quietly, as other tools do.
         Err(e) if e.kind() == crate::error::ErrorKind::BrokenPipe => ExitCode::from(141),
@@ -81,6 +86,18 @@ pub fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// The flag that sets the library's field `setting`, as clap derives a
+/// flag from a field of `Args`: `--` and the name with `-` for `_`
+/// (`eval_every` → `--eval-every`).
+pub fn flag(setting: &str) -> String {
+    format!("--{}", setting.replace('_', "-"))
+}
+
+/// `e` with the settings it names written as their flags ([`flag`]).
+pub fn in_flags(e: Error) -> Error {
+    e.rename_settings(flag)
 }
 
 /// Prints a command-line error on one line (help and version as clap prints

@@ -3,10 +3,10 @@
 //! run itself is [`crate::train`].
 
 use crate::ddpg::Hyper;
-use crate::error::{Error, Result};
+use crate::error::{Error, ErrorKind, Result};
 use crate::log::Live;
 use crate::train::{Config, Options, Outcome, Schedule, FINAL_EPISODES};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Arguments of `shellflip train`.
@@ -335,6 +335,19 @@ fn show(v: &serde_json::Value) -> String {
     }
 }
 
+/// A run directory's refusal (`crate::rundir`) with the flags that get past
+/// it; other errors unchanged.
+fn with_hint(e: Error, dir: &Path) -> Error {
+    let d = dir.display();
+    let hint = match e.kind() {
+        ErrorKind::RunExists => format!("continue it with --resume {d} or choose another --out"),
+        ErrorKind::NotEmpty => "choose a new or empty --out".to_string(),
+        ErrorKind::NoRun => format!("start one with --out {d}"),
+        _ => return e,
+    };
+    Error::of_kind(e.kind(), format!("{e}; {hint}"))
+}
+
 /// Set by the Ctrl-C handler.
 static STOP: AtomicBool = AtomicBool::new(false);
 
@@ -358,7 +371,8 @@ pub fn run(args: Args) -> Result<()> {
             let amend = |c: &mut Config| apply_resume_flags(c, &args.given);
             (
                 dir.clone(),
-                crate::train::resume_with(&args.mjcf, dir, amend, &opts)?,
+                crate::train::resume_with(&args.mjcf, dir, amend, &opts)
+                    .map_err(|e| with_hint(e, dir))?,
             )
         }
         None => {
@@ -370,7 +384,8 @@ pub fn run(args: Args) -> Result<()> {
             let (hyper, schedule) = (args.hyper.hyper(), args.schedule.schedule());
             (
                 dir.clone(),
-                crate::train::start(&args.mjcf, &dir, args.seed, threads, hyper, schedule, &opts)?,
+                crate::train::start(&args.mjcf, &dir, args.seed, threads, hyper, schedule, &opts)
+                    .map_err(|e| with_hint(e, &dir))?,
             )
         }
     };
@@ -430,5 +445,40 @@ mod tests {
         assert!(err.unwrap_err().to_string().contains("not shortened"));
         apply_resume_flags(&mut config, &given("steps", serde_json::json!(300_000))).unwrap();
         assert_eq!(config.schedule.steps, 300_000);
+    }
+
+    #[test]
+    fn every_field_a_refusal_can_name_is_a_flag() {
+        use clap::CommandFactory;
+        let cmd = Bare::command();
+        let longs: Vec<String> = cmd
+            .get_arguments()
+            .filter_map(|a| a.get_long())
+            .map(|l| format!("--{l}"))
+            .collect();
+        let hyper = serde_json::to_value(Hyper::default()).unwrap();
+        let schedule = serde_json::to_value(Schedule::default()).unwrap();
+        let fields = hyper
+            .as_object()
+            .unwrap()
+            .keys()
+            .chain(schedule.as_object().unwrap().keys());
+        for field in fields
+            .map(String::as_str)
+            .chain(["threads", "final_episodes"])
+        {
+            let flag = crate::cli::flag(field);
+            assert!(longs.contains(&flag), "{field}: no {flag} in {longs:?}");
+        }
+        // A refusal comes out naming the flags.
+        let bad = Hyper {
+            buffer_size: 10,
+            ..Hyper::default()
+        };
+        let err = crate::cli::in_flags(bad.validate().unwrap_err()).to_string();
+        assert!(
+            err.contains("--buffer-size must be at least --batch-size"),
+            "{err}"
+        );
     }
 }

@@ -53,27 +53,37 @@ impl Default for MpcConfig {
 }
 
 impl MpcConfig {
-    /// Checks the sizes; one line saying which flag is wrong.
+    /// Checks the sizes: [`ErrorKind::Invalid`] naming the refused field
+    /// (the command line names its flag).
+    ///
+    /// [`ErrorKind::Invalid`]: crate::error::ErrorKind::Invalid
     pub fn validate(&self) -> Result<()> {
         if self.samples < 2 {
-            return Err(Error::new("--mpc-samples must be at least 2"));
+            return Err(Error::invalid(&["samples"], "`samples` must be at least 2"));
         }
         if !(self.horizon_s.is_finite() && self.horizon_s > 0.0) {
-            return Err(Error::new(
-                "--mpc-horizon must be a positive number of seconds",
+            return Err(Error::invalid(
+                &["horizon_s"],
+                "`horizon_s` must be a positive number of seconds",
             ));
         }
         if self.replan_every == 0 {
-            return Err(Error::new("--mpc-replan must be at least 1"));
+            return Err(Error::invalid(
+                &["replan_every"],
+                "`replan_every` must be at least 1",
+            ));
         }
         if self.knots < 2 {
-            return Err(Error::new("--mpc-knots must be at least 2"));
+            return Err(Error::invalid(&["knots"], "`knots` must be at least 2"));
         }
         if !(self.noise.is_finite() && self.noise >= 0.0) {
-            return Err(Error::new("--mpc-noise must be a finite number ≥ 0"));
+            return Err(Error::invalid(
+                &["noise"],
+                "`noise` must be a finite number ≥ 0",
+            ));
         }
         if self.threads == 0 {
-            return Err(Error::new("--mpc-threads must be at least 1"));
+            return Err(Error::invalid(&["threads"], "`threads` must be at least 1"));
         }
         Ok(())
     }

@@ -170,7 +170,10 @@ impl Agent {
         if n < 0 || n as usize > hyper.buffer_size || ck.header.replay_next >= hyper.buffer_size {
             return Err(Error::of_kind(
                 ErrorKind::CorruptCheckpoint,
-                format!("{}: replay buffer does not fit --buffer-size", what()),
+                format!(
+                    "{}: replay buffer does not fit the hyperparameters' buffer_size",
+                    what()
+                ),
             ));
         }
         let rp = &mut agent.replay;

@@ -90,66 +90,108 @@ pub(super) fn half() -> f64 {
 }
 
 impl Hyper {
-    /// A one-line error if the values cannot train.
+    /// A one-line error if the values cannot train: [`ErrorKind::Invalid`]
+    /// naming the refused fields (the command line names their flags).
+    ///
+    /// [`ErrorKind::Invalid`]: crate::error::ErrorKind::Invalid
     pub fn validate(&self) -> Result<()> {
-        let bad = |what: &str| Err(Error::new(format!("invalid hyperparameter: {what}")));
+        let bad = |settings: &[&'static str], what: &str| {
+            Err(Error::invalid(
+                settings,
+                format!("invalid hyperparameter: {what}"),
+            ))
+        };
         // Sizes first: each bounds an allocation or a loop.
-        let widths = self.actor_hidden.iter().chain(&self.critic_hidden);
-        if self.actor_hidden.len() > 8
-            || self.critic_hidden.len() > 8
-            || widths.clone().any(|&w| w > 4096)
-        {
-            return bad("at most 8 hidden layers of at most 4096 units each");
+        let too_wide = |h: &[usize]| h.len() > 8 || h.iter().any(|&w| w > 4096);
+        if too_wide(&self.actor_hidden) || too_wide(&self.critic_hidden) {
+            return bad(
+                &["actor_hidden", "critic_hidden"],
+                "`actor_hidden` and `critic_hidden` may have at most 8 hidden layers of at most 4096 units each",
+            );
         }
         if self.warmup_steps > 1_000_000_000 {
-            return bad("--warmup-steps must be at most 1000000000");
+            return bad(
+                &["warmup_steps"],
+                "`warmup_steps` must be at most 1000000000",
+            );
         }
         if self.batch_size > 65_536 || self.buffer_size > 10_000_000 {
-            return bad("--batch-size must be at most 65536 and --buffer-size at most 10000000");
+            return bad(
+                &["batch_size", "buffer_size"],
+                "`batch_size` must be at most 65536 and `buffer_size` at most 10000000",
+            );
         }
         if self.actor_hidden.is_empty() || self.actor_hidden.contains(&0) {
-            return bad("--actor-hidden needs at least one non-zero width");
+            return bad(
+                &["actor_hidden"],
+                "`actor_hidden` needs at least one non-zero width",
+            );
         }
         if self.critic_hidden.is_empty() || self.critic_hidden.contains(&0) {
-            return bad("--critic-hidden needs at least one non-zero width");
+            return bad(
+                &["critic_hidden"],
+                "`critic_hidden` needs at least one non-zero width",
+            );
         }
         if self.batch_size < 2 {
-            return bad("--batch-size must be at least 2 (batch normalization)");
+            return bad(
+                &["batch_size"],
+                "`batch_size` must be at least 2 (batch normalization)",
+            );
         }
         if self.buffer_size < self.batch_size {
-            return bad("--buffer-size must be at least --batch-size");
+            return bad(
+                &["buffer_size", "batch_size"],
+                "`buffer_size` must be at least `batch_size`",
+            );
         }
         if self.update_every == 0 {
-            return bad("--update-every must be at least 1");
+            return bad(&["update_every"], "`update_every` must be at least 1");
         }
         if !(1..=1_000).contains(&self.n_step) || !(1..=1_000).contains(&self.policy_delay) {
-            return bad("--n-step and --policy-delay must be in 1..=1000");
+            return bad(
+                &["n_step", "policy_delay"],
+                "`n_step` and `policy_delay` must be in 1..=1000",
+            );
         }
         if !(0.0..1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.tau) {
-            return bad("--gamma must be in [0, 1) and --tau in [0, 1]");
+            return bad(
+                &["gamma", "tau"],
+                "`gamma` must be in [0, 1) and `tau` in [0, 1]",
+            );
         }
         if self.noise_fade_from.is_nan()
             || self.noise_fade_to.is_nan()
             || self.noise_fade_from >= self.noise_fade_to
         {
-            return bad("--noise-fade-from must be below --noise-fade-to");
-        }
-        let positive = [self.actor_lr, self.critic_lr, self.noise_tau_s, self.bn_eps];
-        let non_negative = [
-            self.noise_std,
-            self.warmup_noise_std,
-            self.noise_upright_std,
-            self.pre_tanh_penalty,
-            self.target_noise,
-            self.target_noise_clip,
-            self.bn_momentum,
-        ];
-        if positive.iter().any(|v| !(v.is_finite() && *v > 0.0))
-            || non_negative.iter().any(|v| !(v.is_finite() && *v >= 0.0))
-        {
             return bad(
-                "learning rates, noise time and ε must be positive; noises, their clip and the batch-norm momentum non-negative",
+                &["noise_fade_from", "noise_fade_to"],
+                "`noise_fade_from` must be below `noise_fade_to`",
             );
+        }
+        let positive = [
+            ("actor_lr", self.actor_lr),
+            ("critic_lr", self.critic_lr),
+            ("noise_tau_s", self.noise_tau_s),
+            ("bn_eps", self.bn_eps),
+        ];
+        if let Some((name, _)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+            return bad(&[name], &format!("`{name}` must be positive and finite"));
+        }
+        let non_negative = [
+            ("noise_std", self.noise_std),
+            ("warmup_noise_std", self.warmup_noise_std),
+            ("noise_upright_std", self.noise_upright_std),
+            ("pre_tanh_penalty", self.pre_tanh_penalty),
+            ("target_noise", self.target_noise),
+            ("target_noise_clip", self.target_noise_clip),
+            ("bn_momentum", self.bn_momentum),
+        ];
+        if let Some((name, _)) = non_negative
+            .iter()
+            .find(|(_, v)| !(v.is_finite() && *v >= 0.0))
+        {
+            return bad(&[name], &format!("`{name}` must be finite and at least 0"));
         }
         Ok(())
     }

@@ -96,12 +96,13 @@ impl EvalLog {
     }
 }
 
-/// Checks `path` as the output of `flag` under the rule of
+/// Checks `path` as the output `what` (as [`crate::files::output_target`]
+/// names it in errors) under the rule of
 /// [`crate::files::output_target`], its `.partial` name included; returns
 /// the path to write.
-pub fn check_output(path: &Path, flag: &str, inputs: &[&Path]) -> Result<std::path::PathBuf> {
-    let target = crate::files::output_target(path, flag, inputs)?;
-    crate::files::output_target(&writer::partial_path(&target), flag, inputs)?;
+pub fn check_output(path: &Path, what: &str, inputs: &[&Path]) -> Result<std::path::PathBuf> {
+    let target = crate::files::output_target(path, what, inputs)?;
+    crate::files::output_target(&writer::partial_path(&target), what, inputs)?;
     Ok(target)
 }
 

@@ -85,42 +85,82 @@ impl Default for Schedule {
 }
 
 impl Schedule {
-    /// A one-line error if the schedule cannot run with the learner `hyper`.
+    /// A one-line error if the schedule cannot run with the learner `hyper`:
+    /// [`ErrorKind::Invalid`] naming the refused fields (the command line
+    /// names their flags).
+    ///
+    /// [`ErrorKind::Invalid`]: crate::error::ErrorKind::Invalid
     pub fn validate(&self, hyper: &Hyper) -> Result<()> {
-        let bad = |what: &str| Err(Error::new(format!("invalid hyperparameter: {what}")));
+        let bad = |settings: &[&'static str], what: &str| {
+            Err(Error::invalid(
+                settings,
+                format!("invalid hyperparameter: {what}"),
+            ))
+        };
         if self.steps > 1_000_000_000 {
-            return bad("--steps must be at most 1000000000");
+            return bad(&["steps"], "`steps` must be at most 1000000000");
         }
         if self.reference_episodes > 1_000 {
-            return bad("--reference-episodes must be at most 1000");
+            return bad(
+                &["reference_episodes"],
+                "`reference_episodes` must be at most 1000",
+            );
         }
         if self.eval_every == 0 || self.eval_episodes == 0 {
-            return bad("--eval-every and --eval-episodes must be at least 1");
+            return bad(
+                &["eval_every", "eval_episodes"],
+                "`eval_every` and `eval_episodes` must be at least 1",
+            );
         }
         if self.eval_episodes > MAX_EPISODES {
-            return bad(&format!("--eval-episodes must be at most {MAX_EPISODES}"));
+            return bad(
+                &["eval_episodes"],
+                &format!("`eval_episodes` must be at most {MAX_EPISODES}"),
+            );
         }
         if !(0.0..=1.0).contains(&self.wide_start_fraction)
             || !(0.0..=1.0).contains(&self.reference_start_fraction)
             || self.wide_start_fraction + self.reference_start_fraction > 1.0
         {
-            return bad("--wide-start-fraction and --reference-start-fraction must be in [0, 1] and sum to at most 1");
+            return bad(
+                &["wide_start_fraction", "reference_start_fraction"],
+                "`wide_start_fraction` and `reference_start_fraction` must be in [0, 1] and sum to at most 1",
+            );
         }
         if !(self.action_rate_penalty.is_finite() && self.action_rate_penalty >= 0.0) {
-            return bad("--action-rate-penalty must be finite and at least 0");
+            return bad(
+                &["action_rate_penalty"],
+                "`action_rate_penalty` must be finite and at least 0",
+            );
         }
         if !(0.0..=1.0).contains(&self.restart_min_success) {
-            return bad("--restart-min-success must be in [0, 1]");
+            return bad(
+                &["restart_min_success"],
+                "`restart_min_success` must be in [0, 1]",
+            );
         }
         if self.restart_after > 0 && self.restart_after <= hyper.warmup_steps {
-            return bad("--restart-after must be 0 (never) or more than --warmup-steps");
+            return bad(
+                &["restart_after", "warmup_steps"],
+                "`restart_after` must be 0 (never) or more than `warmup_steps`",
+            );
         }
         if self.reference_start_fraction > 0.0 && self.reference_episodes == 0 {
-            return bad("--reference-start-fraction needs --reference-episodes of at least 1");
+            return bad(
+                &["reference_start_fraction", "reference_episodes"],
+                "`reference_start_fraction` needs `reference_episodes` of at least 1",
+            );
         }
-        let widths = [self.wide_roll, self.wide_roll_rate, self.wide_leg];
-        if widths.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-            return bad("the widths of a wide start must be non-negative");
+        let widths = [
+            ("wide_roll", self.wide_roll),
+            ("wide_roll_rate", self.wide_roll_rate),
+            ("wide_leg", self.wide_leg),
+        ];
+        if let Some((name, _)) = widths.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
+            return bad(
+                &[name],
+                &format!("`{name}` (a width of a wide start) must be finite and at least 0"),
+            );
         }
         Ok(())
     }
@@ -210,10 +250,13 @@ impl Config {
     pub fn validate(&self, timestep: f64) -> Result<()> {
         check_threads(self.threads, "threads")?;
         if self.final_episodes == 0 || self.final_episodes > MAX_EPISODES {
-            return Err(Error::new(format!(
-                "final_episodes must be in 1..={MAX_EPISODES}, got {}",
-                self.final_episodes
-            )));
+            return Err(Error::invalid(
+                &["final_episodes"],
+                format!(
+                    "`final_episodes` must be in 1..={MAX_EPISODES}, got {}",
+                    self.final_episodes
+                ),
+            ));
         }
         self.schedule.validate(&self.hyper)?;
         self.hyper.validate()?;
@@ -303,8 +346,9 @@ mod tests {
             restart_after: h.warmup_steps,
             ..Schedule::default()
         };
-        let err = early.validate(&h).unwrap_err().to_string();
-        assert!(err.contains("--restart-after"), "{err}");
+        let err = early.validate(&h).unwrap_err();
+        assert_eq!(err.settings(), ["restart_after", "warmup_steps"], "{err}");
+        assert!(err.to_string().contains("`restart_after`"), "{err}");
         let never = Schedule {
             eval_every: 0,
             ..Schedule::default()

@@ -82,7 +82,7 @@ pub fn start(
 ) -> Result<Outcome> {
     hyper.validate()?;
     schedule.validate(&hyper)?;
-    check_threads(threads, "--threads")?;
+    check_threads(threads, "threads")?;
     if opts.final_episodes == 0 || opts.final_episodes > MAX_EPISODES {
         return Err(Error::new(format!(
             "the final evaluation needs 1 to {MAX_EPISODES} episodes"
@@ -171,9 +171,11 @@ pub fn resume_with(
     amend(&mut config)?;
     let extended = config.schedule.steps > steps_before;
     let shown = run.config();
+    // The values are config.json's: a refusal names its fields as the file
+    // spells them, never as flags (`rename_settings` to the plain names).
     config
         .validate(model.timestep())
-        .map_err(|e| e.context(shown.display()))?;
+        .map_err(|e| e.rename_settings(str::to_string).context(shown.display()))?;
     tch::set_num_threads(config.threads as i32);
     let (agent, progress, old_log) = match state {
         State::Configured => (
@@ -195,13 +197,16 @@ pub fn resume_with(
             }
             let finished = agent.counters.env_steps >= config.schedule.steps && run.eval().exists();
             if finished && !extended {
-                return Err(Error::new(format!(
-                    "the run in {} is finished ({} env steps, {} written): give --steps above {} to train on",
-                    dir.display(),
-                    agent.counters.env_steps,
-                    crate::rundir::EVAL,
-                    config.schedule.steps
-                )));
+                return Err(Error::invalid(
+                    &["steps"],
+                    format!(
+                        "the run in {} is finished ({} env steps, {} written): give `steps` above {} to train on",
+                        dir.display(),
+                        agent.counters.env_steps,
+                        crate::rundir::EVAL,
+                        config.schedule.steps
+                    ),
+                ));
             }
             (agent, progress, richest_log(&run)?)
         }
@@ -345,7 +350,7 @@ fn run_loop(
             run.path().display()
         )?;
         crate::outln!(
-            "final evaluation, {} held-out seeds (eval --seed {FINAL_SEED}):",
+            "final evaluation, {} held-out seeds (batch seed {FINAL_SEED}, as eval's default):",
             config.final_episodes
         )?;
         crate::eval::print_row(&row)?;
