@@ -69,8 +69,9 @@ def plot_times(paths: list[str]) -> Figure:
         times = [e.recovered_since - float(e.t[0]) for e in plain if e.recovered_since is not None]
         share = 100 * len(times) / max(len(plain), 1)
         data.append(times)
-        labels.append(f"{run.label()}\n{share:.0f} % of {len(plain)}")
-    fig, ax = plt.subplots(figsize=(max(6, 1.3 * len(runs)), 4.5))
+        name = run.label().replace(" (", "\n(")  # the file's stem on a line of its own
+        labels.append(f"{name}\n{share:.1f} % of {len(plain)}")
+    fig, ax = plt.subplots(figsize=(max(6, 1.6 * len(runs)), 4.5))
     ax.boxplot(data, whis=(5, 95), showfliers=True)
     ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8)
     ax.set_ylabel("adjustment time (s)")
