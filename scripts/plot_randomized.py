@@ -2,10 +2,10 @@
 """Figures of the randomized task: success against slope and against friction, recovery times.
 
 ``--sweep SWEEP.json`` (written by ``scripts/randomized_sweep.py``) gives two figures, success
-rate against the slope across the rolling direction (−10°…10°) and against the ground
-friction, one line per controller. ``--logs A.mcap …`` (``shellflip eval --task randomized
---log``) gives the distribution of the adjustment times of each log's recovered unpushed
-episodes, one box per log, with its success rate.
+rate (and the median adjustment time) against the slope across the rolling direction
+(−10°…10°) and against the ground friction, one line per controller. ``--logs A.mcap …``
+(``shellflip eval --task randomized --log``) gives the distribution of the adjustment times of
+each log's recovered unpushed episodes, one box per log, with its success rate.
 """
 
 from __future__ import annotations
@@ -42,19 +42,25 @@ def read_sweep(path: Path) -> dict:
 
 
 def plot_sweep(sweep: dict, kind: str) -> Figure:
-    """Success rate (%) against the pinned ``kind``, one line per controller."""
+    """Success rate (%, left) and median adjustment time of the recovered episodes (right)
+    against the pinned ``kind``, one line per controller."""
     part = sweep[kind]
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, (ax, times) = plt.subplots(1, 2, figsize=(11, 4))
     for name, rows in part["rows"].items():
         ax.plot(part["values"], [100 * r["success_rate"] for r in rows], marker="o", label=name)
+        medians = [r["adjustment_time_s"]["median"] if r["adjustment_time_s"] else float("nan") for r in rows]
+        times.plot(part["values"], medians, marker="o", label=name)
     label = {"slope_deg": "slope across the rolling direction (°, + downhill along +y)",
              "friction": "ground friction coefficient"}[kind]
-    ax.set_xlabel(label)
+    for a in (ax, times):
+        a.set_xlabel(label)
+        a.grid(alpha=0.3)
     ax.set_ylabel("recovered (%)")
     ax.set_ylim(-3, 103)
-    ax.set_title(f"randomized task, {kind.split('_')[0]} pinned: {sweep['episodes']} episodes per point "
+    times.set_ylabel("median adjustment time (s)")
+    times.set_ylim(bottom=0)
+    fig.suptitle(f"randomized task, {kind.split('_')[0]} pinned: {sweep['episodes']} episodes per point "
                  f"(seed {sweep['seed']})", fontsize=10)
-    ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
