@@ -2,7 +2,7 @@
 
 use crate::control::swing::{Swing, SwingGains};
 use crate::control::{Controller, Factory};
-use crate::env::{Env, EnvConfig};
+use crate::env::{Env, EnvConfig, Task};
 use crate::error::Result;
 use crate::eval::{default_threads, evaluate, evaluate_with, Batch, EvalPlan};
 use crate::log::{EvalLog, RunInfo};
@@ -97,7 +97,6 @@ pub fn randomized_vs_nominal(
     episodes: usize,
     reps: usize,
 ) -> Result<(f64, f64)> {
-    use crate::env::Task;
     let mut best = [0.0f64; 2];
     for _ in 0..reps.max(1) {
         for (k, task) in [Task::Nominal, Task::Randomized].into_iter().enumerate() {
@@ -215,7 +214,8 @@ pub fn bench_logging(
 /// Training throughput on `model` with `threads` torch threads (set
 /// globally, as `train` does): env steps/s of DDPG with the default
 /// hyperparameters' updates and without any (acting through the actor with
-/// noise and storing transitions only), each over `steps` env steps.
+/// noise and storing transitions only), each over `steps` env steps of the
+/// nominal task.
 pub fn bench_training(
     model: &Model,
     robot: &Robot,
@@ -224,23 +224,56 @@ pub fn bench_training(
 ) -> Result<(f64, f64)> {
     crate::rundir::check_threads(threads, "--threads")?;
     tch::set_num_threads(threads as i32);
-    let measure = |update_every: u64| -> Result<f64> {
-        let hyper = crate::ddpg::Hyper {
-            warmup_steps: 0,
-            update_every,
-            ..crate::ddpg::Hyper::default()
-        };
-        let mut agent = crate::ddpg::Agent::new(hyper, 0)?;
-        let mut env = Env::new(model, robot, EnvConfig::default())?;
-        let mut seed = 0;
-        let start = Instant::now();
-        while agent.counters.env_steps < steps {
-            seed += 1;
-            agent.episode(&mut env, |e| Ok(e.reset(seed)?))?;
-        }
-        Ok(agent.counters.env_steps as f64 / start.elapsed().as_secs_f64().max(1e-9))
-    };
+    let measure =
+        |update_every: u64| training_rate(model, robot, Task::Nominal, steps, update_every);
     let with = measure(crate::ddpg::Hyper::default().update_every)?;
     let without = measure(u64::MAX)?;
     Ok((with, without))
+}
+
+/// Training throughput (env steps/s of DDPG with the default updates, over
+/// `steps` env steps, on the torch threads already set) on the nominal task
+/// and on the randomized one, best of `reps` alternating repetitions; returns
+/// (nominal, randomized). Resets, falls settling and per-episode model
+/// changes are included, as in `train --task randomized`.
+pub fn training_randomized_vs_nominal(
+    model: &Model,
+    robot: &Robot,
+    steps: u64,
+    reps: usize,
+) -> Result<(f64, f64)> {
+    let update_every = crate::ddpg::Hyper::default().update_every;
+    let mut best = [0.0f64; 2];
+    for _ in 0..reps.max(1) {
+        for (k, task) in [Task::Nominal, Task::Randomized].into_iter().enumerate() {
+            best[k] = best[k].max(training_rate(model, robot, task, steps, update_every)?);
+        }
+    }
+    Ok((best[0], best[1]))
+}
+
+/// Env steps per wall second of a fresh DDPG agent (no warm-up, an update
+/// every `update_every` env steps; `u64::MAX`: none) training for `steps` env
+/// steps on `task`, from seeded resets.
+fn training_rate(
+    model: &Model,
+    robot: &Robot,
+    task: Task,
+    steps: u64,
+    update_every: u64,
+) -> Result<f64> {
+    let hyper = crate::ddpg::Hyper {
+        warmup_steps: 0,
+        update_every,
+        ..crate::ddpg::Hyper::default()
+    };
+    let mut agent = crate::ddpg::Agent::new(hyper, 0)?;
+    let mut env = Env::new(model, robot, task.config())?;
+    let mut seed = 0;
+    let start = Instant::now();
+    while agent.counters.env_steps < steps {
+        seed += 1;
+        agent.episode(&mut env, |e| Ok(e.reset(seed)?))?;
+    }
+    Ok(agent.counters.env_steps as f64 / start.elapsed().as_secs_f64().max(1e-9))
 }

@@ -405,6 +405,12 @@ fn training_throughput_with_and_without_updates() {
     let (with, without) = shellflip::bench::bench_training(&model, &robot, 3_000, 1).unwrap();
     eprintln!("env steps/s: {with:.0} with learning, {without:.0} without");
     assert!(with > 0.0 && without > 0.0, "{with} vs {without}"); // rates, not compared: timing varies with load
+    let (nominal, randomized) =
+        shellflip::bench::training_randomized_vs_nominal(&model, &robot, 1_000, 1).unwrap();
+    assert!(
+        nominal > 0.0 && randomized > 0.0,
+        "{nominal} vs {randomized}"
+    );
 }
 
 #[test]

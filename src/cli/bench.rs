@@ -77,6 +77,12 @@ pub fn run(args: Args) -> Result<()> {
         "training: {learning:.0} env steps/s with DDPG updates, {acting:.0} acting only ({threads} torch threads), ratio {:.3}",
         learning / acting
     )?;
+    let (nominal, randomized) =
+        bench::training_randomized_vs_nominal(&model, &robot, args.train_steps, 2)?;
+    crate::outln!(
+        "training on the randomized task: {randomized:.0} env steps/s with DDPG updates, nominal {nominal:.0} (best of 2 alternating), ratio {:.3} (goal >= 0.95)",
+        randomized / nominal
+    )?;
 
     let (plain, streamed) =
         bench::train_live_overhead(&args.mjcf, args.live_steps, threads, args.live_reps)?;
