@@ -5,6 +5,7 @@
 //! `physics_hz / control_hz` MuJoCo steps. Nothing is allocated per step.
 
 pub mod randomized;
+pub mod terrain;
 
 pub use randomized::{Episode, Randomization};
 
