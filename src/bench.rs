@@ -2,7 +2,7 @@
 
 use crate::control::swing::{Swing, SwingGains};
 use crate::control::{Controller, Factory};
-use crate::env::{Env, EnvConfig, Task};
+use crate::env::{Env, EnvConfig, Start, Task};
 use crate::error::Result;
 use crate::eval::{default_threads, evaluate, evaluate_with, Batch, EvalPlan};
 use crate::log::{EvalLog, RunInfo};
@@ -76,7 +76,7 @@ pub fn env_vs_raw(model: &Model, robot: &Robot, steps: usize) -> Result<(f64, f6
         ..EnvConfig::default()
     };
     let mut env = Env::new(model, robot, cfg)?;
-    env.reset(0)?;
+    env.reset(Start::Seed(0))?;
     let substeps = (env.dt() / model.timestep()).round() as usize;
     let start = Instant::now();
     for i in 0..steps / substeps {
@@ -273,7 +273,7 @@ fn training_rate(
     let start = Instant::now();
     while agent.counters.env_steps < steps {
         seed += 1;
-        agent.episode(&mut env, |e| Ok(e.reset(seed)?))?;
+        agent.episode(&mut env, |e| Ok(e.reset(Start::Seed(seed))?))?;
     }
     Ok(agent.counters.env_steps as f64 / start.elapsed().as_secs_f64().max(1e-9))
 }

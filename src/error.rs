@@ -2,6 +2,7 @@
 //! its [`ErrorKind`] for callers that act on what failed.
 
 use std::fmt;
+use std::sync::Arc;
 
 /// What failed, for the callers (and tests) that tell failures apart; the
 /// message says the rest.
@@ -30,15 +31,33 @@ pub enum ErrorKind {
     /// [`Error::settings`]. The command line renames it to its flag
     /// ([`Error::rename_settings`]).
     Invalid,
+    /// The model cannot be used: the MJCF does not load or compile, or lacks
+    /// a part or property the task needs.
+    Model,
+    /// MuJoCo failed during a call (`mju_error`).
+    Mujoco,
+    /// A step the environment refused: a non-finite action, or a step of an
+    /// episode that is over.
+    Action,
 }
 
 /// An error as the user sees it: `shellflip` prints it on one line and exits 2.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Error {
     kind: ErrorKind,
     message: String,
     /// The settings the message names, each written `` `field` `` in it.
     settings: Vec<&'static str>,
+    /// The typed error this one was made from (a `SimError`, an `EnvError`),
+    /// for callers that want more than the kind ([`std::error::Error::source`]).
+    source: Option<Arc<dyn std::error::Error + Send + Sync>>,
+}
+
+impl PartialEq for Error {
+    /// Equal kind, message and settings (the source is what they were made from).
+    fn eq(&self, other: &Error) -> bool {
+        self.kind == other.kind && self.message == other.message && self.settings == other.settings
+    }
 }
 
 /// Result with [`Error`].
@@ -56,6 +75,21 @@ impl Error {
             kind,
             message: msg.into(),
             settings: Vec::new(),
+            source: None,
+        }
+    }
+
+    /// An error of kind `kind` whose message is `source`'s and which keeps
+    /// `source` as its [`std::error::Error::source`].
+    pub fn with_source(
+        kind: ErrorKind,
+        source: impl std::error::Error + Send + Sync + 'static,
+    ) -> Error {
+        Error {
+            kind,
+            message: source.to_string(),
+            settings: Vec::new(),
+            source: Some(Arc::new(source)),
         }
     }
 
@@ -73,6 +107,7 @@ impl Error {
             kind: ErrorKind::Invalid,
             message,
             settings: settings.to_vec(),
+            source: None,
         }
     }
 
@@ -108,6 +143,7 @@ impl Error {
             kind: self.kind,
             message: format!("{what}: {}", self.message),
             settings: self.settings,
+            source: self.source,
         }
     }
 }
@@ -120,7 +156,13 @@ impl fmt::Display for Error {
     }
 }
 
-impl std::error::Error for Error {}
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.source
+            .as_deref()
+            .map(|e| e as &(dyn std::error::Error + 'static))
+    }
+}
 
 /// An I/O error's cause in words, without Rust's "(os error N)".
 pub fn io_cause(e: &std::io::Error) -> String {

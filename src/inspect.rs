@@ -1,7 +1,7 @@
 //! What the model is, as MuJoCo computes it: mass, size, joints, actuators,
 //! the shell's geometry and its rocking period (`shellflip inspect`).
 
-use crate::env::{Env, EnvConfig};
+use crate::env::{Env, EnvConfig, Start};
 use crate::error::Result;
 use crate::robot::Robot;
 use crate::sim::{Model, ObjType};
@@ -79,7 +79,11 @@ pub fn measure_period(model: &Model, robot: &Robot, roll: f64) -> Result<f64> {
         ..EnvConfig::default()
     };
     let mut env = Env::new(model, robot, cfg)?;
-    let mut prev = env.reset_to(roll, 0.0, [0.0; 4])?;
+    let mut prev = env.reset(Start::Pose {
+        roll,
+        roll_rate: 0.0,
+        legs: [0.0; 4],
+    })?;
     let mut peaks = Vec::new();
     loop {
         let step = env.step(0.0)?;

@@ -15,7 +15,7 @@
 
 use crate::control::swing::{Swing, SwingGains};
 use crate::control::Controller;
-use crate::env::{Env, EnvConfig};
+use crate::env::{Env, EnvConfig, Start};
 use crate::error::{Error, Result};
 use crate::rng::Rng;
 use crate::robot::Robot;
@@ -114,7 +114,11 @@ pub fn scripted(model: &Model, robot: &Robot) -> Result<(BangBang, f64)> {
     let mut env = Env::new(model, robot, EnvConfig::default())?;
     let mut ctrl = Swing::named("bangbang", SwingGains::bangbang());
     ctrl.reset();
-    let mut obs = env.reset_to(0.0, 0.0, [0.0; 4])?;
+    let mut obs = env.reset(Start::Pose {
+        roll: 0.0,
+        roll_rate: 0.0,
+        legs: [0.0; 4],
+    })?;
     let mut actions = Vec::new();
     loop {
         let a = ctrl.act(&obs, env.dt());
@@ -139,7 +143,11 @@ pub fn scripted(model: &Model, robot: &Robot) -> Result<(BangBang, f64)> {
 /// Adjustment time of `plan` on the nominal start (s), or — not recovered by
 /// `cap_s` — the cap plus the closest |φ| came to upright, in rad, short of π.
 pub fn evaluate(env: &mut Env<'_>, plan: &BangBang, cap_s: f64) -> Result<f64> {
-    env.reset_to(0.0, 0.0, [0.0; 4])?;
+    env.reset(Start::Pose {
+        roll: 0.0,
+        roll_rate: 0.0,
+        legs: [0.0; 4],
+    })?;
     let dt = env.dt();
     let mut best_phi: f64 = 0.0;
     for i in 0.. {

@@ -4,7 +4,7 @@
 //! Table 2 from it, [`crate::log`] writes it to MCAP and reads it back.
 
 use crate::control::Controller;
-use crate::env::{Env, EnvError, Observation, Push, Step};
+use crate::env::{Env, EnvError, Observation, Push, Start, Step};
 use serde::{Deserialize, Serialize};
 
 /// One control step: the observation the controller saw, what it did, what it got.
@@ -222,7 +222,7 @@ pub fn run_episode_with(
     record_poses: bool,
 ) -> Result<Trace, EnvError> {
     ctrl.reset();
-    let mut obs = env.reset(seed)?;
+    let mut obs = env.reset(Start::Seed(seed))?;
     let dt = env.dt();
     let mut rec = Recorder::new(env, episode, seed);
     loop {

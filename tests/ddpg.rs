@@ -3,7 +3,7 @@
 
 use shellflip::control::Controller;
 use shellflip::ddpg::{features, Agent, Hyper, Net, Policy, Role, FEAT_DIM};
-use shellflip::env::{Env, EnvConfig};
+use shellflip::env::{Env, EnvConfig, Start};
 use shellflip::error::ErrorKind;
 use shellflip::rng::Rng;
 use shellflip::robot::Robot;
@@ -163,7 +163,9 @@ fn checkpoint_round_trip_is_bit_identical() {
         ..small()
     };
     let mut agent = Agent::new(hyper.clone(), 5).unwrap();
-    agent.episode(&mut env, |e| Ok(e.reset(1)?)).unwrap();
+    agent
+        .episode(&mut env, |e| Ok(e.reset(Start::Seed(1))?))
+        .unwrap();
     let dir = scratch("roundtrip");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("checkpoint.bin");
@@ -368,7 +370,7 @@ fn batch_norm_in_eval_mode_is_per_sample() {
     let model = Model::from_xml_file(MJCF).unwrap();
     let robot = Robot::new(&model).unwrap();
     let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
-    let state = features(&env.reset(4).unwrap());
+    let state = features(&env.reset(Start::Seed(4)).unwrap());
     xs[..FEAT_DIM].copy_from_slice(&state);
 
     let first = |n: usize, train: bool| -> f32 {
@@ -439,7 +441,9 @@ fn exploration_noise_fades_so_a_standing_robot_can_recover() {
         };
         let mut agent = Agent::new(hyper, 5).unwrap();
         agent
-            .episode(&mut env, |e| Ok(e.reset_keyframe(robot.key_standing)?))
+            .episode(&mut env, |e| {
+                Ok(e.reset(Start::Keyframe(robot.key_standing))?)
+            })
             .unwrap()
     };
     let faded = run(Hyper::default().noise_upright_std);
@@ -462,7 +466,15 @@ fn reference_starts_span_a_whole_scripted_recovery() {
     assert!((1200..1800).contains(&states.len()), "{}", states.len());
     let phis: Vec<f64> = states
         .iter()
-        .map(|s| env.reset_to_snapshot(s).unwrap().phi.abs())
+        .map(|s| {
+            env.reset(Start::Snapshot {
+                snapshot: s,
+                world: None,
+            })
+            .unwrap()
+            .phi
+            .abs()
+        })
         .collect();
     assert!(phis[0] < 0.1);
     assert!(phis.iter().filter(|&&p| p > 2.6).count() > 50);
@@ -471,7 +483,12 @@ fn reference_starts_span_a_whole_scripted_recovery() {
     let mut agent = Agent::new(small(), 3).unwrap();
     let last = states.last().unwrap();
     let stats = agent
-        .episode(&mut env, |e| Ok(e.reset_to_snapshot(last)?))
+        .episode(&mut env, |e| {
+            Ok(e.reset(Start::Snapshot {
+                snapshot: last,
+                world: None,
+            })?)
+        })
         .unwrap();
     assert!(stats.recovered, "{stats:?}");
 }
@@ -731,7 +748,9 @@ fn checkpoints_from_before_the_td3_options_still_load() {
         ..small()
     };
     let mut agent = Agent::new(hyper.clone(), 5).unwrap();
-    agent.episode(&mut env, |e| Ok(e.reset(1)?)).unwrap();
+    agent
+        .episode(&mut env, |e| Ok(e.reset(Start::Seed(1))?))
+        .unwrap();
     let dir = scratch("old-checkpoint");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("checkpoint.bin");
@@ -740,7 +759,7 @@ fn checkpoints_from_before_the_td3_options_still_load() {
     // For evaluation (the run's policy) and for resuming (the whole agent).
     let policy = Policy::load(&path).unwrap();
     let mut p = agent.policy().clone();
-    let f = features(&env.reset(2).unwrap());
+    let f = features(&env.reset(Start::Seed(2)).unwrap());
     assert_eq!(
         policy.clone().act_features(&f).to_bits(),
         p.act_features(&f).to_bits()

@@ -4,7 +4,7 @@
 use shellflip::cli::controllers::factory;
 use shellflip::control::mpc::{stage_cost, Mpc, MpcConfig};
 use shellflip::control::Controller;
-use shellflip::env::{Env, EnvConfig, Observation};
+use shellflip::env::{Env, EnvConfig, Observation, Start};
 use shellflip::eval::{worst_case, Batch, WorstSearch};
 use shellflip::metrics::table2;
 use shellflip::optimum::{evaluate, scripted, search, Cem};
@@ -30,7 +30,13 @@ impl Controller for Random {
 /// cost (the planner's own objective) and the largest |φ| reached.
 fn short_run(env: &mut Env<'_>, ctrl: &mut dyn Controller, seconds: f64) -> (f64, f64) {
     ctrl.reset();
-    let mut obs = env.reset_to(0.0, 0.0, [0.0; 4]).unwrap();
+    let mut obs = env
+        .reset(Start::Pose {
+            roll: 0.0,
+            roll_rate: 0.0,
+            legs: [0.0; 4],
+        })
+        .unwrap();
     let (mut cost, mut max_phi) = (0.0, 0.0f64);
     while env.data().time() < seconds - 1e-9 {
         let a = ctrl.act_in(env, &obs, env.dt());
@@ -83,7 +89,7 @@ fn mpc_plans_do_not_depend_on_its_thread_count() {
             ..MpcConfig::default()
         };
         let mut mpc = Mpc::new(cfg, &model, &robot, EnvConfig::default()).unwrap();
-        let mut obs = env.reset(11).unwrap();
+        let mut obs = env.reset(Start::Seed(11)).unwrap();
         let mut out = Vec::new();
         for _ in 0..15 {
             let a = mpc.act_in(&env, &obs, env.dt());

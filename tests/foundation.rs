@@ -4,7 +4,8 @@
 use shellflip::control::finisher::FinisherGains;
 use shellflip::control::swing::{Swing, SwingGains};
 use shellflip::control::Controller;
-use shellflip::env::{Env, EnvConfig, EnvError, Observation};
+use shellflip::env::{Env, EnvConfig, EnvError, Observation, Start};
+use shellflip::error::{Error, ErrorKind};
 use shellflip::inspect::measure_period;
 use shellflip::metrics::swing_periods;
 use shellflip::robot::Robot;
@@ -27,7 +28,12 @@ fn open_loop(
         ..EnvConfig::default()
     };
     let mut env = Env::new(model, robot, cfg).unwrap();
-    env.reset_to(0.0, 0.0, [0.0; 4]).unwrap();
+    env.reset(Start::Pose {
+        roll: 0.0,
+        roll_rate: 0.0,
+        legs: [0.0; 4],
+    })
+    .unwrap();
     let mut max_phi: f64 = 0.0;
     let mut t = 0.0;
     loop {
@@ -81,7 +87,12 @@ fn inverted_rest_is_stable_with_zero_action() {
         },
     )
     .unwrap();
-    env.reset_to(0.3, 0.0, [0.0; 4]).unwrap();
+    env.reset(Start::Pose {
+        roll: 0.3,
+        roll_rate: 0.0,
+        legs: [0.0; 4],
+    })
+    .unwrap();
     let mut worst: f64 = 0.0;
     loop {
         let s = env.step(0.0).unwrap();
@@ -190,7 +201,7 @@ fn an_episode_can_start_from_a_recorded_state() {
     let (model, robot) = load();
     let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
     let mut swing = Swing::new(SwingGains::default());
-    let mut obs = env.reset(3).unwrap();
+    let mut obs = env.reset(Start::Seed(3)).unwrap();
     let mut mid_flip = None;
     for _ in 0..1000 {
         obs = env.step(swing.act(&obs, env.dt())).unwrap().obs;
@@ -201,7 +212,12 @@ fn an_episode_can_start_from_a_recorded_state() {
     }
     let (snap, seen) = mid_flip.expect("the swing gets past 2 rad");
     let run = |env: &mut Env| {
-        let first = env.reset_to_snapshot(&snap).unwrap();
+        let first = env
+            .reset(Start::Snapshot {
+                snapshot: &snap,
+                world: None,
+            })
+            .unwrap();
         assert_eq!(env.data().time(), 0.0);
         assert_eq!(env.snapshot(), snap);
         let mut phis = vec![first.phi];
@@ -228,7 +244,7 @@ fn standing_stays_recovered_with_zero_action() {
     let mut cfg = EnvConfig::default();
     cfg.recovery.hold_s = 100.0; // keep the episode going: we watch the criterion
     let mut env = Env::new(&model, &robot, cfg).unwrap();
-    env.reset_keyframe(robot.key_standing).unwrap();
+    env.reset(Start::Keyframe(robot.key_standing)).unwrap();
     let mut held_from = None;
     for _ in 0..250 {
         let s = env.step(0.0).unwrap();
@@ -247,7 +263,7 @@ fn same_seed_same_trajectory_bitwise() {
     let (model, robot) = load();
     let run = |seed| {
         let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
-        let mut out: Vec<Observation> = vec![env.reset(seed).unwrap()];
+        let mut out: Vec<Observation> = vec![env.reset(Start::Seed(seed)).unwrap()];
         for i in 0..300 {
             let a = ((i as f64) * 0.05).sin();
             out.push(env.step(a).unwrap().obs);
@@ -274,7 +290,7 @@ fn same_seed_same_trajectory_bitwise() {
 fn non_finite_actions_are_errors_and_change_nothing() {
     let (model, robot) = load();
     let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
-    env.reset(1).unwrap();
+    env.reset(Start::Seed(1)).unwrap();
     env.step(0.5).unwrap();
     let state = |env: &Env<'_>| -> Vec<f64> {
         env.data()
@@ -452,7 +468,7 @@ fn a_mujoco_error_inside_a_step_ends_the_episode() {
     let model = Model::from_xml_str(&xml).unwrap();
     let (_, robot) = load();
     let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
-    env.reset_keyframe(robot.key_standing).unwrap();
+    env.reset(Start::Keyframe(robot.key_standing)).unwrap();
     let err = (0..100)
         .find_map(|_| env.step(0.0).err())
         .expect("a stack overflow error");
@@ -462,6 +478,43 @@ fn a_mujoco_error_inside_a_step_ends_the_episode() {
     );
     // The half-stepped state is never stepped again.
     assert_eq!(env.step(0.0).unwrap_err(), EnvError::EpisodeOver);
+
+    // Up to the user's error the kind and the typed source are kept.
+    let user = Error::from(err.clone());
+    assert_eq!(user.kind(), ErrorKind::Mujoco);
+    let source = std::error::Error::source(&user).expect("the EnvError is the source");
+    assert_eq!(source.downcast_ref::<EnvError>(), Some(&err));
+    let sim = std::error::Error::source(source).expect("the SimError is its source");
+    assert!(matches!(
+        sim.downcast_ref::<SimError>(),
+        Some(SimError::Mujoco(_))
+    ));
+    let refused = Error::from(EnvError::EpisodeOver);
+    assert_eq!(refused.kind(), ErrorKind::Action);
+}
+
+#[test]
+fn errors_keep_their_kind_from_the_simulator_to_the_user() {
+    let missing = Error::from(
+        Model::from_xml_file("no/such/robot.xml")
+            .err()
+            .expect("refused"),
+    );
+    assert_eq!(missing.kind(), ErrorKind::Model);
+    let source = std::error::Error::source(&missing).expect("a source");
+    assert!(matches!(
+        source.downcast_ref::<SimError>(),
+        Some(SimError::Load { .. })
+    ));
+    // A refused environment setting names its field, as config.json spells it.
+    let (model, robot) = load();
+    let cfg = EnvConfig {
+        control_hz: -1.0,
+        ..EnvConfig::default()
+    };
+    let err = Env::new(&model, &robot, cfg).err().expect("refused");
+    assert_eq!(err.kind(), ErrorKind::Invalid);
+    assert_eq!(err.settings(), ["control_hz"]);
 }
 
 #[test]

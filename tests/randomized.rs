@@ -5,7 +5,7 @@
 
 use shellflip::cli::controllers::factory;
 use shellflip::control::swing::{Swing, SwingGains};
-use shellflip::env::{Env, EnvConfig, Episode, Randomization, Task};
+use shellflip::env::{Env, EnvConfig, Episode, Randomization, Start, Task};
 use shellflip::eval::{episode_seed, Batch};
 use shellflip::robot::rotate;
 use shellflip::rollout::run_episode;
@@ -85,7 +85,7 @@ fn each_episode_steps_with_its_own_draw_and_the_shared_model_is_untouched() {
     let nominal_cap = model.actuator_forcerange(robot.hip_act[0])[1];
     for i in 0..40 {
         let seed = episode_seed(11, i);
-        env.reset(seed).unwrap();
+        env.reset(Start::Seed(seed)).unwrap();
         let e = *env.episode().unwrap();
         assert_eq!(e, Episode::draw(&r, seed));
         let m = env.data().physics_model();
@@ -167,7 +167,13 @@ fn a_nominal_episode_after_randomized_ones_equals_a_fresh_one() {
         // The nominal task's start, through a reset that takes the nominal model.
         use shellflip::control::Controller;
         ctrl.reset();
-        let mut obs = env.reset_to(0.03, -0.02, [0.01, -0.02, 0.0, 0.02]).unwrap();
+        let mut obs = env
+            .reset(Start::Pose {
+                roll: 0.03,
+                roll_rate: -0.02,
+                legs: [0.01, -0.02, 0.0, 0.02],
+            })
+            .unwrap();
         let mut states = Vec::new();
         for _ in 0..300 {
             let a = ctrl.act(&obs, env.dt());
@@ -367,8 +373,8 @@ fn the_action_rate_penalty_charges_every_change_of_action() {
     let mut cfg = EnvConfig::default();
     cfg.reward.action_rate = 0.5;
     let mut charged = Env::new(&model, &robot, cfg).unwrap();
-    plain.reset(4).unwrap();
-    charged.reset(4).unwrap();
+    plain.reset(Start::Seed(4)).unwrap();
+    charged.reset(Start::Seed(4)).unwrap();
     let mut last = 0.0;
     for k in 0..40 {
         let a: f64 = if (k / 3) % 2 == 0 { 0.9 } else { -0.4 };
@@ -388,13 +394,17 @@ fn the_action_rate_penalty_charges_every_change_of_action() {
 fn a_snapshot_start_on_the_randomized_task_draws_its_body_and_ground_from_the_seed() {
     let (model, robot) = load();
     let mut nominal = Env::new(&model, &robot, EnvConfig::default()).unwrap();
-    nominal.reset(2).unwrap();
+    nominal.reset(Start::Seed(2)).unwrap();
     for _ in 0..30 {
         nominal.step(0.7).unwrap();
     }
     let snap = nominal.snapshot();
     let mut env = Env::new(&model, &robot, Task::Randomized.config()).unwrap();
-    env.reset_to_snapshot_seeded(&snap, 99).unwrap();
+    env.reset(Start::Snapshot {
+        snapshot: &snap,
+        world: Some(99),
+    })
+    .unwrap();
     assert_eq!(
         env.episode(),
         Some(&Episode::draw(&Randomization::default(), 99))
@@ -406,7 +416,12 @@ fn a_snapshot_start_on_the_randomized_task_draws_its_body_and_ground_from_the_se
     let friction = env.data().physics_model().geom_friction()[0];
     assert_eq!(friction, env.episode().unwrap().friction);
     // On the nominal task it is the plain snapshot start.
-    nominal.reset_to_snapshot_seeded(&snap, 99).unwrap();
+    nominal
+        .reset(Start::Snapshot {
+            snapshot: &snap,
+            world: Some(99),
+        })
+        .unwrap();
     assert!(nominal.episode().is_none());
     assert!(std::ptr::eq(nominal.data().physics_model(), &model));
 }

@@ -15,7 +15,7 @@ use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use serde_json::Value;
-use shellflip::env::{Env, EnvConfig, Observation, Push, Step, OBS_DIM, OBS_FIELDS};
+use shellflip::env::{Env, EnvConfig, Observation, Push, Start, Step, OBS_DIM, OBS_FIELDS};
 use shellflip::error::Error;
 use shellflip::log::{EvalLog, RunInfo};
 use shellflip::metrics::table2;
@@ -35,7 +35,8 @@ create_exception!(
 
 /// `e` as a Python exception, its message on one line as the binary prints it.
 fn py_err(e: impl Into<Error>) -> PyErr {
-    ShellflipError::new_err(e.into().to_string())
+    // A refused setting is named as the config's JSON key, without backticks.
+    ShellflipError::new_err(e.into().rename_settings(str::to_string).to_string())
 }
 
 /// A loaded model and the robot's parts in it: what an [`Env`] borrows.
@@ -70,7 +71,7 @@ fn config_from_json(overrides: &str) -> Result<EnvConfig, Error> {
     merge(&mut base, &user, "")?;
     let cfg: EnvConfig =
         serde_json::from_value(base).map_err(|e| Error::new(format!("bad env config: {e}")))?;
-    validate(&cfg)?;
+    // Validated by `Env::new`, against the model's timestep: the one validation.
     Ok(cfg)
 }
 
@@ -87,41 +88,6 @@ fn merge(base: &mut Value, user: &Value, path: &str) -> Result<(), Error> {
             Some(slot) => *slot = v.clone(),
             None => return Err(Error::new(format!("unknown env config key '{name}'"))),
         }
-    }
-    Ok(())
-}
-
-/// Rejects configs the environment cannot run.
-fn validate(cfg: &EnvConfig) -> Result<(), Error> {
-    let bad = |what: &str, v: f64| {
-        Error::new(format!(
-            "bad env config: {what} must be positive and finite, got {v}"
-        ))
-    };
-    if !(cfg.control_hz.is_finite() && cfg.control_hz > 0.0) {
-        return Err(bad("control_hz", cfg.control_hz));
-    }
-    if !(cfg.time_limit_s.is_finite() && cfg.time_limit_s > 0.0) {
-        return Err(bad("time_limit_s", cfg.time_limit_s));
-    }
-    if let Some(p) = cfg.push {
-        validate_push(&p)?;
-    }
-    Ok(())
-}
-
-/// Rejects pushes with non-finite or negative times.
-fn validate_push(p: &Push) -> Result<(), Error> {
-    let ok = p.force_n.is_finite()
-        && p.start_s.is_finite()
-        && p.start_s >= 0.0
-        && p.duration_s.is_finite()
-        && p.duration_s >= 0.0;
-    if !ok {
-        return Err(Error::new(format!(
-            "bad push: force must be finite and start, duration finite and ≥ 0, got {} N from {} s for {} s",
-            p.force_n, p.start_s, p.duration_s
-        )));
     }
     Ok(())
 }
@@ -237,7 +203,7 @@ impl PyEnv {
             .get_mut()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
         let obs = py
-            .detach(|| sim.with_dependent_mut(|_, env| env.reset(seed)))
+            .detach(|| sim.with_dependent_mut(|_, env| env.reset(Start::Seed(seed))))
             .map_err(py_err)?;
         self.begin_trace(seed);
         self.reset_result(py, &obs)
@@ -261,7 +227,15 @@ impl PyEnv {
             .get_mut()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
         let obs = py
-            .detach(|| sim.with_dependent_mut(|_, env| env.reset_to(roll, roll_rate, legs)))
+            .detach(|| {
+                sim.with_dependent_mut(|_, env| {
+                    env.reset(Start::Pose {
+                        roll,
+                        roll_rate,
+                        legs,
+                    })
+                })
+            })
             .map_err(py_err)?;
         self.begin_trace(seed);
         self.reset_result(py, &obs)
@@ -277,13 +251,13 @@ impl PyEnv {
                     start_s,
                     duration_s,
                 };
-                validate_push(&p).map_err(py_err)?;
                 Some(p)
             }
             None => None,
         };
-        self.sim().with_dependent_mut(|_, env| env.set_push(push));
-        Ok(())
+        self.sim()
+            .with_dependent_mut(|_, env| env.set_push(push))
+            .map_err(py_err)
     }
 
     /// One control step (the Rust `Env::step`): returns
@@ -473,7 +447,7 @@ fn rust_step_rate(py: Python<'_>, mjcf: &str, steps: usize) -> PyResult<f64> {
             ..EnvConfig::default()
         };
         let mut env = Env::new(&world.model, &world.robot, cfg)?;
-        env.reset(0)?;
+        env.reset(Start::Seed(0))?;
         let start = Instant::now();
         for i in 0..steps {
             let a = if (i / 50) % 2 == 0 { 0.3 } else { -0.3 };

@@ -173,13 +173,18 @@ def test_errors_are_exceptions_with_the_binarys_messages(tmp_path, shellflip):
 
     with pytest.raises(sf.ShellflipError, match="^unknown env config key 'reward.bonus'$"):
         make(config={"reward": {"bonus": 1}})
-    with pytest.raises(sf.ShellflipError, match="^bad env config: control_hz must be positive"):
+    # One validation, the Rust environment's: the same rules as the binary's.
+    with pytest.raises(sf.ShellflipError, match="^invalid environment setting: control_hz must be positive"):
         make(config={"control_hz": 0})
+    with pytest.raises(sf.ShellflipError, match="push duration_s must be positive, got 0"):
+        make(push={"force_n": 10, "duration_s": 0})
+    with pytest.raises(sf.ShellflipError, match="reward weight leg_angle must be finite and at most"):
+        make(config={"reward": {"leg_angle": 1e308}})
     with pytest.raises(sf.ShellflipError, match="^bad env config: invalid type"):
         make(config={"time_limit_s": "long"})
     with pytest.raises(sf.ShellflipError, match="^unknown task 'fly'"):
         make(task="fly")
-    with pytest.raises(sf.ShellflipError, match="^bad push"):
+    with pytest.raises(sf.ShellflipError, match="^invalid environment setting: a push at start_s = -1 s never acts"):
         make(push={"force_n": 10, "start_s": -1})
     with pytest.raises(sf.ShellflipError, match="^controller name must be"):
         sf.McapLog(tmp_path / "x.mcap", MJCF, "no spaces")

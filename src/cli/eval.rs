@@ -30,7 +30,7 @@ pub struct Args {
     pub seed: u64,
     /// The task: `nominal` (Table 2's) or `randomized` (random falls, body,
     /// ground, sensing; `docs/task.md`).
-    #[arg(long, value_enum, default_value_t = Task::Nominal)]
+    #[arg(long, value_parser = super::task_parser(), default_value_t = Task::Nominal)]
     pub task: Task,
     /// The randomized task (implied) with the ranges of this JSON file (keys
     /// of `Randomization`, `docs/task.md`; a missing key keeps its default).
@@ -134,7 +134,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     if let Some(p) = args.push {
         p.validate(cfg.time_limit_s)
-            .map_err(|e| Error::new(format!("--push: {e}")))?;
+            .map_err(|e| e.rename_settings(str::to_string).context("--push"))?;
     }
     let model = Model::from_xml_file(&args.mjcf)?;
     let robot = Robot::new(&model)?;

@@ -16,6 +16,7 @@ pub mod train;
 pub mod tune;
 
 use crate::error::Error;
+use clap::builder::TypedValueParser;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::io::Write;
 use std::process::ExitCode;
@@ -86,6 +87,14 @@ pub fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// `--task`'s parser: the library's task names ([`crate::env::Task::ALL`]),
+/// listed by `--help` and checked by clap.
+pub fn task_parser() -> impl clap::builder::TypedValueParser<Value = crate::env::Task> {
+    use crate::env::Task;
+    clap::builder::PossibleValuesParser::new(Task::ALL.map(Task::name))
+        .map(|name| Task::from_name(&name).unwrap_or_default())
 }
 
 /// The flag that sets the library's field `setting`, as clap derives a

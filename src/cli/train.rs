@@ -231,7 +231,7 @@ pub struct ScheduleArgs {
     #[arg(long, default_value_t = Schedule::default().max_restarts)]
     pub max_restarts: u64,
     /// The task to train and validate on: `nominal` or `randomized` (`docs/task.md`).
-    #[arg(long, value_enum, default_value_t = Schedule::default().task)]
+    #[arg(long, value_parser = super::task_parser(), default_value_t = Schedule::default().task)]
     pub task: crate::env::Task,
     /// Weight of the reward's action-rate penalty per unit of |a_k − a_(k−1)| (0: none).
     #[arg(long, default_value_t = Schedule::default().action_rate_penalty)]

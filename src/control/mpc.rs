@@ -174,7 +174,7 @@ impl<'m> Mpc<'m> {
                     scratch: Env::new(model, robot, look)?,
                 })
             })
-            .collect::<std::result::Result<Vec<_>, crate::sim::SimError>>()?;
+            .collect::<Result<Vec<_>>>()?;
         Ok(Mpc {
             plan: Spline {
                 t0: 0.0,

@@ -1,5 +1,6 @@
 //! The one error type of the simulator layer.
 
+use crate::error::ErrorKind;
 use std::fmt;
 
 /// What went wrong below the safe wrapper: MuJoCo's own words where it has them.
@@ -30,7 +31,15 @@ impl fmt::Display for SimError {
 impl std::error::Error for SimError {}
 
 impl From<SimError> for crate::error::Error {
+    /// A model that cannot be used is [`ErrorKind::Model`], MuJoCo's failure
+    /// during a call [`ErrorKind::Mujoco`]; the `SimError` stays the source.
     fn from(e: SimError) -> Self {
-        crate::error::Error::new(e.to_string())
+        let kind = match e {
+            SimError::Load { .. } | SimError::Missing { .. } | SimError::Invalid(_) => {
+                ErrorKind::Model
+            }
+            SimError::Mujoco(_) => ErrorKind::Mujoco,
+        };
+        crate::error::Error::with_source(kind, e)
     }
 }

@@ -260,8 +260,10 @@ impl Config {
         }
         self.schedule.validate(&self.hyper)?;
         self.hyper.validate()?;
-        self.env.validate(timestep).map_err(Error::new)?;
-        self.env_wide.validate(timestep).map_err(Error::new)?;
+        // The environment's fields are config.json's `env.*`, set by no flag of their own.
+        let env = |e: Error| e.rename_settings(|s| format!("`env.{s}`"));
+        self.env.validate(timestep).map_err(env)?;
+        self.env_wide.validate(timestep).map_err(env)?;
         Ok(())
     }
 

@@ -5,7 +5,7 @@
 use super::config::Schedule;
 use crate::control::swing::{Swing, SwingGains};
 use crate::control::Controller;
-use crate::env::{Env, Observation, Snapshot};
+use crate::env::{Env, Observation, Snapshot, Start as EnvStart};
 use crate::error::{Error, Result};
 use crate::rng::Rng;
 use crate::rollout::run_episode;
@@ -67,10 +67,11 @@ impl StartSampler {
     /// Resets `env` (the task's, or for [`Start::Wide`] the wide-start one) to `start`.
     pub fn reset(&self, env: &mut Env<'_>, start: Start) -> Result<Observation> {
         Ok(match start {
-            Start::Task(seed) | Start::Wide(seed) => env.reset(seed)?,
-            Start::Reference { state, seed } => {
-                env.reset_to_snapshot_seeded(&self.references[state], seed)?
-            }
+            Start::Task(seed) | Start::Wide(seed) => env.reset(EnvStart::Seed(seed))?,
+            Start::Reference { state, seed } => env.reset(EnvStart::Snapshot {
+                snapshot: &self.references[state],
+                world: Some(seed),
+            })?,
         })
     }
 }
