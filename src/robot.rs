@@ -15,6 +15,8 @@ pub struct Robot {
     pub shell: usize,
     pub shell_geom: usize,
     pub floor_geom: usize,
+    /// The terrain model's height field geom (`env::terrain`), if the model has one.
+    pub terrain_geom: Option<usize>,
     pub foot_geoms: [usize; 4],
     /// qpos address of the free joint (position xyz, quaternion wxyz).
     pub root_qpos: usize,
@@ -131,6 +133,7 @@ impl Robot {
             shell,
             shell_geom,
             floor_geom: id(ObjType::Geom, "floor")?,
+            terrain_geom: model.id(ObjType::Geom, "terrain"),
             foot_geoms: per_leg(ObjType::Geom, "foot")?,
             root_qpos: model.jnt_qposadr(root),
             root_dof: model.jnt_dofadr(root),

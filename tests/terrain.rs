@@ -6,7 +6,7 @@
 //! gets a one-line error.
 
 use shellflip::env::terrain::{
-    self, grid_points, Ground, HeightMap, Kind, Placement, Source, Stairs, Terrain, Wave,
+    self, grid_points, Ground, HeightMap, Kind, Placement, Source, Stairs, Terrain, Wave, MAP_NAME,
     MAX_HEIGHT_M, NAME, VERTICES,
 };
 use shellflip::eval::episode_seed;
@@ -32,10 +32,10 @@ fn within(v: f64, [lo, hi]: [f64; 2], what: &str) {
 /// Height of the terrain at (x, y) as the height field of `model` stores
 /// it, at the nearest vertex (m).
 fn stored_height(model: &Model, x: f64, y: f64) -> f64 {
-    let hf = model.hfield_id(NAME).unwrap();
+    let geom = model.require(ObjType::Geom, NAME).unwrap();
+    let hf = model.geom_hfield(geom).unwrap();
     let (rows, cols) = model.hfield_shape(hf);
     let s = model.hfield_size(hf);
-    let geom = model.require(ObjType::Geom, NAME).unwrap();
     let c = ((x + s[0]) / (2.0 * s[0]) * (cols - 1) as f64).round() as usize;
     let r = ((y + s[1]) / (2.0 * s[1]) * (rows - 1) as f64).round() as usize;
     model.geom(geom).pos[2] + s[2] * model.hfield_data(hf)[r * cols + c] as f64
@@ -384,7 +384,8 @@ fn the_shell_collides_with_a_step_edge() {
         tread_m: 1.0,
         steps: 1,
         azimuth: PI / 2.0,
-        first_riser_m: edge,
+        // Just below the vertex, which rounding may put a hair short of 0.3.
+        first_riser_m: edge - 1e-9,
     });
     // The arc (radius R, its centre R above the lower ground) touches the
     // edge's top when its centre is sqrt(R² − (R − rise)²) short of it.
@@ -562,7 +563,9 @@ fn a_user_npy_height_map_loads_as_seen_from_above() {
     let values = [0.3, 0.3, 0.3, 0.3, 0.1, 0.1, 0.1, 0.2, 0.0, 0.0, 0.0, 0.0];
     let file = dir.file("ramp.npy", &npy(&[3, 4], &values));
     let model = terrain::model(Path::new(MJCF), &map(file, [4.0, 3.0], 1.0)).unwrap();
-    let hf = model.hfield_id(NAME).unwrap();
+    let hf = model.hfield_id(MAP_NAME).unwrap();
+    // A user's map is not a generated terrain: no episode writes into it.
+    assert!(!terrain::is_generated(&model));
     assert_eq!(model.hfield_shape(hf), (3, 4));
     let s = model.hfield_size(hf);
     assert_eq!((s[0], s[1]), (2.0, 1.5));
@@ -588,7 +591,7 @@ fn a_user_png_height_map_loads_through_mujoco() {
     let rows = vec![vec![255u8; 5], vec![153; 5], vec![51; 5]];
     let file = dir.file("map.png", &png(&rows));
     let model = terrain::model(Path::new(MJCF), &map(file, [4.0, 4.0], 0.5)).unwrap();
-    let hf = model.hfield_id(NAME).unwrap();
+    let hf = model.hfield_id(MAP_NAME).unwrap();
     assert_eq!(model.hfield_shape(hf), (3, 5));
     let top = stored_height(&model, 0.0, 2.0);
     let middle = stored_height(&model, 0.0, 0.0);
@@ -742,4 +745,70 @@ fn bad_ranges_are_refused_in_one_line() {
         .unwrap_err()
         .to_string()
         .contains("slope_deg"));
+}
+
+#[test]
+fn the_terrain_task_on_flat_ground_recovers_as_the_randomized_task_does() {
+    use shellflip::cli::controllers::factory;
+    use shellflip::env::{Env, Task};
+    use shellflip::eval::Batch;
+    let (plain, plain_robot) = load();
+    let model = terrain::task_model(Path::new(MJCF), &Task::Terrain.config()).unwrap();
+    let robot = Robot::new(&model).unwrap();
+    // The terrain task refuses the plain model: it has no ground to write.
+    assert!(Env::new(&plain, &plain_robot, Task::Terrain.config()).is_err());
+    let flat = Terrain {
+        kinds: terrain::KindWeights {
+            rough: 0.0,
+            stones: 0.0,
+            stairs: 0.0,
+            slope: 1.0,
+        },
+        slope_deg: [0.0, 0.0],
+        ..Terrain::default()
+    };
+    let terrain_cfg = shellflip::env::EnvConfig {
+        terrain: Some(flat),
+        ..Task::Terrain.config()
+    };
+    // The same falls, bodies, sensing and latency, without the terrain.
+    let plane_cfg = shellflip::env::EnvConfig {
+        terrain: None,
+        ..terrain_cfg
+    };
+    assert_eq!(terrain_cfg.task(), Task::Terrain);
+    assert_eq!(plane_cfg.task(), Task::Randomized);
+    let recovered = |model: &Model, robot: &Robot, cfg| {
+        let f = factory("bangbang", None, model, robot).unwrap();
+        let batch = Batch {
+            model,
+            robot,
+            cfg,
+            threads: 2,
+            record_poses: false,
+        };
+        batch
+            .run(f.as_ref(), 4, 8, 0)
+            .unwrap()
+            .iter()
+            .map(|t| t.recovered_since())
+            .collect::<Vec<_>>()
+    };
+    let on_terrain = recovered(&model, &robot, terrain_cfg);
+    let on_plane = recovered(&plain, &plain_robot, plane_cfg);
+    let n = |v: &[Option<f64>]| v.iter().filter(|r| r.is_some()).count();
+    assert!(n(&on_plane) >= 7, "{on_plane:?}");
+    assert!(
+        n(&on_terrain) >= n(&on_plane) - 1,
+        "terrain {on_terrain:?}, plane {on_plane:?}"
+    );
+    // Recovered at nearly the same time: the flat height field is the plane.
+    for (a, b) in on_terrain.iter().zip(&on_plane) {
+        if let (Some(a), Some(b)) = (a, b) {
+            assert!(
+                (a - b).abs() < 1.0,
+                "recovered at {a} s on terrain, {b} s on the plane"
+            );
+        }
+    }
 }

@@ -9,7 +9,6 @@ use crate::eval::{
 };
 use crate::robot::Robot;
 use crate::rollout::Trace;
-use crate::sim::Model;
 
 /// Arguments of `shellflip eval`.
 #[derive(clap::Args, Debug)]
@@ -130,13 +129,14 @@ pub fn run(args: Args) -> Result<()> {
             Some(path) => Some(crate::env::Randomization::from_file(path)?),
             None => task.config().randomization,
         },
+        terrain: task.config().terrain,
         ..crate::env::EnvConfig::default()
     };
     if let Some(p) = args.push {
         p.validate(cfg.time_limit_s)
             .map_err(|e| e.rename_settings(str::to_string).context("--push"))?;
     }
-    let model = Model::from_xml_file(&args.mjcf)?;
+    let model = crate::env::terrain::task_model(&args.mjcf, &cfg)?;
     let robot = Robot::new(&model)?;
     let mpc = MpcConfig {
         samples: args.mpc_samples,

@@ -4,6 +4,7 @@
 use super::randomized::Randomization;
 use super::recovered::RecoveryCriterion;
 use super::reward::RewardWeights;
+use super::terrain::Terrain;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -21,6 +22,11 @@ pub struct EnvConfig {
     /// The randomized task's ranges; `None` is the nominal task (the reset above).
     #[serde(default)]
     pub randomization: Option<Randomization>,
+    /// The terrain task's ranges (`None` on the other tasks: the model's own
+    /// floor). Left out of JSON when `None`, so the other tasks' configs read
+    /// and write as before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terrain: Option<Terrain>,
 }
 
 impl Default for EnvConfig {
@@ -33,6 +39,7 @@ impl Default for EnvConfig {
             reward: RewardWeights::default(),
             recovery: RecoveryCriterion::default(),
             randomization: None,
+            terrain: None,
         }
     }
 }
@@ -84,6 +91,10 @@ impl EnvConfig {
         if let Some(r) = &self.randomization {
             r.validate()
                 .map_err(|e| invalid("randomization", format!("`randomization`: {e}")))?;
+        }
+        if let Some(t) = &self.terrain {
+            t.validate()
+                .map_err(|e| invalid("terrain", format!("`terrain`: {e}")))?;
         }
         Ok(())
     }

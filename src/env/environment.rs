@@ -42,6 +42,11 @@ impl<'m> Env<'m> {
     /// validated first ([`EnvConfig::validate`]).
     pub fn new(model: &'m Model, robot: &'m Robot, cfg: EnvConfig) -> Result<Env<'m>> {
         cfg.validate(model.timestep())?;
+        if cfg.terrain.is_some() && robot.terrain_geom.is_none() {
+            return Err(crate::error::Error::new(
+                "the terrain task runs on a terrain model (env::terrain::model), not on the plain MJCF",
+            ));
+        }
         let substeps = ((1.0 / cfg.control_hz) / model.timestep()).round().max(1.0) as usize;
         Ok(Env {
             model,

@@ -84,7 +84,9 @@ pub fn measure(robot: &Robot, d: &Data<'_>) -> Observation {
     for i in 0..d.ncon() {
         let c = d.contact(i);
         let pair = (c.geom1, c.geom2);
-        if pair == (r.shell_geom, r.floor_geom) || pair == (r.floor_geom, r.shell_geom) {
+        let ground = |g: usize| g == r.floor_geom || Some(g) == r.terrain_geom;
+        if (pair.0 == r.shell_geom && ground(pair.1)) || (pair.1 == r.shell_geom && ground(pair.0))
+        {
             force += c.normal_force;
         }
     }

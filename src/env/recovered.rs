@@ -55,6 +55,32 @@ impl RecoveryCriterion {
     }
 }
 
+/// Height of the ground the robot stands on (m): 0, the plane's, on a model
+/// without terrain; on a terrain model the mean height of the ground under
+/// the feet that touch it (each foot's centre less its radius), so a robot
+/// standing across two steps is measured from between them; 0 while no foot
+/// touches (then "recovered" fails on its feet anyway).
+fn ground_level(robot: &Robot, d: &Data<'_>) -> f64 {
+    if robot.terrain_geom.is_none() {
+        return 0.0;
+    }
+    let sens = d.sensordata();
+    let geom = d.geom_xpos();
+    let model = d.model();
+    let (sum, n) = robot
+        .foot_touch
+        .iter()
+        .zip(&robot.foot_geoms)
+        .filter(|(&t, _)| sens[t] > 1e-3)
+        .map(|(_, &g)| geom[3 * g + 2] - model.geom(g).size[0])
+        .fold((0.0, 0usize), |(s, n), z| (s + z, n + 1));
+    if n == 0 {
+        0.0
+    } else {
+        sum / n as f64
+    }
+}
+
 /// Whether the instantaneous recovered conditions of `c` hold in `d`, and the
 /// number of feet touching the ground.
 pub fn holds_now(c: &RecoveryCriterion, robot: &Robot, d: &Data<'_>) -> (bool, usize) {
@@ -63,7 +89,7 @@ pub fn holds_now(c: &RecoveryCriterion, robot: &Robot, d: &Data<'_>) -> (bool, u
     let feet = r.foot_touch.iter().filter(|&&a| sens[a] > 1e-3).count();
     let mat = d.body_mat(r.shell);
     let up_z = mat[8];
-    let height = d.body_pos(r.shell)[2];
+    let height = d.body_pos(r.shell)[2] - ground_level(robot, d);
     let w = &sens[r.gyro..r.gyro + 3];
     let speed = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
     let ok = up_z >= c.max_tilt.cos()

@@ -4,6 +4,7 @@
 use super::environment::Env;
 use super::observation::measure;
 use super::randomized::{self, Episode, Randomization};
+use super::terrain::{self, Ground};
 use crate::rng::Rng;
 use crate::robot::Robot;
 use crate::sim::SimError;
@@ -134,7 +135,18 @@ impl<'m> Env<'m> {
     fn randomized_world(&mut self, seed: u64, r: &Randomization) -> Result<Episode, SimError> {
         let ep = Episode::draw(r, seed);
         let robot = self.robot;
-        self.data.use_changed_model(|m| ep.apply(m, robot))?;
+        // The terrain task's ground, written into the same model copy.
+        let ground = self
+            .cfg
+            .terrain
+            .filter(|_| terrain::is_generated(self.model))
+            .map(|t| Ground::draw(&t, seed));
+        self.data.use_changed_model(|m| {
+            ep.apply(m, robot);
+            if let Some(g) = &ground {
+                g.write(m);
+            }
+        })?;
         self.episode = Some(ep);
         self.noise = Rng::derive(seed, randomized::RANDOMIZED_STREAM + 1);
         Ok(ep)

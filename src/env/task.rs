@@ -8,24 +8,28 @@ use super::config::EnvConfig;
 use serde::{Deserialize, Serialize};
 
 /// The tasks: `nominal` (one pose with tiny noise, flat ground, the exact
-/// model; Table 2's task) and `randomized` (`docs/task.md`, "The randomized task").
+/// model; Table 2's task), `randomized` (`docs/task.md`, "The randomized
+/// task") and `terrain` (the randomized task on generated ground instead of
+/// the plane, on the terrain model: "The terrain task").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Task {
     #[default]
     Nominal,
     Randomized,
+    Terrain,
 }
 
 impl Task {
     /// Every task, in the order `--help` lists them.
-    pub const ALL: [Task; 2] = [Task::Nominal, Task::Randomized];
+    pub const ALL: [Task; 3] = [Task::Nominal, Task::Randomized, Task::Terrain];
 
     /// The name on the command line, in logs, in JSON and in Python.
     pub fn name(self) -> &'static str {
         match self {
             Task::Nominal => "nominal",
             Task::Randomized => "randomized",
+            Task::Terrain => "terrain",
         }
     }
 
@@ -35,7 +39,8 @@ impl Task {
     }
 
     /// The environment of this task: the default config, with the default
-    /// [`super::Randomization`] for `randomized`.
+    /// [`super::Randomization`] for `randomized`, and for `terrain` the
+    /// default [`super::terrain::Terrain`] with [`super::terrain::randomization`].
     pub fn config(self) -> EnvConfig {
         EnvConfig::default().with_task(self)
     }
@@ -50,21 +55,33 @@ impl std::fmt::Display for Task {
 impl EnvConfig {
     /// Which task this config is.
     pub fn task(&self) -> Task {
-        if self.randomization.is_some() {
+        if self.terrain.is_some() {
+            Task::Terrain
+        } else if self.randomization.is_some() {
             Task::Randomized
         } else {
             Task::Nominal
         }
     }
 
-    /// This config on `task`: keeps its randomization ranges if it has some
-    /// and `task` is randomized, takes the defaults if it has none.
+    /// This config on `task`: keeps its randomization (and terrain) ranges
+    /// if it has some and `task` uses them, takes the task's defaults if it
+    /// has none.
     pub fn with_task(self, task: Task) -> EnvConfig {
+        let (randomization, terrain) = match task {
+            Task::Nominal => (None, None),
+            Task::Randomized => (Some(self.randomization.unwrap_or_default()), None),
+            Task::Terrain => (
+                Some(
+                    self.randomization
+                        .unwrap_or_else(super::terrain::randomization),
+                ),
+                Some(self.terrain.unwrap_or_default()),
+            ),
+        };
         EnvConfig {
-            randomization: match task {
-                Task::Nominal => None,
-                Task::Randomized => Some(self.randomization.unwrap_or_default()),
-            },
+            randomization,
+            terrain,
             ..self
         }
     }

@@ -18,20 +18,30 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, SQRT_2};
 use std::path::{Path, PathBuf};
 
-/// Name of the height field asset and of the geom that places it.
+/// Name of the geom (and its body) that places the terrain's height field,
+/// and of a generated terrain's height field asset.
 pub const NAME: &str = "terrain";
+/// Name of the height field asset of a user's map ([`Source::Map`]): one
+/// the episodes never write into.
+pub const MAP_NAME: &str = "terrain_map";
 /// Half the side of the square a generated terrain covers, centred on the
-/// world origin where the robot falls (m).
-pub const HALF_SIDE_M: f64 = 2.0;
+/// world origin where the robot falls (m). Rocking and flipping carry the
+/// robot up to about 2 m sideways; beyond the edge there is no ground.
+pub const HALF_SIDE_M: f64 = 4.0;
 /// Vertices along each side of a generated terrain: 10 cm cells. Finer cells
 /// break the shell's contacts: MuJoCo 2.2.2 keeps at most 50 contacts per
 /// pair of geoms (`mjMAXCONPAIR`) and makes one per cell triangle the shell
 /// touches, so at 8 cm or less the shell lying on flat ground already fills
 /// the 50 and a step edge's contacts are dropped (the shell goes through).
-pub const VERTICES: usize = 41;
+pub const VERTICES: usize = 81;
 /// Highest and lowest height a generated terrain reaches (m): [`Terrain::validate`]
 /// keeps every kind inside ±this, so no height is ever clipped.
-pub const MAX_HEIGHT_M: f64 = 1.5;
+pub const MAX_HEIGHT_M: f64 = 3.0;
+/// Contacts and constraint rows the terrain model makes room for (MJCF
+/// `<size nconmax njmax>`; MuJoCo 2.2.2's defaults, 100 and 500, overflow:
+/// the shell alone makes up to 50 contacts with the height field).
+const NCONMAX: usize = 500;
+const NJMAX: usize = 3000;
 /// Depth of the height field's solid base below its lowest height (m).
 const BASE_M: f64 = 0.1;
 
@@ -644,6 +654,32 @@ impl HeightMap {
     }
 }
 
+/// The randomized task's ranges as the terrain task draws them: everything
+/// but the slope, which the terrain makes as real inclined ground instead of
+/// by tilting gravity.
+pub fn randomization() -> crate::env::Randomization {
+    crate::env::Randomization {
+        slope_deg: [0.0, 0.0],
+        ..crate::env::Randomization::default()
+    }
+}
+
+/// Whether `model` is a terrain model of [`Source::Generated`]: one each
+/// episode writes its [`Ground`] into.
+pub fn is_generated(model: &Model) -> bool {
+    model.hfield_id(NAME).is_some()
+}
+
+/// The model an environment of `cfg` runs on: the terrain model of
+/// `mjcf` ([`Source::Generated`]) on the terrain task, else `mjcf` as it is.
+pub fn task_model(mjcf: &Path, cfg: &crate::env::EnvConfig) -> Result<Model> {
+    if cfg.terrain.is_some() {
+        model(mjcf, &Source::Generated)
+    } else {
+        Ok(Model::from_xml_file(mjcf)?)
+    }
+}
+
 /// Where a terrain model's heights come from.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Source {
@@ -674,8 +710,8 @@ fn worldbody(xml: &str) -> Option<(usize, usize)> {
 
 /// The robot MJCF `mjcf` with a height field under it: the terrain model.
 ///
-/// The height field asset goes into the robot's own MJCF text before its
-/// `<worldbody>`, and the geom that places it, in a fixed body of its own
+/// The height field asset (and room for its contacts: `<size nconmax njmax>`) goes into
+/// the robot's own MJCF text before its `<worldbody>`, and the geom that places it, in a fixed body of its own
 /// (all three named [`NAME`]), at the end of the world body: every body,
 /// joint and geom of the robot keeps its id. The model is compiled as if it
 /// were `mjcf` itself, so the robot's relative asset paths still resolve. The
@@ -720,7 +756,7 @@ pub fn model(mjcf: &Path, source: &Source) -> Result<Model> {
                         })?;
                     (
                         format!(
-                            r#"<hfield name="{NAME}" file="{file}" size="{} {} {} {BASE_M}"/>"#,
+                            r#"<hfield name="{MAP_NAME}" file="{file}" size="{} {} {} {BASE_M}"/>"#,
                             sx / 2.0,
                             sy / 2.0,
                             map.height_m.max(1e-6)
@@ -740,7 +776,7 @@ pub fn model(mjcf: &Path, source: &Source) -> Result<Model> {
                         .fold(f64::NEG_INFINITY, f64::max);
                     let span = ((hi - lo) * map.height_m).max(1e-6);
                     let text = format!(
-                        r#"<hfield name="{NAME}" nrow="{}" ncol="{}" size="{} {} {span} {BASE_M}"/>"#,
+                        r#"<hfield name="{MAP_NAME}" nrow="{}" ncol="{}" size="{} {} {span} {BASE_M}"/>"#,
                         grid.rows,
                         grid.cols,
                         sx / 2.0,
@@ -753,8 +789,12 @@ pub fn model(mjcf: &Path, source: &Source) -> Result<Model> {
             }
         }
     };
+    let hfield_name = match source {
+        Source::Generated => NAME,
+        Source::Map(_) => MAP_NAME,
+    };
     let text = format!(
-        r#"{}<asset>{hfield}</asset>{}<body name="{NAME}"><geom name="{NAME}" type="hfield" hfield="{NAME}" pos="0 0 {pos_z}" rgba="0.55 0.6 0.5 1"/></body>{}"#,
+        r#"{}<size nconmax="{NCONMAX}" njmax="{NJMAX}"/><asset>{hfield}</asset>{}<body name="{NAME}"><geom name="{NAME}" type="hfield" hfield="{hfield_name}" pos="0 0 {pos_z}" rgba="0.55 0.6 0.5 1"/></body>{}"#,
         &xml[..open],
         &xml[open..close],
         &xml[close..]
@@ -765,7 +805,7 @@ pub fn model(mjcf: &Path, source: &Source) -> Result<Model> {
     })?;
     let floor = m.require(ObjType::Geom, "floor")?;
     let geom = m.require(ObjType::Geom, NAME)?;
-    let hf = m.hfield_id(NAME).ok_or_else(|| {
+    let hf = m.geom_hfield(geom).ok_or_else(|| {
         Error::new(format!(
             "{shown}: the terrain's height field did not compile"
         ))

@@ -88,7 +88,7 @@ pub fn start(
             "the final evaluation needs 1 to {MAX_EPISODES} episodes"
         )));
     }
-    let model = Model::from_xml_file(mjcf)?;
+    let model = crate::env::terrain::task_model(mjcf, &schedule.task.config())?;
     let text = crate::files::read_text(mjcf, "the model", crate::files::MAX_MJCF_BYTES)?;
     let robot = Robot::new(&model)?;
     let mut config = Config::new(
@@ -157,7 +157,7 @@ pub fn resume_with(
 ) -> Result<Outcome> {
     let (run, state) = RunDir::open(dir)?;
     let mut config = read_config(run.path())?;
-    let model = Model::from_xml_file(mjcf)?;
+    let model = crate::env::terrain::task_model(mjcf, &config.schedule.task.config())?;
     let text = crate::files::read_text(mjcf, "the model", crate::files::MAX_MJCF_BYTES)?;
     if crate::rundir::sha256_hex(text.as_bytes()) != config.mjcf_sha256 {
         return Err(Error::new(format!(
