@@ -19,8 +19,10 @@ OBS_FIELDS = _core.OBS_FIELDS
 #: ``push`` (the same with the standard push, 10 N for 0.2 s from 1.0 s,
 #: the one behind Table 2's push adjustment time) and ``randomized`` (random
 #: falls, body, ground, sensor noise and latency, every draw from the reset's
-#: seed; the ranges are the env config's ``randomization``, ``docs/task.md``).
-TASKS = ("recover", "push", "randomized")
+#: seed; the ranges are the env config's ``randomization``, ``docs/task.md``) and
+#: ``terrain`` (the randomized task on ground drawn per episode: rough ground,
+#: stones, stairs, slopes; the env config's ``terrain``, ``docs/task.md``).
+TASKS = ("recover", "push", "randomized", "terrain")
 
 #: The standard push of ``shellflip eval --push`` (a copy of the Rust side's).
 STANDARD_PUSH = dict(_core.STANDARD_PUSH)
@@ -87,6 +89,12 @@ class RecoveryEnv(gymnasium.Env):
             cfg["push"] = dict(STANDARD_PUSH)
         if task == "randomized" and cfg.get("randomization") is None:
             cfg["randomization"] = {}
+        if task == "terrain":
+            if cfg.get("terrain") is None:
+                cfg["terrain"] = {}
+            if cfg.get("randomization") is None:
+                # The terrain makes real slopes: gravity stays untilted.
+                cfg["randomization"] = {"slope_deg": [0.0, 0.0]}
         try:
             text = json.dumps(cfg, allow_nan=False)
         except (TypeError, ValueError) as e:

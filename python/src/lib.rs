@@ -46,8 +46,10 @@ struct World {
 }
 
 impl World {
-    fn load(mjcf: &str) -> Result<World, Error> {
-        let model = Model::from_xml_file(mjcf)?;
+    /// The model an environment of `cfg` runs on (the terrain model on the
+    /// terrain task), and its robot.
+    fn load(mjcf: &str, cfg: &EnvConfig) -> Result<World, Error> {
+        let model = shellflip::env::terrain::task_model(std::path::Path::new(mjcf), cfg)?;
         let robot = Robot::new(&model)?;
         Ok(World { model, robot })
     }
@@ -68,6 +70,8 @@ fn config_from_json(overrides: &str) -> Result<EnvConfig, Error> {
     let user: Value = serde_json::from_str(overrides)
         .map_err(|e| Error::new(format!("env config is not valid JSON: {e}")))?;
     let mut base = serde_json::to_value(EnvConfig::default())?;
+    // The terrain ranges, left out of the default's JSON, may be given too.
+    base["terrain"] = Value::Null;
     merge(&mut base, &user, "")?;
     let cfg: EnvConfig =
         serde_json::from_value(base).map_err(|e| Error::new(format!("bad env config: {e}")))?;
@@ -182,7 +186,7 @@ impl PyEnv {
     #[new]
     fn new(py: Python<'_>, mjcf: &str, config_json: &str) -> PyResult<PyEnv> {
         let cfg = config_from_json(config_json).map_err(py_err)?;
-        let world = py.detach(|| World::load(mjcf)).map_err(py_err)?;
+        let world = py.detach(|| World::load(mjcf, &cfg)).map_err(py_err)?;
         let sim = Sim::try_new(world, |w| Env::new(&w.model, &w.robot, cfg)).map_err(py_err)?;
         Ok(PyEnv {
             sim: Mutex::new(sim),
@@ -370,7 +374,7 @@ impl PyLog {
         }
         let parameters: Value = serde_json::from_str(parameters_json)
             .map_err(|e| ShellflipError::new_err(format!("parameters are not valid JSON: {e}")))?;
-        let world = World::load(mjcf).map_err(py_err)?;
+        let world = World::load(mjcf, &EnvConfig::default()).map_err(py_err)?;
         let mjcf_text = std::fs::read_to_string(mjcf)
             .map_err(|e| py_err(Error::new(format!("cannot read {mjcf}: {e}"))))?;
         let info = RunInfo {
@@ -441,7 +445,7 @@ const BENCH_TIME_LIMIT_S: f64 = 1e9;
 #[pyfunction]
 fn rust_step_rate(py: Python<'_>, mjcf: &str, steps: usize) -> PyResult<f64> {
     py.detach(|| {
-        let world = World::load(mjcf)?;
+        let world = World::load(mjcf, &EnvConfig::default())?;
         let cfg = EnvConfig {
             time_limit_s: BENCH_TIME_LIMIT_S,
             ..EnvConfig::default()

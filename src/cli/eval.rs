@@ -27,14 +27,19 @@ pub struct Args {
     /// Seed of the batch: episode i starts from episode_seed(seed, i).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// The task: `nominal` (Table 2's) or `randomized` (random falls, body,
-    /// ground, sensing; `docs/task.md`).
+    /// The task: `nominal` (Table 2's), `randomized` (random falls, body,
+    /// ground, sensing) or `terrain` (the randomized task on generated
+    /// rough ground, stones, stairs and slopes; `docs/task.md`).
     #[arg(long, value_parser = super::task_parser(), default_value_t = Task::Nominal)]
     pub task: Task,
     /// The randomized task (implied) with the ranges of this JSON file (keys
     /// of `Randomization`, `docs/task.md`; a missing key keeps its default).
     #[arg(long, value_name = "FILE.json")]
     pub randomization: Option<std::path::PathBuf>,
+    /// The terrain task (implied) with the terrain ranges of this JSON file
+    /// (keys of `Terrain`, `docs/task.md`; a missing key keeps its default).
+    #[arg(long, value_name = "FILE.json")]
+    pub terrain: Option<std::path::PathBuf>,
     /// Also run every episode with a push of F newtons at T s (default 1.0): `F[@T]`.
     #[arg(long, value_parser = parse_push)]
     pub push: Option<Push>,
@@ -119,7 +124,9 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(n) = args.threads {
         crate::rundir::check_threads(n, "threads")?;
     }
-    let task = if args.randomization.is_some() {
+    let task = if args.terrain.is_some() {
+        Task::Terrain
+    } else if args.randomization.is_some() {
         Task::Randomized
     } else {
         args.task
@@ -129,7 +136,10 @@ pub fn run(args: Args) -> Result<()> {
             Some(path) => Some(crate::env::Randomization::from_file(path)?),
             None => task.config().randomization,
         },
-        terrain: task.config().terrain,
+        terrain: match &args.terrain {
+            Some(path) => Some(crate::env::terrain::Terrain::from_file(path)?),
+            None => task.config().terrain,
+        },
         ..crate::env::EnvConfig::default()
     };
     if let Some(p) = args.push {
