@@ -15,10 +15,8 @@ use shellflip::sim::{Data, Model, ObjType};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
-// The command-line helper waits for `--task terrain`.
-#[allow(dead_code)]
 mod common;
-use common::{load, MJCF};
+use common::{load, shellflip, MJCF};
 
 /// The terrain model of the project's robot, generated kind.
 fn terrain_model() -> Model {
@@ -810,5 +808,43 @@ fn the_terrain_task_on_flat_ground_recovers_as_the_randomized_task_does() {
                 "recovered at {a} s on terrain, {b} s on the plane"
             );
         }
+    }
+}
+
+#[test]
+fn eval_runs_the_terrain_task_and_refuses_bad_ranges_in_one_line() {
+    let os = std::ffi::OsStr::new;
+    let (code, out, err) = shellflip(&[
+        os("eval"),
+        os(MJCF),
+        os("--controller"),
+        os("bangbang"),
+        os("--task"),
+        os("terrain"),
+        os("--episodes"),
+        os("2"),
+        os("--json"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["task"], "terrain");
+    assert_eq!(v["episodes"], 2);
+    let dir = Scratch::new("cli");
+    for (text, says) in [
+        (&br#"{"stair_rise": [0.1, 0.2]}"#[..], "unknown field"),
+        (&br#"{"slope_deg": [0, 60]}"#[..], "slope_deg"),
+    ] {
+        let file = dir.file("t.json", text);
+        let (code, _, err) = shellflip(&[
+            os("eval"),
+            os(MJCF),
+            os("--controller"),
+            os("pid"),
+            os("--terrain"),
+            file.as_os_str(),
+        ]);
+        assert_eq!(code, 2);
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains(says), "{err}");
     }
 }
