@@ -609,7 +609,7 @@ impl Model {
     }
 
     /// Rows and columns of height field `hf` (`hfield_nrow`, `hfield_ncol`):
-    /// row r lies at y = −size[1] + 2·size[1]·r/(nrow − 1), column c at the
+    /// row r lies at y = −s + 2·s·r/(nrow − 1) with s = `hfield_size[1]`, column c at the
     /// same in x.
     pub fn hfield_shape(&self, hf: usize) -> (usize, usize) {
         let (r, n) = (self.raw(), self.nhfield());
