@@ -26,6 +26,7 @@ pub mod rng;
 pub mod robot;
 pub mod rollout;
 pub mod rundir;
+pub mod settings;
 #[allow(unsafe_code)]
 pub mod sim;
 pub mod train;

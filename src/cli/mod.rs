@@ -10,6 +10,7 @@ pub mod compare;
 pub mod controllers;
 pub mod eval;
 pub mod export;
+pub mod flags;
 pub mod inspect;
 pub mod optimum;
 pub mod train;

@@ -1,81 +1,81 @@
 //! The hyperparameters of the learner and their defaults.
 
 use crate::error::{Error, Result};
-use serde::{Deserialize, Serialize};
 
-/// Every DDPG hyperparameter: what the learner does with each transition and
-/// update. How long a run trains, when it validates, where its episodes start
-/// and when it restarts are the run's schedule (`train::Schedule`), not the
-/// algorithm's. Defaults: [`Hyper::default`] (`docs/ddpg.md` explains each).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Hyper {
-    /// Hidden layer widths of the actor (comma-separated).
-    pub actor_hidden: Vec<usize>,
-    /// Hidden layer widths of the critic (comma-separated).
-    pub critic_hidden: Vec<usize>,
-    /// Adam learning rate of the actor.
-    pub actor_lr: f64,
-    /// Adam learning rate of the critic.
-    pub critic_lr: f64,
-    /// Discount factor per control step (0.995 at 50 Hz: a 4 s horizon).
-    pub gamma: f64,
-    /// Soft target update rate τ: target ← τ·online + (1 − τ)·target after every update.
-    pub tau: f64,
-    /// Transitions per minibatch.
-    pub batch_size: usize,
-    /// Replay buffer capacity (transitions); the oldest are overwritten.
-    pub buffer_size: usize,
-    /// Environment steps of random (noise-only) actions before learning starts.
-    pub warmup_steps: u64,
-    /// Environment steps between two updates.
-    pub update_every: u64,
-    /// Stationary standard deviation of the Ornstein–Uhlenbeck exploration noise (action units).
-    pub noise_std: f64,
-    /// Correlation time of the exploration noise (s).
-    pub noise_tau_s: f64,
-    /// Stationary standard deviation of the noise during warm-up (the action is noise only).
-    pub warmup_noise_std: f64,
-    /// Roll |φ| (rad) from which the exploration noise fades out as the body nears upright.
-    pub noise_fade_from: f64,
-    /// Roll |φ| (rad) past which only `noise_upright_std` is left: noisy legs cannot
-    /// stand still for the recovered hold, so full noise there would hide the goal.
-    pub noise_fade_to: f64,
-    /// Standard deviation of the noise once faded (near upright).
-    pub noise_upright_std: f64,
-    /// Weight of the penalty on the actor's pre-tanh output (mean square) in
-    /// its loss: keeps the actor out of tanh's flat tails and, where the
-    /// critic has no opinion yet, at a ≈ 0 (straight legs).
-    pub pre_tanh_penalty: f64,
-    /// Momentum of the batch-norm running statistics.
-    pub bn_momentum: f64,
-    /// ε of batch normalization.
-    pub bn_eps: f64,
-    /// N of the n-step return the critic regresses on:
-    /// Σ_{k<m} γᵏ·r_{t+k} + γᵐ·(1 − done)·Q′(s_{t+m}, μ′(s_{t+m})), with
-    /// m = min(N, steps to the episode's end). A reward reaches the value of
-    /// the state N steps before it in one update instead of N; 1 is DDPG's
-    /// one-step target (the default, 3, made every seed of the sweep learn:
-    /// `docs/ddpg.md`).
-    #[serde(default = "one")]
-    pub n_step: u64,
-    /// A second critic (TD3's clipped double-Q, Fujimoto et al. 2018): both
-    /// critics regress on one target built from the smaller of their two
-    /// target networks' values, against the overestimation the actor exploits.
-    /// The actor ascends the first critic.
-    #[serde(default)]
-    pub twin_critics: bool,
-    /// Standard deviation of the Gaussian noise added to the target actor's
-    /// action in the target (TD3's target policy smoothing; 0: off), so the
-    /// critic cannot be exploited at a sharp peak of Q.
-    #[serde(default)]
-    pub target_noise: f64,
-    /// Bound on the magnitude of that noise.
-    #[serde(default = "half")]
-    pub target_noise_clip: f64,
-    /// Critic updates per actor update; the target networks are updated
-    /// with the actor (TD3's delayed policy updates; 1: every update).
-    #[serde(default = "one")]
-    pub policy_delay: u64,
+crate::settings! {
+    /// Every DDPG hyperparameter: what the learner does with each transition and
+    /// update. How long a run trains, when it validates, where its episodes start
+    /// and when it restarts are the run's schedule (`train::Schedule`), not the
+    /// algorithm's. The defaults are `shellflip train`'s (`docs/ddpg.md` explains each).
+    pub struct Hyper {
+        /// Hidden layer widths of the actor (comma-separated).
+        pub actor_hidden: Vec<usize> = vec![64, 64],
+        /// Hidden layer widths of the critic (comma-separated).
+        pub critic_hidden: Vec<usize> = vec![128, 128],
+        /// Adam learning rate of the actor.
+        pub actor_lr: f64 = 3e-4,
+        /// Adam learning rate of the critic.
+        pub critic_lr: f64 = 5e-4,
+        /// Discount factor per control step (0.995 at 50 Hz: a 4 s horizon).
+        pub gamma: f64 = 0.995,
+        /// Soft target update rate τ: target ← τ·online + (1 − τ)·target after every update.
+        pub tau: f64 = 0.005,
+        /// Transitions per minibatch.
+        pub batch_size: usize = 256,
+        /// Replay buffer capacity (transitions); the oldest are overwritten.
+        pub buffer_size: usize = 200_000,
+        /// Environment steps of random (noise-only) actions before learning starts.
+        pub warmup_steps: u64 = 5_000,
+        /// Environment steps between two updates.
+        pub update_every: u64 = 2,
+        /// Stationary standard deviation of the Ornstein–Uhlenbeck exploration noise (action units).
+        pub noise_std: f64 = 0.5,
+        /// Correlation time of the exploration noise (s).
+        pub noise_tau_s: f64 = 1.0,
+        /// Stationary standard deviation of the noise during warm-up (the action is noise only).
+        pub warmup_noise_std: f64 = 0.8,
+        /// Roll |φ| (rad) from which the exploration noise fades out as the body nears upright.
+        pub noise_fade_from: f64 = 1.6,
+        /// Roll |φ| (rad) past which only `noise_upright_std` is left: noisy legs cannot
+        /// stand still for the recovered hold, so full noise there would hide the goal.
+        pub noise_fade_to: f64 = 2.6,
+        /// Standard deviation of the noise once faded (near upright).
+        pub noise_upright_std: f64 = 0.05,
+        /// Weight of the penalty on the actor's pre-tanh output (mean square) in
+        /// its loss: keeps the actor out of tanh's flat tails and, where the
+        /// critic has no opinion yet, at a ≈ 0 (straight legs).
+        pub pre_tanh_penalty: f64 = 0.0,
+        /// Momentum of the batch-norm running statistics.
+        pub bn_momentum: f64 = 0.1,
+        /// ε of batch normalization.
+        pub bn_eps: f64 = 1e-5,
+        /// N of the n-step return the critic regresses on:
+        /// Σ_{k<m} γᵏ·r_{t+k} + γᵐ·(1 − done)·Q′(s_{t+m}, μ′(s_{t+m})), with
+        /// m = min(N, steps to the episode's end). A reward reaches the value of
+        /// the state N steps before it in one update instead of N; 1 is DDPG's
+        /// one-step target (the default, 3, made every seed of the sweep learn:
+        /// `docs/ddpg.md`).
+        #[serde(default = "one")]
+        pub n_step: u64 = 3,
+        /// A second critic (TD3's clipped double-Q, Fujimoto et al. 2018): both
+        /// critics regress on one target built from the smaller of their two
+        /// target networks' values, against the overestimation the actor exploits.
+        /// The actor ascends the first critic.
+        #[serde(default)]
+        pub twin_critics: bool = false,
+        /// Standard deviation of the Gaussian noise added to the target actor's
+        /// action in the target (TD3's target policy smoothing; 0: off), so the
+        /// critic cannot be exploited at a sharp peak of Q.
+        #[serde(default)]
+        pub target_noise: f64 = 0.0,
+        /// Bound on the magnitude of that noise.
+        #[serde(default = "half")]
+        pub target_noise_clip: f64 = 0.5,
+        /// Critic updates per actor update; the target networks are updated
+        /// with the actor (TD3's delayed policy updates; 1: every update).
+        #[serde(default = "one")]
+        pub policy_delay: u64 = 1,
+    }
 }
 
 /// [`Hyper::n_step`] and [`Hyper::policy_delay`] of files written before they
@@ -178,7 +178,7 @@ impl Hyper {
         if let Some((name, _)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
             return bad(&[name], &format!("`{name}` must be positive and finite"));
         }
-        let non_negative = [
+        let negative = crate::settings::first_negative(&[
             ("noise_std", self.noise_std),
             ("warmup_noise_std", self.warmup_noise_std),
             ("noise_upright_std", self.noise_upright_std),
@@ -186,45 +186,10 @@ impl Hyper {
             ("target_noise", self.target_noise),
             ("target_noise_clip", self.target_noise_clip),
             ("bn_momentum", self.bn_momentum),
-        ];
-        if let Some((name, _)) = non_negative
-            .iter()
-            .find(|(_, v)| !(v.is_finite() && *v >= 0.0))
-        {
+        ]);
+        if let Some(name) = negative {
             return bad(&[name], &format!("`{name}` must be finite and at least 0"));
         }
         Ok(())
-    }
-}
-
-impl Default for Hyper {
-    /// The defaults of `shellflip train` (`docs/ddpg.md`).
-    fn default() -> Self {
-        Hyper {
-            actor_hidden: vec![64, 64],
-            critic_hidden: vec![128, 128],
-            actor_lr: 3e-4,
-            critic_lr: 5e-4,
-            gamma: 0.995,
-            tau: 0.005,
-            batch_size: 256,
-            buffer_size: 200_000,
-            warmup_steps: 5_000,
-            update_every: 2,
-            noise_std: 0.5,
-            noise_tau_s: 1.0,
-            warmup_noise_std: 0.8,
-            noise_fade_from: 1.6,
-            noise_fade_to: 2.6,
-            noise_upright_std: 0.05,
-            pre_tanh_penalty: 0.0,
-            bn_momentum: 0.1,
-            bn_eps: 1e-5,
-            n_step: 3,
-            twin_critics: false,
-            target_noise: 0.0,
-            target_noise_clip: 0.5,
-            policy_delay: 1,
-        }
     }
 }

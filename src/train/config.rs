@@ -10,77 +10,68 @@ use crate::rundir::{check_threads, MAX_EPISODES};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// The schedule of a training run: everything about it that is not the
-/// learning algorithm. Defaults: [`Schedule::default`] (`docs/ddpg.md`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Schedule {
-    /// Environment steps to train for (the run ends at the first episode end past it).
-    pub steps: u64,
-    /// Fraction of training episodes that start from a wide random roll (exploring starts).
-    pub wide_start_fraction: f64,
-    /// Half-width of the roll angle of a wide start (rad).
-    pub wide_roll: f64,
-    /// Half-width of the roll rate of a wide start (rad/s).
-    pub wide_roll_rate: f64,
-    /// Half-width of the hip angles of a wide start (rad).
-    pub wide_leg: f64,
-    /// Fraction of training episodes that start from a state on a scripted
-    /// recovery (reference state initialization; the scripted swing only
-    /// supplies start states, never actions).
-    pub reference_start_fraction: f64,
-    /// Scripted recoveries whose states serve as reference starts.
-    pub reference_episodes: usize,
-    /// Environment steps between two evaluations on the validation seeds; the
-    /// best evaluated actor is the run's policy.
-    pub eval_every: u64,
-    /// Episodes per validation evaluation (seeds disjoint from training and from eval.json's).
-    pub eval_episodes: usize,
-    /// Environment steps into an attempt after which a run that has found no
-    /// recovery (no validation succeeded and fewer than `restart_min_recovered`
-    /// training episodes after the warm-up recovered) starts afresh: new
-    /// weights, empty replay, a new warm-up, all from a seed derived from the
-    /// run's seed and the restart's number; at every further multiple of it,
-    /// an attempt none of whose validations reached `restart_min_success`
-    /// (if above 0) starts afresh too. The step budget (`steps`) is shared by all attempts,
-    /// and the run's policy is the best validated actor of any attempt.
-    /// 0: never restart.
-    pub restart_after: u64,
-    /// Recovered training episodes (after the warm-up) an attempt needs by
-    /// `restart_after` steps, unless a validation succeeded, to be kept.
-    pub restart_min_recovered: usize,
-    /// Validation success an attempt must have reached by each further
-    /// multiple of `restart_after` steps to be kept (0: no further checks).
-    pub restart_min_success: f64,
-    /// Most restarts a run makes.
-    pub max_restarts: u64,
-    /// The task the run trains and validates on (`docs/task.md`).
-    #[serde(default)]
-    pub task: Task,
-    /// Weight of the reward's action-rate penalty, per unit of |a_k − a_(k−1)| (`docs/model.md`).
-    #[serde(default)]
-    pub action_rate_penalty: f64,
+crate::settings! {
+    /// The schedule of a training run: everything about it that is not the
+    /// learning algorithm. The defaults are `shellflip train`'s (`docs/ddpg.md`).
+    pub struct Schedule {
+        /// Environment steps to train for (the run ends at the first episode end past it).
+        pub steps: u64 = 250_000,
+        /// Fraction of training episodes that start from a wide random roll (exploring starts).
+        pub wide_start_fraction: f64 = 0.0,
+        /// Half-width of the roll angle of a wide start (rad).
+        pub wide_roll: f64 = 1.3,
+        /// Half-width of the roll rate of a wide start (rad/s).
+        pub wide_roll_rate: f64 = 3.0,
+        /// Half-width of the hip angles of a wide start (rad).
+        pub wide_leg: f64 = 0.5,
+        /// Fraction of training episodes that start from a state on a scripted
+        /// recovery (reference state initialization; the scripted swing only
+        /// supplies start states, never actions).
+        pub reference_start_fraction: f64 = 0.5,
+        /// Scripted recoveries whose states serve as reference starts.
+        pub reference_episodes: usize = 10,
+        /// Environment steps between two evaluations on the validation seeds; the
+        /// best evaluated actor is the run's policy.
+        pub eval_every: u64 = 10_000,
+        /// Episodes per validation evaluation (seeds disjoint from training and from eval.json's).
+        pub eval_episodes: usize = 20,
+        /// Environment steps into an attempt after which a run that has found no
+        /// recovery (no validation succeeded and fewer than `restart_min_recovered`
+        /// training episodes after the warm-up recovered) starts afresh: new
+        /// weights, empty replay, a new warm-up, all from a seed derived from the
+        /// run's seed and the restart's number; at every further multiple of it,
+        /// an attempt none of whose validations reached `restart_min_success`
+        /// (if above 0) starts afresh too. The step budget (`steps`) is shared by all attempts,
+        /// and the run's policy is the best validated actor of any attempt.
+        /// 0: never restart.
+        pub restart_after: u64 = 50_000,
+        /// Recovered training episodes (after the warm-up) an attempt needs by
+        /// `restart_after` steps, unless a validation succeeded, to be kept.
+        pub restart_min_recovered: usize = 2,
+        /// Validation success an attempt must have reached by each further
+        /// multiple of `restart_after` steps to be kept (0: no further checks).
+        pub restart_min_success: f64 = 0.0,
+        /// Most restarts a run makes.
+        pub max_restarts: u64 = 3,
+        /// The task to train and validate on: `nominal` or `randomized` (`docs/task.md`).
+        #[serde(default)]
+        pub task: Task = Task::Nominal,
+        /// Weight of the reward's action-rate penalty per unit of |a_k − a_(k−1)|
+        /// (0: none; `docs/model.md`).
+        #[serde(default)]
+        pub action_rate_penalty: f64 = 0.0,
+    }
 }
 
-impl Default for Schedule {
-    /// The defaults of `shellflip train` (`docs/ddpg.md`).
-    fn default() -> Self {
-        Schedule {
-            steps: 250_000,
-            wide_start_fraction: 0.0,
-            wide_roll: 1.3,
-            wide_roll_rate: 3.0,
-            wide_leg: 0.5,
-            reference_start_fraction: 0.5,
-            reference_episodes: 10,
-            eval_every: 10_000,
-            eval_episodes: 20,
-            restart_after: 50_000,
-            restart_min_recovered: 2,
-            restart_min_success: 0.0,
-            max_restarts: 3,
-            task: Task::Nominal,
-            action_rate_penalty: 0.0,
-        }
+/// A task as a setting: its name.
+impl crate::settings::Value for Task {
+    const KIND: crate::settings::Kind = crate::settings::Kind::Choice;
+    fn parse(text: &str) -> std::result::Result<Self, String> {
+        serde_json::from_value(serde_json::Value::String(text.to_string()))
+            .map_err(|e| e.to_string())
+    }
+    fn show(&self) -> String {
+        self.name().to_string()
     }
 }
 
@@ -151,12 +142,12 @@ impl Schedule {
                 "`reference_start_fraction` needs `reference_episodes` of at least 1",
             );
         }
-        let widths = [
+        let negative = crate::settings::first_negative(&[
             ("wide_roll", self.wide_roll),
             ("wide_roll_rate", self.wide_roll_rate),
             ("wide_leg", self.wide_leg),
-        ];
-        if let Some((name, _)) = widths.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
+        ]);
+        if let Some(name) = negative {
             return bad(
                 &[name],
                 &format!("`{name}` (a width of a wide start) must be finite and at least 0"),
@@ -336,6 +327,15 @@ mod tests {
         // This version's own shape round-trips.
         let new = serde_json::to_value(&now).unwrap();
         assert_eq!(Config::from_json(new).unwrap(), now);
+    }
+
+    #[test]
+    fn a_task_reads_back_from_its_name() {
+        use crate::settings::Value;
+        for t in [Task::Nominal, Task::Randomized] {
+            assert_eq!(Task::parse(&t.show()), Ok(t));
+        }
+        assert!(Task::parse("upside-down").is_err());
     }
 
     #[test]
