@@ -37,7 +37,7 @@ pub fn train_live_overhead(
             let opts = crate::train::Options {
                 stop: &stop,
                 stop_after_steps: None,
-                verbose: false,
+                report: None,
                 final_episodes: 4,
                 live: with_live.then_some(&live),
             };

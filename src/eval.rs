@@ -4,7 +4,7 @@
 //! at index `i`, so results do not depend on the number of threads.
 
 use crate::control::Factory;
-use crate::env::{Env, EnvConfig, Push};
+use crate::env::{Env, EnvConfig, Push, Randomization, Task};
 use crate::error::Result;
 pub use crate::metrics::WorstSearch;
 use crate::metrics::{table2, Table2, TolerancePoint, WorstTolerance};
@@ -60,10 +60,37 @@ impl Batch<'_> {
         first: usize,
         sink: &mut dyn FnMut(&Trace) -> Result<()>,
     ) -> Result<Vec<Trace>> {
+        let mut done: Vec<Trace> = Vec::with_capacity(n);
+        // Traces arrive in any order; hand them on in episode order.
+        let mut pending = std::collections::BTreeMap::new();
+        self.pool(factory, seed, n, first, &mut |i, trace| {
+            pending.insert(i, trace);
+            while let Some(trace) = pending.remove(&done.len()) {
+                sink(&trace)?;
+                done.push(trace);
+            }
+            Ok(true)
+        })?;
+        assert_eq!(done.len(), n, "every episode ran");
+        Ok(done)
+    }
+
+    /// The thread pool every batch runs on: episodes `0..n` of seed `seed`
+    /// (numbered from `first`), one `Env` and controller per thread, each
+    /// trace handed to `take` on the calling thread as it arrives, with its
+    /// index. Once `take` returns `false` or an error, no further episode
+    /// starts and no further trace is taken; the first error is returned.
+    fn pool(
+        &self,
+        factory: &Factory<'_>,
+        seed: u64,
+        n: usize,
+        first: usize,
+        take: &mut dyn FnMut(usize, Trace) -> Result<bool>,
+    ) -> Result<()> {
         let next = AtomicUsize::new(0);
         let first_error = Mutex::new(None);
         let (send, receive) = std::sync::mpsc::channel::<(usize, Trace)>();
-        let mut done: Vec<Trace> = Vec::with_capacity(n);
         std::thread::scope(|scope| {
             for _ in 0..self.threads.clamp(1, n.max(1)) {
                 let send = send.clone();
@@ -96,24 +123,25 @@ impl Batch<'_> {
                 });
             }
             drop(send);
-            // Traces arrive in any order; hand them on in episode order.
-            let mut pending = std::collections::BTreeMap::new();
+            let mut taking = true;
             for (i, trace) in receive {
-                pending.insert(i, trace);
-                while let Some(trace) = pending.remove(&done.len()) {
-                    if let Err(e) = sink(&trace) {
-                        next.store(n, Ordering::Relaxed);
-                        first_error.lock().unwrap().get_or_insert(e);
-                    }
-                    done.push(trace);
+                if !taking {
+                    continue;
+                }
+                let more = take(i, trace).unwrap_or_else(|e| {
+                    first_error.lock().unwrap().get_or_insert(e);
+                    false
+                });
+                if !more {
+                    taking = false;
+                    next.store(n, Ordering::Relaxed);
                 }
             }
         });
-        if let Some(e) = first_error.into_inner().unwrap() {
-            return Err(e);
+        match first_error.into_inner().unwrap() {
+            Some(e) => Err(e),
+            None => Ok(()),
         }
-        assert_eq!(done.len(), n, "every episode ran");
-        Ok(done)
     }
 
     /// The same batch with another push.
@@ -175,6 +203,76 @@ pub fn evaluate_with(
         None
     };
     Ok((table2(name, &traces, tolerance), traces))
+}
+
+/// What an evaluation found ([`run`]).
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    /// The Table 2 row.
+    pub row: Table2,
+    /// Every trace of the plan, unpushed first.
+    pub traces: Vec<Trace>,
+    /// Simulated seconds per wall-clock second, per episode running at once;
+    /// `None` with the tolerance search. Not part of the row: `compare`
+    /// recomputes rows from logs, which have no clock.
+    pub real_time_factor: Option<f64>,
+}
+
+/// The environment of an evaluation on `task`: the default one, with the
+/// task's randomization, or with the ranges `randomization` if given — which
+/// make it the randomized task. Returns the task it is.
+pub fn task_env(task: Task, randomization: Option<Randomization>) -> (Task, EnvConfig) {
+    let task = if randomization.is_some() {
+        Task::Randomized
+    } else {
+        task
+    };
+    let cfg = EnvConfig {
+        randomization: randomization.or(task.config().randomization),
+        ..EnvConfig::default()
+    };
+    (task, cfg)
+}
+
+/// An evaluation of the controller `name` on `task`: the plan (each trace
+/// handed to `sink` in order as it completes), then the worst-case push
+/// search `worst` if given. A DDPG controller's tolerance is the reference
+/// the others' are relative to: 1 of itself.
+pub fn run(
+    batch: &Batch<'_>,
+    name: &str,
+    task: Task,
+    factory: &Factory<'_>,
+    plan: &EvalPlan,
+    worst: Option<&WorstSearch>,
+    sink: &mut dyn FnMut(&Trace) -> Result<()>,
+) -> Result<Evaluation> {
+    let started = std::time::Instant::now();
+    let (mut row, traces) = evaluate_with(batch, name, factory, plan, sink)?;
+    let real_time_factor = (!plan.tolerance).then(|| {
+        let simulated: f64 = traces
+            .iter()
+            .filter_map(|t| {
+                t.samples
+                    .last()
+                    .map(|s| s.t - t.samples[0].t + 1.0 / batch.cfg.control_hz)
+            })
+            .sum();
+        let at_once = batch.threads.clamp(1, traces.len().max(1)) as f64;
+        simulated / started.elapsed().as_secs_f64() / at_once
+    });
+    if let Some(search) = worst {
+        row.worst_tolerance = worst_tolerance(batch, factory, plan.seed, search)?;
+    }
+    row.task = task.name().to_string();
+    if name == "ddpg" {
+        row.push_tolerance_rel = row.push_tolerance_n.map(|_| 1.0);
+    }
+    Ok(Evaluation {
+        row,
+        traces,
+        real_time_factor,
+    })
 }
 
 /// Largest push (N, along +y, 0.2 s from `start_s`) after which the controller
@@ -328,120 +426,18 @@ pub fn worst_tolerance(
 fn survives(batch: &Batch<'_>, factory: &Factory<'_>, seed: u64, push: Push) -> Result<bool> {
     let n = TOLERANCE_EPISODES;
     let need = (TOLERANCE_SUCCESS * n as f64 - 1e-9).ceil() as usize;
-    let (next, ok, failed) = (
-        AtomicUsize::new(0),
-        AtomicUsize::new(0),
-        AtomicUsize::new(0),
-    );
-    let first_error = Mutex::new(None);
-    let cfg = EnvConfig {
-        push: Some(push),
-        ..batch.cfg
+    let (mut ok, mut failed) = (0, 0);
+    let pushed = Batch {
+        record_poses: false,
+        ..batch.with_push(Some(push))
     };
-    std::thread::scope(|scope| {
-        for _ in 0..batch.threads.clamp(1, n) {
-            let (next, ok, failed, first_error) = (&next, &ok, &failed, &first_error);
-            scope.spawn(move || {
-                let work = || -> Result<()> {
-                    let mut env = Env::new(batch.model, batch.robot, cfg)?;
-                    let mut ctrl = factory()?;
-                    loop {
-                        let decided = ok.load(Ordering::Relaxed) >= need
-                            || failed.load(Ordering::Relaxed) > n - need;
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        if decided || i >= n {
-                            return Ok(());
-                        }
-                        let trace = crate::rollout::run_episode(
-                            &mut env,
-                            ctrl.as_mut(),
-                            i,
-                            episode_seed(seed, i),
-                        )?;
-                        if trace.recovered_since().is_some() {
-                            ok.fetch_add(1, Ordering::Relaxed);
-                        } else {
-                            failed.fetch_add(1, Ordering::Relaxed);
-                        }
-                    }
-                };
-                if let Err(e) = work() {
-                    next.store(n, Ordering::Relaxed);
-                    first_error.lock().unwrap().get_or_insert(e);
-                }
-            });
+    pushed.pool(factory, seed, n, 0, &mut |_, trace| {
+        if trace.recovered_since().is_some() {
+            ok += 1;
+        } else {
+            failed += 1;
         }
-    });
-    if let Some(e) = first_error.into_inner().unwrap() {
-        return Err(e);
-    }
-    Ok(ok.into_inner() >= need)
-}
-
-/// Prints a Table 2 row as a readable table.
-pub fn print_row(row: &Table2) -> Result<()> {
-    let stat = |s: &Option<crate::metrics::Stats>, unit: &str| match s {
-        Some(s) => format!(
-            "median {:.2}{unit}  mean {:.2}{unit}  p90 {:.2}{unit}",
-            s.median, s.mean, s.p90
-        ),
-        None => "n/a (nothing recovered)".into(),
-    };
-    crate::outln!("controller              {}", row.controller)?;
-    crate::outln!("task                    {}", row.task)?;
-    crate::outln!(
-        "episodes                {} ({} unstable)",
-        row.episodes,
-        row.unstable_episodes
-    )?;
-    crate::outln!("success rate            {:.1} %", 100.0 * row.success_rate)?;
-    crate::outln!(
-        "adjustment time         {}",
-        stat(&row.adjustment_time_s, " s")
-    )?;
-    crate::outln!("swing periods           {}", stat(&row.swing_periods, ""))?;
-    let effort = |s: &Option<crate::metrics::Stats>, unit: &str| match s {
-        Some(s) => format!(
-            "median {:.2}{unit}  mean {:.2}{unit}  p90 {:.2}{unit}",
-            s.median, s.mean, s.p90
-        ),
-        None => "not recorded".into(),
-    };
-    crate::outln!(
-        "actuator energy         {}",
-        effort(&row.actuator_energy_j, " J")
-    )?;
-    crate::outln!(
-        "peak hip torque         {}",
-        effort(&row.peak_hip_torque_nm, " N·m")
-    )?;
-    crate::outln!(
-        "action rate             {}",
-        effort(&row.action_rate_per_s, " /s")
-    )?;
-    match row.push_success_rate {
-        Some(r) => {
-            crate::outln!(
-                "push adjustment time    {}",
-                stat(&row.push_adjustment_time_s, " s")
-            )?;
-            crate::outln!("success rate, pushed    {:.1} %", 100.0 * r)?;
-        }
-        None => crate::outln!("push adjustment time    not run (no push given)")?,
-    }
-    match row.push_tolerance_n {
-        Some(f) => crate::outln!("push tolerance          {f:.1} N")?,
-        None => crate::outln!("push tolerance          not run (no tolerance search)")?,
-    }
-    if let Some(w) = &row.worst_tolerance {
-        crate::outln!(
-            "worst-case tolerance    {:.1} N, push at {:.2} s along {}y (every {} s, {} N resolution)",
-            w.force_n,
-            w.time_s,
-            if w.direction > 0.0 { "+" } else { "−" },
-            w.search.step_s,
-            w.search.resolution_n
-        )?;
-    }
-    Ok(())
+        Ok(ok < need && failed <= n - need)
+    })?;
+    Ok(ok >= need)
 }

@@ -22,6 +22,7 @@ pub mod inspect;
 pub mod log;
 pub mod metrics;
 pub mod optimum;
+pub mod registry;
 pub mod rng;
 pub mod robot;
 pub mod rollout;

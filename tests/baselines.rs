@@ -1,10 +1,10 @@
 //! The classical baselines on the real model: they recover, with and without the
 //! push, LQR's gain stabilizes its linearization, and `eval` behaves.
 
-use shellflip::cli::controllers::factory;
 use shellflip::control::lqr::{linearize_rocking, Lqr, LqrGains};
 use shellflip::env::{EnvConfig, Push};
 use shellflip::eval::{evaluate, Batch, EvalPlan};
+use shellflip::registry::factory;
 
 mod common;
 use common::{load, shellflip, MJCF};

@@ -40,7 +40,7 @@ fn options(stop: &AtomicBool, stop_after_steps: Option<u64>) -> Options<'_> {
     Options {
         stop,
         stop_after_steps,
-        verbose: false,
+        report: None,
         final_episodes: 4,
         live: None,
     }

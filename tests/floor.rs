@@ -1,13 +1,13 @@
 //! The floor and the strongest classical baselines: the MPC oracle, the
 //! offline time-optimal search, `bangbang`, and the worst-case push search.
 
-use shellflip::cli::controllers::factory;
 use shellflip::control::mpc::{stage_cost, Mpc, MpcConfig};
 use shellflip::control::Controller;
 use shellflip::env::{Env, EnvConfig, Observation};
 use shellflip::eval::{worst_case, Batch, WorstSearch};
 use shellflip::metrics::table2;
 use shellflip::optimum::{evaluate, scripted, search, Cem};
+use shellflip::registry::factory;
 use shellflip::rng::Rng;
 
 mod common;

@@ -6,10 +6,10 @@
 //! offers only the older name `foxglove.websocket.v1`).
 
 use serde_json::Value;
-use shellflip::cli::controllers::factory;
 use shellflip::env::EnvConfig;
 use shellflip::eval::Batch;
 use shellflip::log::{EvalLog, Live, RunInfo, TrainEpisode, TrainLog};
+use shellflip::registry::factory;
 use shellflip::robot::Robot;
 use shellflip::rollout::Trace;
 use shellflip::sim::Model;

@@ -3,10 +3,10 @@
 //! byte-reproducible, and cut or foreign files are read or refused cleanly.
 
 use serde_json::Value;
-use shellflip::cli::controllers::factory;
 use shellflip::env::{EnvConfig, Push};
 use shellflip::eval::{evaluate, Batch, EvalPlan};
 use shellflip::log::{read_run, write_eval, RunInfo};
+use shellflip::registry::factory;
 use shellflip::robot::Robot;
 use shellflip::sim::Model;
 use std::collections::BTreeMap;

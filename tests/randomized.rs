@@ -3,10 +3,10 @@
 //! leaks into the next episode or another thread, and a slope made by tilting
 //! gravity moves the robot as a tilted floor does.
 
-use shellflip::cli::controllers::factory;
 use shellflip::control::swing::{Swing, SwingGains};
 use shellflip::env::{Env, EnvConfig, Episode, Randomization, Task};
 use shellflip::eval::{episode_seed, Batch};
+use shellflip::registry::factory;
 use shellflip::robot::rotate;
 use shellflip::rollout::run_episode;
 use shellflip::sim::{Data, Model};

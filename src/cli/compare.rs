@@ -53,7 +53,7 @@ pub fn run(args: Args) -> Result<()> {
         };
         crate::outln!("{{\"runs\":[{}]{cut_short}}}", rows.join(","))?;
     } else {
-        compare::print_table(&args.files, &runs, &rows)?;
+        super::render::print_table(&args.files, &runs, &rows)?;
     }
     Ok(())
 }

@@ -1,15 +1,15 @@
 //! `shellflip eval`: one controller's Table 2 row over seeded episodes.
 
-use super::controllers::{factory_with, ControllerKind};
 use crate::control::mpc::MpcConfig;
 use crate::env::{Push, Task};
 use crate::error::{Error, Result};
-use crate::eval::{
-    default_threads, evaluate_with, print_row, worst_tolerance, Batch, EvalPlan, WorstSearch,
-};
+use crate::eval::{default_threads, Batch, EvalPlan, WorstSearch};
+use crate::log::EvalLog;
+use crate::registry::{factory_with, ControllerKind};
 use crate::robot::Robot;
 use crate::rollout::Trace;
 use crate::sim::Model;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `shellflip eval`.
 #[derive(clap::Args, Debug)]
@@ -108,30 +108,45 @@ pub fn parse_push(s: &str) -> std::result::Result<Push, String> {
     Ok(Push::at(f, t))
 }
 
+/// `--controller`'s values: the registry's controllers, each with its help.
+impl clap::ValueEnum for ControllerKind {
+    fn value_variants<'a>() -> &'a [Self] {
+        &ControllerKind::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        let help = match self {
+            ControllerKind::Pid => "PID on the rocking amplitude",
+            ControllerKind::Lqr => "LQR (LQG) on the linearized rocking",
+            ControllerKind::Energy => "Energy pumping (Åström–Furuta)",
+            ControllerKind::Swing => "The scripted swing (reference, no model)",
+            ControllerKind::Bangbang => "Full-effort bang-bang pumping, the tuned classical law",
+            ControllerKind::Mpc => "The sampling-MPC oracle (simulates ahead)",
+            ControllerKind::Ddpg => "A trained DDPG policy (`--policy DIR`)",
+        };
+        Some(clap::builder::PossibleValue::new(self.name()).help(help))
+    }
+}
+
+/// The `eval` flag that sets the MPC planner's field `setting`
+/// (`mpc::MpcConfig`): `--mpc-` and the field's name, shortened where the
+/// flag is (`horizon_s` → `--mpc-horizon`, `replan_every` → `--mpc-replan`).
+pub fn mpc_flag(setting: &str) -> String {
+    match setting {
+        "horizon_s" => "--mpc-horizon".into(),
+        "replan_every" => "--mpc-replan".into(),
+        other => format!("--mpc-{}", other.replace('_', "-")),
+    }
+}
+
 /// Runs `shellflip eval`.
 pub fn run(args: Args) -> Result<()> {
-    use crate::rundir::MAX_EPISODES;
-    if args.episodes == 0 || args.episodes > MAX_EPISODES {
-        return Err(Error::new(format!(
-            "--episodes must be at least 1 and at most {MAX_EPISODES}, got {}",
-            args.episodes
-        )));
-    }
-    if let Some(n) = args.threads {
-        crate::rundir::check_threads(n, "threads")?;
-    }
-    let task = if args.randomization.is_some() {
-        Task::Randomized
-    } else {
-        args.task
+    check(&args)?;
+    let randomization = match &args.randomization {
+        Some(path) => Some(crate::env::Randomization::from_file(path)?),
+        None => None,
     };
-    let cfg = crate::env::EnvConfig {
-        randomization: match &args.randomization {
-            Some(path) => Some(crate::env::Randomization::from_file(path)?),
-            None => task.config().randomization,
-        },
-        ..crate::env::EnvConfig::default()
-    };
+    let (task, cfg) = crate::eval::task_env(args.task, randomization);
     if let Some(p) = args.push {
         p.validate(cfg.time_limit_s)
             .map_err(|e| Error::new(format!("--push: {e}")))?;
@@ -147,20 +162,8 @@ pub fn run(args: Args) -> Result<()> {
         threads: args.mpc_threads,
         seed: args.seed,
     };
-    let search = WorstSearch {
-        step_s: args.tolerance_step,
-        resolution_n: args.tolerance_resolution,
-        ..WorstSearch::default()
-    };
-    if !(search.step_s.is_finite() && search.step_s > 0.0) {
-        return Err(Error::new(
-            "--tolerance-step must be a positive number of seconds",
-        ));
-    }
-    if !(search.resolution_n.is_finite() && search.resolution_n > 0.0) {
-        return Err(Error::new(
-            "--tolerance-resolution must be a positive number of newtons",
-        ));
+    if args.controller == ControllerKind::Mpc {
+        mpc.validate().map_err(|e| e.rename_settings(mpc_flag))?;
     }
     let factory = factory_with(args.controller, args.policy.as_deref(), &model, &robot, mpc)?;
     // Check the output before any work: never replace an input or a non-file.
@@ -170,7 +173,7 @@ pub fn run(args: Args) -> Result<()> {
             if let Some(dir) = &args.policy {
                 inputs.extend(crate::rundir::run_files(dir));
             }
-            let inputs: Vec<&std::path::Path> = inputs.iter().map(|p| p.as_path()).collect();
+            let inputs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
             Some(crate::log::check_output(path, "--log", &inputs)?)
         }
         None => None,
@@ -192,112 +195,185 @@ pub fn run(args: Args) -> Result<()> {
         push: args.push,
         tolerance: args.tolerance == Some(ToleranceKind::Paper),
     };
-    let mut log = match (&log_target, &live) {
-        (None, None) => None,
-        (path, live) => {
-            let info = crate::log::RunInfo {
-                controller: args.controller.name().to_string(),
-                seed: args.seed,
-                mjcf_text: crate::files::read_text(
-                    &args.mjcf,
-                    "the model",
-                    crate::files::MAX_MJCF_BYTES,
-                )?,
-                parameters: serde_json::json!({
-                    "controller": args.controller.name(),
-                    "task": task.name(),
-                    "policy": args.policy,
-                    "env": batch.cfg,
-                    "plan": {"episodes": plan.episodes, "seed": plan.seed, "push": plan.push, "tolerance": plan.tolerance},
-                }),
-            };
-            Some(crate::log::EvalLog::create(
-                path.as_deref(),
-                live.as_ref(),
-                &info,
-                &model,
-                robot.edge_angle,
-            )?)
-        }
+    let mut log = LogSink {
+        log: None,
+        target: log_target,
+        error: None,
     };
-    // A failing log (a full disk) does not stop the evaluation: the results
-    // are printed, then the log's error is reported and its partial file removed.
-    let mut log_error: Option<Error> = None;
-    let mut sink = |trace: &Trace| {
-        if let Some(l) = log.as_mut() {
-            if let Err(e) = l.trace(trace) {
-                log_error = Some(e);
-                if let Some(l) = log.take() {
-                    l.abandon();
-                }
-            }
-        }
-        Ok(())
-    };
-    let started = std::time::Instant::now();
-    let evaluated = evaluate_with(
+    if log.target.is_some() || live.is_some() {
+        let info = crate::log::RunInfo {
+            controller: args.controller.name().to_string(),
+            seed: args.seed,
+            mjcf_text: crate::files::read_text(
+                &args.mjcf,
+                "the model",
+                crate::files::MAX_MJCF_BYTES,
+            )?,
+            parameters: serde_json::json!({
+                "controller": args.controller.name(),
+                "task": task.name(),
+                "policy": args.policy,
+                "env": batch.cfg,
+                "plan": {"episodes": plan.episodes, "seed": plan.seed, "push": plan.push, "tolerance": plan.tolerance},
+            }),
+        };
+        log.log = Some(EvalLog::create(
+            log.target.as_deref(),
+            live.as_ref(),
+            &info,
+            &model,
+            robot.edge_angle,
+        )?);
+    }
+    let worst = (args.tolerance == Some(ToleranceKind::Worst)).then(|| WorstSearch {
+        step_s: args.tolerance_step,
+        resolution_n: args.tolerance_resolution,
+        ..WorstSearch::default()
+    });
+    let done = crate::eval::run(
         &batch,
         args.controller.name(),
+        task,
         factory.as_ref(),
         &plan,
-        &mut sink,
-    );
-    let (mut row, traces) = match evaluated {
-        Ok(r) => r,
-        Err(e) => {
-            if let Some(l) = log.take() {
-                l.abandon();
-            }
-            return Err(e);
-        }
-    };
-    // Simulated seconds per wall-clock second, per episode running at once
-    // (not part of the row: `compare` recomputes rows from logs, which have no clock).
-    let real_time_factor = (!plan.tolerance).then(|| {
-        let simulated: f64 = traces
-            .iter()
-            .filter_map(|t| {
-                t.samples
-                    .last()
-                    .map(|s| s.t - t.samples[0].t + 1.0 / batch.cfg.control_hz)
-            })
-            .sum();
-        let at_once = batch.threads.clamp(1, traces.len().max(1)) as f64;
-        simulated / started.elapsed().as_secs_f64() / at_once
-    });
-    if args.tolerance == Some(ToleranceKind::Worst) {
-        match worst_tolerance(&batch, factory.as_ref(), args.seed, &search) {
-            Ok(w) => row.worst_tolerance = w,
-            Err(e) => {
-                if let Some(l) = log.take() {
-                    l.abandon();
-                }
-                return Err(e);
-            }
-        }
-    }
-    row.task = task.name().to_string();
-    if args.controller == ControllerKind::Ddpg {
-        row.push_tolerance_rel = row.push_tolerance_n.map(|_| 1.0);
-    }
-    if let Some(l) = log {
-        if let Err(e) = l.finish(&row) {
-            if let Some(target) = &log_target {
-                let _ = std::fs::remove_file(crate::log::writer::partial_path(target));
-            }
-            log_error = Some(e);
-        }
-    }
+        worst.as_ref(),
+        &mut |trace| {
+            log.trace(trace);
+            Ok(())
+        },
+    )?;
+    let log_error = log.finish(&done.row);
     if args.json {
-        crate::outln!("{}", serde_json::to_string(&row)?)?;
+        crate::outln!("{}", serde_json::to_string(&done.row)?)?;
     } else {
-        print_row(&row)?;
-        if let Some(r) = real_time_factor {
+        super::render::print_row(&done.row)?;
+        if let Some(r) = done.real_time_factor {
             crate::outln!("real-time factor        {r:.2} (simulated s per wall s, per episode)")?;
         }
     }
     match log_error {
         Some(e) => Err(e.context("the results above are complete, but the log was not written")),
         None => Ok(()),
+    }
+}
+
+/// The flags' values that no library type checks, refused before any work.
+fn check(args: &Args) -> Result<()> {
+    use crate::rundir::MAX_EPISODES;
+    if args.episodes == 0 || args.episodes > MAX_EPISODES {
+        return Err(Error::new(format!(
+            "--episodes must be at least 1 and at most {MAX_EPISODES}, got {}",
+            args.episodes
+        )));
+    }
+    if let Some(n) = args.threads {
+        crate::rundir::check_threads(n, "threads")?;
+    }
+    if !(args.tolerance_step.is_finite() && args.tolerance_step > 0.0) {
+        return Err(Error::new(
+            "--tolerance-step must be a positive number of seconds",
+        ));
+    }
+    if !(args.tolerance_resolution.is_finite() && args.tolerance_resolution > 0.0) {
+        return Err(Error::new(
+            "--tolerance-resolution must be a positive number of newtons",
+        ));
+    }
+    Ok(())
+}
+
+/// The evaluation's log (a file, the live stream or both) while the batch
+/// runs. A failing write (a full disk) stops the log, not the evaluation:
+/// the results are printed, then the log's error is reported. A log not
+/// finished is abandoned (its partial file removed) when this is dropped,
+/// on every way out.
+struct LogSink {
+    log: Option<EvalLog>,
+    /// The log file, if one is written.
+    target: Option<PathBuf>,
+    /// Why the log stopped, if it did.
+    error: Option<Error>,
+}
+
+impl LogSink {
+    /// Logs one episode.
+    fn trace(&mut self, trace: &Trace) {
+        if let Some(l) = self.log.as_mut() {
+            if let Err(e) = l.trace(trace) {
+                self.error = Some(e);
+                self.abandon();
+            }
+        }
+    }
+
+    /// Closes the log with the row; why the log was not written, if it was not.
+    fn finish(mut self, row: &crate::metrics::Table2) -> Option<Error> {
+        if let Some(l) = self.log.take() {
+            if let Err(e) = l.finish(row) {
+                if let Some(target) = &self.target {
+                    let _ = std::fs::remove_file(crate::log::writer::partial_path(target));
+                }
+                self.error = Some(e);
+            }
+        }
+        self.error.take()
+    }
+
+    /// Stops the log, removing what it wrote.
+    fn abandon(&mut self) {
+        if let Some(l) = self.log.take() {
+            l.abandon();
+        }
+    }
+}
+
+impl Drop for LogSink {
+    fn drop(&mut self) {
+        self.abandon();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_refused_planner_size_names_an_eval_flag() {
+        use clap::CommandFactory;
+        #[derive(clap::Parser)]
+        struct Eval {
+            #[command(flatten)]
+            args: crate::cli::eval::Args,
+        }
+        let longs: Vec<String> = Eval::command()
+            .get_arguments()
+            .filter_map(|a| a.get_long())
+            .map(|l| format!("--{l}"))
+            .collect();
+        let ok = MpcConfig::default();
+        let refused = [
+            MpcConfig { samples: 1, ..ok },
+            MpcConfig {
+                horizon_s: 0.0,
+                ..ok
+            },
+            MpcConfig {
+                replan_every: 0,
+                ..ok
+            },
+            MpcConfig { knots: 1, ..ok },
+            MpcConfig { noise: -1.0, ..ok },
+            MpcConfig { threads: 0, ..ok },
+        ];
+        for cfg in refused {
+            let err = cfg.validate().unwrap_err();
+            let [field] = err.settings() else {
+                panic!("{err}: one setting expected");
+            };
+            let flag = mpc_flag(field);
+            assert!(longs.contains(&flag), "{field}: no {flag}");
+            let line = err.rename_settings(mpc_flag).to_string();
+            assert!(line.starts_with(&flag), "{line}");
+        }
     }
 }

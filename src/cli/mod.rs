@@ -7,12 +7,12 @@
 
 pub mod bench;
 pub mod compare;
-pub mod controllers;
 pub mod eval;
 pub mod export;
 pub mod flags;
 pub mod inspect;
 pub mod optimum;
+pub mod render;
 pub mod train;
 pub mod tune;
 

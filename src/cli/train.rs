@@ -6,7 +6,7 @@ use super::flags::Flags;
 use crate::ddpg::Hyper;
 use crate::error::{Error, ErrorKind, Result};
 use crate::log::Live;
-use crate::train::{Config, Options, Outcome, Schedule, FINAL_EPISODES};
+use crate::train::{Config, Event, Options, Outcome, Schedule, Trained, FINAL_EPISODES};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -151,10 +151,12 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(l) = &live {
         eprintln!("live: Foxglove WebSocket on ws://{}", l.addr());
     }
+    let bar = Bar::default();
+    let report = |e: crate::train::Event<'_>| bar.show(e);
     let opts = Options {
         stop: &STOP,
         stop_after_steps: None,
-        verbose: true,
+        report: Some(&report),
         final_episodes: args.final_episodes,
         live: live.as_ref(),
     };
@@ -181,14 +183,89 @@ pub fn run(args: Args) -> Result<()> {
             )
         }
     };
-    if let Outcome::Interrupted { env_steps } = outcome {
-        crate::outln!(
+    match outcome {
+        Outcome::Interrupted { env_steps } => crate::outln!(
             "interrupted after {env_steps} env steps; checkpoint saved. Continue with: shellflip train {} --resume {}",
             args.mjcf.display(),
             dir.display()
-        )?;
+        ),
+        Outcome::Finished(row) => {
+            if let Some(t) = bar.trained.take() {
+                crate::outln!(
+                    "trained {} episodes, {} env steps ({} updates) in {:.0} s: {:.0} env steps/s with learning; run in {}",
+                    t.episodes,
+                    t.env_steps,
+                    t.updates,
+                    t.wall_s,
+                    t.steps_per_s,
+                    t.dir.display()
+                )?;
+                crate::outln!(
+                    "final evaluation, {} held-out seeds (batch seed {}, as eval's default):",
+                    t.final_episodes,
+                    t.final_seed
+                )?;
+            }
+            super::render::print_row(&row)
+        }
     }
-    Ok(())
+}
+
+/// The run's progress on the terminal: a progress bar on stderr, with the
+/// validations and restarts as lines above it.
+#[derive(Default)]
+struct Bar {
+    bar: std::cell::OnceCell<indicatif::ProgressBar>,
+    /// What the run reported when its training ended (printed with the final row).
+    trained: std::cell::RefCell<Option<Trained>>,
+}
+
+impl Bar {
+    /// Renders one event of the run.
+    fn show(&self, e: Event<'_>) {
+        let bar = || self.bar.get_or_init(indicatif::ProgressBar::hidden);
+        // A closed stderr must not stop training.
+        let say = |line: String| {
+            bar().suspend(|| {
+                use std::io::Write;
+                let _ = writeln!(std::io::stderr(), "{line}");
+            })
+        };
+        match e {
+            Event::Started { env_steps, steps } => {
+                let b = indicatif::ProgressBar::new(steps);
+                if let Ok(style) = indicatif::ProgressStyle::with_template(
+                    "{elapsed_precise} [{bar:28}] {human_pos}/{human_len} env steps, {per_sec}, ETA {eta} | {msg}",
+                ) {
+                    b.set_style(style.progress_chars("=> "));
+                }
+                b.set_position(env_steps);
+                b.reset_eta();
+                let _ = self.bar.set(b);
+            }
+            Event::Episode { env_steps, status } => {
+                bar().set_position(env_steps);
+                bar().set_message(status.to_string());
+            }
+            Event::Validation(v) => {
+                let median = v.median_s.map_or("-".into(), |m| format!("{m:.2} s"));
+                say(format!(
+                    "validation at {} env steps: recovered {:.0} %, median adjustment {median}",
+                    v.env_steps,
+                    100.0 * v.success_rate
+                ));
+            }
+            Event::Restart { number, restart } => say(format!(
+                "restart {number} at {} env steps: {}; new weights, replay and warm-up",
+                restart.env_steps, restart.why
+            )),
+            Event::Stopped => bar().abandon(),
+            Event::Trained(t) => {
+                bar().finish_and_clear();
+                *self.trained.borrow_mut() = Some(t.clone());
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -1,4 +1,4 @@
-//! A DDPG training run — progress bar, validation, checkpoints, a stop
+//! A DDPG training run — progress reports, validation, checkpoints, a stop
 //! request at any time (Ctrl-C and SIGTERM, from the command line) and exact
 //! resume. What defines a run is its [`Config`] ([`config`]); the run itself
 //! is a [`Trainer`] ([`trainer`]: episode, validate, checkpoint), its
@@ -59,13 +59,52 @@ pub struct Options<'a> {
     pub stop: &'a AtomicBool,
     /// Stop at the first episode boundary at or after this many env steps (tests).
     pub stop_after_steps: Option<u64>,
-    /// Draw the progress bar and print the summary.
-    pub verbose: bool,
+    /// Where the run reports its progress ([`Event`]; the command line draws
+    /// a progress bar and prints the summary); `None`: nowhere.
+    pub report: Option<&'a dyn Fn(Event<'_>)>,
     /// Episodes of the final evaluation of a new run ([`FINAL_EPISODES`];
     /// fewer only to keep tests short). Recorded in config.json.
     pub final_episodes: usize,
     /// Stream train.mcap's channels on this server too (`--live`).
     pub live: Option<&'a Live>,
+}
+
+/// What a run reports as it goes ([`Options::report`]), in this order:
+/// `Started`, then per episode `Episode` with a `Validation` or `Restart`
+/// between them when one is made, then `Stopped` or `Trained` (before the
+/// final evaluation, whose row the [`Outcome`] holds).
+#[derive(Debug, Clone, Copy)]
+pub enum Event<'a> {
+    /// The run begins (or resumes) at `env_steps` of `steps`.
+    Started { env_steps: u64, steps: u64 },
+    /// An episode ended at `env_steps`; `status` is the trainer's one-line state.
+    Episode { env_steps: u64, status: &'a str },
+    /// A validation was made.
+    Validation(&'a Validation),
+    /// The attempt was given up: restart number `number`.
+    Restart { number: u64, restart: &'a Restart },
+    /// Stopped at an episode boundary and checkpointed.
+    Stopped,
+    /// Training ended; what it did in this process.
+    Trained(&'a Trained),
+}
+
+/// What a run did, reported when its training ends ([`Event::Trained`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trained {
+    /// Episodes, env steps and updates of the whole run.
+    pub episodes: u64,
+    pub env_steps: u64,
+    pub updates: u64,
+    /// Wall-clock seconds of this process's training.
+    pub wall_s: f64,
+    /// Env steps per wall-clock second in this process, learning included.
+    pub steps_per_s: f64,
+    /// The run directory.
+    pub dir: std::path::PathBuf,
+    /// Episodes and batch seed of the final evaluation that follows.
+    pub final_episodes: usize,
+    pub final_seed: u64,
 }
 
 /// Starts a new run in `dir` (created, or empty; see [`RunDir::create`]):
@@ -272,29 +311,17 @@ fn run_loop(
         old_log.as_deref(),
         opts.live,
     )?;
-    let bar = if opts.verbose {
-        indicatif::ProgressBar::new(steps)
-    } else {
-        indicatif::ProgressBar::hidden()
+    let report = |e: Event<'_>| {
+        if let Some(r) = opts.report {
+            r(e)
+        }
     };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:28}] {human_pos}/{human_len} env steps, {per_sec}, ETA {eta} | {msg}",
-        )
-        .map_err(|e| Error::new(e.to_string()))?
-        .progress_chars("=> "),
-    );
-    bar.set_position(trainer.env_steps());
-    bar.reset_eta();
+    report(Event::Started {
+        env_steps: trainer.env_steps(),
+        steps,
+    });
     let started = Instant::now();
     let steps_at_start = trainer.env_steps();
-    // A closed stderr must not stop training.
-    let say = |line: String| {
-        bar.suspend(|| {
-            use std::io::Write;
-            let _ = writeln!(std::io::stderr(), "{line}");
-        })
-    };
 
     while trainer.env_steps() < steps {
         let stop_now = opts.stop.load(Ordering::SeqCst)
@@ -304,57 +331,40 @@ fn run_loop(
         if stop_now {
             let env_steps = trainer.env_steps();
             trainer.stop()?;
-            bar.abandon();
+            report(Event::Stopped);
             return Ok(Outcome::Interrupted { env_steps });
         }
         let before = trainer.env_steps();
         trainer.episode()?;
         if trainer.validation_due(before) {
             let v = trainer.validate()?;
-            if opts.verbose {
-                let median = v.median_s.map_or("-".into(), |m| format!("{m:.2} s"));
-                say(format!(
-                    "validation at {} env steps: recovered {:.0} %, median adjustment {median}",
-                    v.env_steps,
-                    100.0 * v.success_rate
-                ));
-            }
+            report(Event::Validation(&v));
             trainer.checkpoint()?;
         }
         if let Some(r) = trainer.restart_if_stuck(before)? {
-            if opts.verbose {
-                say(format!(
-                    "restart {} at {} env steps: {}; new weights, replay and warm-up",
-                    trainer.agent().counters.restarts,
-                    r.env_steps,
-                    r.why
-                ));
-            }
+            report(Event::Restart {
+                number: trainer.agent().counters.restarts,
+                restart: &r,
+            });
         }
-        bar.set_position(trainer.env_steps());
-        bar.set_message(trainer.status());
+        report(Event::Episode {
+            env_steps: trainer.env_steps(),
+            status: &trainer.status(),
+        });
     }
-    bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
     let c = trainer.agent().counters;
+    report(Event::Trained(&Trained {
+        episodes: c.episodes,
+        env_steps: c.env_steps,
+        updates: c.updates,
+        wall_s: wall,
+        steps_per_s: (c.env_steps - steps_at_start) as f64 / wall.max(1e-9),
+        dir: run.path().to_path_buf(),
+        final_episodes: config.final_episodes,
+        final_seed: FINAL_SEED,
+    }));
     let row = trainer.finish()?;
-    if opts.verbose {
-        let done = c.env_steps - steps_at_start;
-        crate::outln!(
-            "trained {} episodes, {} env steps ({} updates) in {:.0} s: {:.0} env steps/s with learning; run in {}",
-            c.episodes,
-            c.env_steps,
-            c.updates,
-            wall,
-            done as f64 / wall.max(1e-9),
-            run.path().display()
-        )?;
-        crate::outln!(
-            "final evaluation, {} held-out seeds (batch seed {FINAL_SEED}, as eval's default):",
-            config.final_episodes
-        )?;
-        crate::eval::print_row(&row)?;
-    }
     Ok(Outcome::Finished(row))
 }
 

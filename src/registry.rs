@@ -1,5 +1,7 @@
-//! `--controller`: the controllers by their command-line names, and the
-//! factory that builds one per worker thread.
+//! The controller registry: every controller by its name (as `eval`, the
+//! logs and the tests name it), and the factory that builds one per worker
+//! thread. It sits above `train` because a DDPG policy is loaded from a run
+//! directory's config and checkpoint.
 
 use crate::control::{energy, lqr, mpc, pid, swing, Controller, Factory};
 use crate::error::{Error, Result};
@@ -7,8 +9,8 @@ use crate::robot::Robot;
 use crate::sim::Model;
 use std::path::Path;
 
-/// The controllers `eval --controller` runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+/// The controllers an evaluation can run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ControllerKind {
     /// PID on the rocking amplitude.
     Pid,
@@ -22,11 +24,22 @@ pub enum ControllerKind {
     Bangbang,
     /// The sampling-MPC oracle (simulates ahead).
     Mpc,
-    /// A trained DDPG policy (`--policy DIR`).
+    /// A trained DDPG policy (from a run directory).
     Ddpg,
 }
 
 impl ControllerKind {
+    /// Every controller, in the order they are listed.
+    pub const ALL: [ControllerKind; 7] = [
+        ControllerKind::Pid,
+        ControllerKind::Lqr,
+        ControllerKind::Energy,
+        ControllerKind::Swing,
+        ControllerKind::Bangbang,
+        ControllerKind::Mpc,
+        ControllerKind::Ddpg,
+    ];
+
     /// The name on the command line, in logs and as the MCAP topic prefix.
     pub fn name(self) -> &'static str {
         match self {
@@ -42,11 +55,9 @@ impl ControllerKind {
 
     /// The controller named `name`, or a one-line error listing the names.
     pub fn parse(name: &str) -> Result<ControllerKind> {
-        <ControllerKind as clap::ValueEnum>::from_str(name, false).map_err(|_| {
-            let names: Vec<&str> = <ControllerKind as clap::ValueEnum>::value_variants()
-                .iter()
-                .map(|k| k.name())
-                .collect();
+        let found = ControllerKind::ALL.into_iter().find(|k| k.name() == name);
+        found.ok_or_else(|| {
+            let names: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
             Error::new(format!(
                 "unknown controller '{name}': expected one of {}",
                 names.join(", ")
@@ -83,9 +94,10 @@ pub fn factory_with<'a>(
 ) -> Result<Box<Factory<'a>>> {
     let name = kind.name();
     if kind != ControllerKind::Ddpg && policy.is_some() {
-        return Err(Error::new(format!(
-            "--policy is only for --controller ddpg, not '{name}'"
-        )));
+        return Err(Error::invalid(
+            &["policy", "controller"],
+            format!("`policy` is only for `controller` ddpg, not '{name}'"),
+        ));
     }
     match kind {
         ControllerKind::Swing => Ok(Box::new(|| {
@@ -98,7 +110,7 @@ pub fn factory_with<'a>(
             )) as Box<dyn Controller>)
         })),
         ControllerKind::Mpc => {
-            mpc.validate().map_err(|e| e.rename_settings(mpc_flag))?;
+            mpc.validate()?;
             Ok(Box::new(move || {
                 Ok(Box::new(mpc::Mpc::new(
                     mpc,
@@ -131,14 +143,17 @@ pub fn factory_with<'a>(
         }
         ControllerKind::Ddpg => {
             let dir = policy.ok_or_else(|| {
-                Error::new("--controller ddpg needs --policy DIR (a train run directory)")
+                Error::invalid(
+                    &["controller", "policy"],
+                    "`controller` ddpg needs `policy` DIR (a train run directory)",
+                )
             })?;
             // Loaded once; each worker thread gets its own copy (plain numbers, no torch).
             if !dir.is_dir() {
-                return Err(Error::new(format!(
-                    "--policy {} is not a run directory",
-                    dir.display()
-                )));
+                return Err(Error::invalid(
+                    &["policy"],
+                    format!("`policy` {} is not a run directory", dir.display()),
+                ));
             }
             let config = crate::train::read_config(dir)?;
             let policy =
@@ -150,58 +165,16 @@ pub fn factory_with<'a>(
     }
 }
 
-/// The `eval` flag that sets the MPC planner's field `setting`
-/// (`mpc::MpcConfig`): `--mpc-` and the field's name, shortened where the
-/// flag is (`horizon_s` → `--mpc-horizon`, `replan_every` → `--mpc-replan`).
-pub fn mpc_flag(setting: &str) -> String {
-    match setting {
-        "horizon_s" => "--mpc-horizon".into(),
-        "replan_every" => "--mpc-replan".into(),
-        other => format!("--mpc-{}", other.replace('_', "-")),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn each_refused_planner_size_names_an_eval_flag() {
-        use clap::CommandFactory;
-        #[derive(clap::Parser)]
-        struct Eval {
-            #[command(flatten)]
-            args: crate::cli::eval::Args,
+    fn every_controller_is_found_by_its_name() {
+        for kind in ControllerKind::ALL {
+            assert_eq!(ControllerKind::parse(kind.name()).unwrap(), kind);
         }
-        let longs: Vec<String> = Eval::command()
-            .get_arguments()
-            .filter_map(|a| a.get_long())
-            .map(|l| format!("--{l}"))
-            .collect();
-        let ok = mpc::MpcConfig::default();
-        let refused = [
-            mpc::MpcConfig { samples: 1, ..ok },
-            mpc::MpcConfig {
-                horizon_s: 0.0,
-                ..ok
-            },
-            mpc::MpcConfig {
-                replan_every: 0,
-                ..ok
-            },
-            mpc::MpcConfig { knots: 1, ..ok },
-            mpc::MpcConfig { noise: -1.0, ..ok },
-            mpc::MpcConfig { threads: 0, ..ok },
-        ];
-        for cfg in refused {
-            let err = cfg.validate().unwrap_err();
-            let [field] = err.settings() else {
-                panic!("{err}: one setting expected");
-            };
-            let flag = mpc_flag(field);
-            assert!(longs.contains(&flag), "{field}: no {flag}");
-            let line = err.rename_settings(mpc_flag).to_string();
-            assert!(line.starts_with(&flag), "{line}");
-        }
+        let err = ControllerKind::parse("pd").unwrap_err().to_string();
+        assert!(err.contains("expected one of pid, lqr"), "{err}");
     }
 }
