@@ -248,7 +248,11 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         super::render::print_row(&done.row)?;
         if let Some(r) = done.real_time_factor {
-            crate::outln!("real-time factor        {r:.2} (simulated s per wall s, per episode)")?;
+            let rate = format!("{r:.2} (simulated s per wall s, per episode)");
+            super::render::print_labelled(
+                super::render::ROW_LABELS,
+                &[("real-time factor", rate)],
+            )?;
         }
     }
     match log_error {

@@ -24,18 +24,27 @@ pub fn run(args: Args) -> Result<()> {
         crate::outln!("{}", serde_json::to_string_pretty(&r)?)?;
         return Ok(());
     }
-    crate::outln!(
-        "model            {} (MuJoCo {})",
-        args.mjcf.display(),
-        r.mujoco_version
+    let width = 17;
+    let print = super::render::print_labelled;
+    print(
+        width,
+        &[
+            (
+                "model",
+                format!("{} (MuJoCo {})", args.mjcf.display(), r.mujoco_version),
+            ),
+            ("total mass", format!("{:.3} kg", r.total_mass_kg)),
+            (
+                "standing height",
+                format!(
+                    "{:.3} m (ground to top of shell, settled)",
+                    r.standing_height_m
+                ),
+            ),
+            ("body length", format!("{:.3} m", r.body_length_m)),
+            ("nq / nv / nu", format!("{} / {} / {}", r.nq, r.nv, r.nu)),
+        ],
     )?;
-    crate::outln!("total mass       {:.3} kg", r.total_mass_kg)?;
-    crate::outln!(
-        "standing height  {:.3} m (ground to top of shell, settled)",
-        r.standing_height_m
-    )?;
-    crate::outln!("body length      {:.3} m", r.body_length_m)?;
-    crate::outln!("nq / nv / nu     {} / {} / {}", r.nq, r.nv, r.nu)?;
     crate::outln!("actuators")?;
     for a in &r.actuators {
         crate::outln!(
@@ -47,14 +56,27 @@ pub fn run(args: Args) -> Result<()> {
             a.force_range[1]
         )?;
     }
-    crate::outln!("arc radius       {:.3} m", r.arc_radius_m)?;
-    crate::outln!("edge angle       {:.1} deg", r.edge_angle_deg)?;
-    crate::outln!("COM below centre {:.3} m (inverted)", r.com_below_centre_m)?;
-    crate::outln!("I about contact  {:.3} kg m^2", r.inertia_contact_kgm2)?;
-    crate::outln!(
-        "rocking period   {:.2} s measured (5 deg release), {:.2} s rigid rolling-shell formula",
-        r.period_measured_s,
-        r.period_formula_s
+    print(
+        width,
+        &[
+            ("arc radius", format!("{:.3} m", r.arc_radius_m)),
+            ("edge angle", format!("{:.1} deg", r.edge_angle_deg)),
+            (
+                "COM below centre",
+                format!("{:.3} m (inverted)", r.com_below_centre_m),
+            ),
+            (
+                "I about contact",
+                format!("{:.3} kg m^2", r.inertia_contact_kgm2),
+            ),
+            (
+                "rocking period",
+                format!(
+                    "{:.2} s measured (5 deg release), {:.2} s rigid rolling-shell formula",
+                    r.period_measured_s, r.period_formula_s
+                ),
+            ),
+        ],
     )?;
     Ok(())
 }

@@ -6,73 +6,74 @@ use crate::log::Run;
 use crate::metrics::{Stats, Table2, WorstTolerance};
 use std::path::PathBuf;
 
-/// Prints a Table 2 row as a readable table.
-pub fn print_row(row: &Table2) -> Result<()> {
-    let stat = |s: &Option<Stats>, unit: &str| match s {
-        Some(s) => format!(
-            "median {:.2}{unit}  mean {:.2}{unit}  p90 {:.2}{unit}",
-            s.median, s.mean, s.p90
-        ),
-        None => "n/a (nothing recovered)".into(),
-    };
-    crate::outln!("controller              {}", row.controller)?;
-    crate::outln!("task                    {}", row.task)?;
-    crate::outln!(
-        "episodes                {} ({} unstable)",
-        row.episodes,
-        row.unstable_episodes
-    )?;
-    crate::outln!("success rate            {:.1} %", 100.0 * row.success_rate)?;
-    crate::outln!(
-        "adjustment time         {}",
-        stat(&row.adjustment_time_s, " s")
-    )?;
-    crate::outln!("swing periods           {}", stat(&row.swing_periods, ""))?;
-    let effort = |s: &Option<Stats>, unit: &str| match s {
-        Some(s) => format!(
-            "median {:.2}{unit}  mean {:.2}{unit}  p90 {:.2}{unit}",
-            s.median, s.mean, s.p90
-        ),
-        None => "not recorded".into(),
-    };
-    crate::outln!(
-        "actuator energy         {}",
-        effort(&row.actuator_energy_j, " J")
-    )?;
-    crate::outln!(
-        "peak hip torque         {}",
-        effort(&row.peak_hip_torque_nm, " N·m")
-    )?;
-    crate::outln!(
-        "action rate             {}",
-        effort(&row.action_rate_per_s, " /s")
-    )?;
-    match row.push_success_rate {
-        Some(r) => {
-            crate::outln!(
-                "push adjustment time    {}",
-                stat(&row.push_adjustment_time_s, " s")
-            )?;
-            crate::outln!("success rate, pushed    {:.1} %", 100.0 * r)?;
-        }
-        None => crate::outln!("push adjustment time    not run (no push given)")?,
-    }
-    match row.push_tolerance_n {
-        Some(f) => crate::outln!("push tolerance          {f:.1} N")?,
-        None => crate::outln!("push tolerance          not run (no tolerance search)")?,
-    }
-    if let Some(w) = &row.worst_tolerance {
-        crate::outln!(
-            "worst-case tolerance    {:.1} N, push at {:.2} s along {}y (every {} s, {} N resolution)",
-            w.force_n,
-            w.time_s,
-            if w.direction > 0.0 { "+" } else { "−" },
-            w.search.step_s,
-            w.search.resolution_n
-        )?;
+/// Prints `lines` as `label value`, the values in one column `width` wide of labels.
+pub fn print_labelled(width: usize, lines: &[(&str, String)]) -> Result<()> {
+    for (label, value) in lines {
+        crate::outln!("{label:<width$}{value}")?;
     }
     Ok(())
 }
+
+/// Prints a Table 2 row as a readable table.
+pub fn print_row(row: &Table2) -> Result<()> {
+    let stats = |s: &Option<Stats>, unit: &str, missing: &str| match s {
+        Some(s) => format!(
+            "median {:.2}{unit}  mean {:.2}{unit}  p90 {:.2}{unit}",
+            s.median, s.mean, s.p90
+        ),
+        None => missing.to_string(),
+    };
+    let stat = |s, unit| stats(s, unit, "n/a (nothing recovered)");
+    let effort = |s, unit| stats(s, unit, "not recorded");
+    let mut lines = vec![
+        ("controller", row.controller.clone()),
+        ("task", row.task.clone()),
+        (
+            "episodes",
+            format!("{} ({} unstable)", row.episodes, row.unstable_episodes),
+        ),
+        ("success rate", format!("{:.1} %", 100.0 * row.success_rate)),
+        ("adjustment time", stat(&row.adjustment_time_s, " s")),
+        ("swing periods", stat(&row.swing_periods, "")),
+        ("actuator energy", effort(&row.actuator_energy_j, " J")),
+        ("peak hip torque", effort(&row.peak_hip_torque_nm, " N·m")),
+        ("action rate", effort(&row.action_rate_per_s, " /s")),
+    ];
+    match row.push_success_rate {
+        Some(r) => {
+            lines.push((
+                "push adjustment time",
+                stat(&row.push_adjustment_time_s, " s"),
+            ));
+            lines.push(("success rate, pushed", format!("{:.1} %", 100.0 * r)));
+        }
+        None => lines.push(("push adjustment time", "not run (no push given)".into())),
+    }
+    lines.push((
+        "push tolerance",
+        match row.push_tolerance_n {
+            Some(f) => format!("{f:.1} N"),
+            None => "not run (no tolerance search)".into(),
+        },
+    ));
+    if let Some(w) = &row.worst_tolerance {
+        lines.push((
+            "worst-case tolerance",
+            format!(
+                "{:.1} N, push at {:.2} s along {}y (every {} s, {} N resolution)",
+                w.force_n,
+                w.time_s,
+                if w.direction > 0.0 { "+" } else { "−" },
+                w.search.step_s,
+                w.search.resolution_n
+            ),
+        ));
+    }
+    print_labelled(ROW_LABELS, &lines)
+}
+
+/// Width of [`print_row`]'s labels (`eval`'s real-time factor lines up with them).
+pub const ROW_LABELS: usize = 24;
 
 /// Prints the rows as a table: one column per run, with the paper's figure and
 /// the difference under each metric the paper reports.
