@@ -153,31 +153,14 @@ pub fn run(args: Args) -> Result<()> {
     }
     let model = Model::from_xml_file(&args.mjcf)?;
     let robot = Robot::new(&model)?;
-    let mpc = MpcConfig {
-        samples: args.mpc_samples,
-        horizon_s: args.mpc_horizon,
-        replan_every: args.mpc_replan,
-        knots: args.mpc_knots,
-        noise: args.mpc_noise,
-        threads: args.mpc_threads,
-        seed: args.seed,
-    };
-    if args.controller == ControllerKind::Mpc {
-        mpc.validate().map_err(|e| e.rename_settings(mpc_flag))?;
-    }
-    let factory = factory_with(args.controller, args.policy.as_deref(), &model, &robot, mpc)?;
-    // Check the output before any work: never replace an input or a non-file.
-    let log_target = match &args.log {
-        Some(path) => {
-            let mut inputs = vec![args.mjcf.clone()];
-            if let Some(dir) = &args.policy {
-                inputs.extend(crate::rundir::run_files(dir));
-            }
-            let inputs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
-            Some(crate::log::check_output(path, "--log", &inputs)?)
-        }
-        None => None,
-    };
+    let factory = factory_with(
+        args.controller,
+        args.policy.as_deref(),
+        &model,
+        &robot,
+        mpc_config(&args)?,
+    )?;
+    let log_target = log_target(&args)?;
     let batch = Batch {
         model: &model,
         robot: &robot,
@@ -201,22 +184,7 @@ pub fn run(args: Args) -> Result<()> {
         error: None,
     };
     if log.target.is_some() || live.is_some() {
-        let info = crate::log::RunInfo {
-            controller: args.controller.name().to_string(),
-            seed: args.seed,
-            mjcf_text: crate::files::read_text(
-                &args.mjcf,
-                "the model",
-                crate::files::MAX_MJCF_BYTES,
-            )?,
-            parameters: serde_json::json!({
-                "controller": args.controller.name(),
-                "task": task.name(),
-                "policy": args.policy,
-                "env": batch.cfg,
-                "plan": {"episodes": plan.episodes, "seed": plan.seed, "push": plan.push, "tolerance": plan.tolerance},
-            }),
-        };
+        let info = run_info(&args, task, &batch, &plan)?;
         log.log = Some(EvalLog::create(
             log.target.as_deref(),
             live.as_ref(),
@@ -259,6 +227,57 @@ pub fn run(args: Args) -> Result<()> {
         Some(e) => Err(e.context("the results above are complete, but the log was not written")),
         None => Ok(()),
     }
+}
+
+/// The MPC planner's sizes the flags give (checked when the controller is `mpc`).
+fn mpc_config(args: &Args) -> Result<MpcConfig> {
+    let mpc = MpcConfig {
+        samples: args.mpc_samples,
+        horizon_s: args.mpc_horizon,
+        replan_every: args.mpc_replan,
+        knots: args.mpc_knots,
+        noise: args.mpc_noise,
+        threads: args.mpc_threads,
+        seed: args.seed,
+    };
+    if args.controller == ControllerKind::Mpc {
+        mpc.validate().map_err(|e| e.rename_settings(mpc_flag))?;
+    }
+    Ok(mpc)
+}
+
+/// The `--log` file, checked before any work: never an input or a non-file.
+fn log_target(args: &Args) -> Result<Option<PathBuf>> {
+    let Some(path) = &args.log else {
+        return Ok(None);
+    };
+    let mut inputs = vec![args.mjcf.clone()];
+    if let Some(dir) = &args.policy {
+        inputs.extend(crate::rundir::run_files(dir));
+    }
+    let inputs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
+    crate::log::check_output(path, "--log", &inputs).map(Some)
+}
+
+/// What the log records about the evaluation besides its episodes.
+fn run_info(
+    args: &Args,
+    task: Task,
+    batch: &Batch<'_>,
+    plan: &EvalPlan,
+) -> Result<crate::log::RunInfo> {
+    Ok(crate::log::RunInfo {
+        controller: args.controller.name().to_string(),
+        seed: args.seed,
+        mjcf_text: crate::files::read_text(&args.mjcf, "the model", crate::files::MAX_MJCF_BYTES)?,
+        parameters: serde_json::json!({
+            "controller": args.controller.name(),
+            "task": task.name(),
+            "policy": args.policy,
+            "env": batch.cfg,
+            "plan": {"episodes": plan.episodes, "seed": plan.seed, "push": plan.push, "tolerance": plan.tolerance},
+        }),
+    })
 }
 
 /// The flags' values that no library type checks, refused before any work.

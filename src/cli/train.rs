@@ -189,26 +189,30 @@ pub fn run(args: Args) -> Result<()> {
             args.mjcf.display(),
             dir.display()
         ),
-        Outcome::Finished(row) => {
-            if let Some(t) = bar.trained.take() {
-                crate::outln!(
-                    "trained {} episodes, {} env steps ({} updates) in {:.0} s: {:.0} env steps/s with learning; run in {}",
-                    t.episodes,
-                    t.env_steps,
-                    t.updates,
-                    t.wall_s,
-                    t.steps_per_s,
-                    t.dir.display()
-                )?;
-                crate::outln!(
-                    "final evaluation, {} held-out seeds (batch seed {}, as eval's default):",
-                    t.final_episodes,
-                    t.final_seed
-                )?;
-            }
-            super::render::print_row(&row)
-        }
+        Outcome::Finished(row) => print_finished(bar.trained.take().as_ref(), &row),
     }
+}
+
+/// The closing summary of a finished run: what it trained, then the final
+/// evaluation's row.
+fn print_finished(trained: Option<&Trained>, row: &crate::metrics::Table2) -> Result<()> {
+    if let Some(t) = trained {
+        crate::outln!(
+            "trained {} episodes, {} env steps ({} updates) in {:.0} s: {:.0} env steps/s with learning; run in {}",
+            t.episodes,
+            t.env_steps,
+            t.updates,
+            t.wall_s,
+            t.steps_per_s,
+            t.dir.display()
+        )?;
+        crate::outln!(
+            "final evaluation, {} held-out seeds (batch seed {}, as eval's default):",
+            t.final_episodes,
+            t.final_seed
+        )?;
+    }
+    super::render::print_row(row)
 }
 
 /// The run's progress on the terminal: a progress bar on stderr, with the
