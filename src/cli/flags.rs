@@ -1,4 +1,4 @@
-//! The flags of a settings struct ([`crate::settings`]): one `--flag` per
+//! The flags of a settings struct ([`crate::settings`](mod@crate::settings)): one `--flag` per
 //! field, its help the field's doc comment and its default the field's, so
 //! a setting is written once, in the library, and its flag is made here.
 
