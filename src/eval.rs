@@ -228,10 +228,10 @@ pub fn task_env(task: Task, randomization: Option<Randomization>) -> (Task, EnvC
         task
     };
     let cfg = EnvConfig {
-        randomization: randomization.or(task.config().randomization),
+        randomization,
         ..EnvConfig::default()
     };
-    (task, cfg)
+    (task, cfg.with_task(task))
 }
 
 /// An evaluation of the controller `name` on `task`: the plan (each trace

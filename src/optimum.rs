@@ -243,6 +243,30 @@ pub fn search(
     })
 }
 
+/// The convergence check of a search: the same search with twice the
+/// population, then with twice the iterations (each, with the first result,
+/// tells how much more work moves the best time).
+pub fn convergence(
+    model: &Model,
+    robot: &Robot,
+    start: &BangBang,
+    cem: &Cem,
+    cap_s: f64,
+) -> Result<(Optimum, Optimum)> {
+    let wide = Cem {
+        population: 2 * cem.population,
+        ..*cem
+    };
+    let long = Cem {
+        iterations: 2 * cem.iterations,
+        ..*cem
+    };
+    Ok((
+        search(model, robot, start, &wide, cap_s)?,
+        search(model, robot, start, &long, cap_s)?,
+    ))
+}
+
 /// Costs of `plans`, split over the environments' threads, in order.
 fn evaluate_all(envs: &mut [Env<'_>], plans: &[BangBang], cap_s: f64) -> Result<Vec<f64>> {
     let threads = envs.len();

@@ -153,13 +153,8 @@ pub fn run(args: Args) -> Result<()> {
     }
     let model = Model::from_xml_file(&args.mjcf)?;
     let robot = Robot::new(&model)?;
-    let factory = factory_with(
-        args.controller,
-        args.policy.as_deref(),
-        &model,
-        &robot,
-        mpc_config(&args)?,
-    )?;
+    let (policy, mpc) = (args.policy.as_deref(), mpc_config(&args)?);
+    let factory = factory_with(args.controller, policy, &model, &robot, mpc)?;
     let log_target = log_target(&args)?;
     let batch = Batch {
         model: &model,
@@ -172,59 +167,49 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(l) = &live {
         eprintln!("live: Foxglove WebSocket on ws://{}", l.addr());
     }
+    let (plan, worst) = plan(&args);
+    let mut log = LogSink::open(&args, task, &batch, &plan, log_target, live.as_ref())?;
+    let sink = &mut |trace: &Trace| {
+        log.trace(trace);
+        Ok(())
+    };
+    let name = args.controller.name();
+    let done = crate::eval::run(&batch, name, task, &factory, &plan, worst.as_ref(), sink)?;
+    let log_error = log.finish(&done.row);
+    print(&args, &done)?;
+    match log_error {
+        Some(e) => Err(e.context("the results above are complete, but the log was not written")),
+        None => Ok(()),
+    }
+}
+
+/// The episodes the flags ask for, and the worst-case search if asked.
+fn plan(args: &Args) -> (EvalPlan, Option<WorstSearch>) {
     let plan = EvalPlan {
         episodes: args.episodes,
         seed: args.seed,
         push: args.push,
         tolerance: args.tolerance == Some(ToleranceKind::Paper),
     };
-    let mut log = LogSink {
-        log: None,
-        target: log_target,
-        error: None,
-    };
-    if log.target.is_some() || live.is_some() {
-        let info = run_info(&args, task, &batch, &plan)?;
-        log.log = Some(EvalLog::create(
-            log.target.as_deref(),
-            live.as_ref(),
-            &info,
-            &model,
-            robot.edge_angle,
-        )?);
-    }
     let worst = (args.tolerance == Some(ToleranceKind::Worst)).then(|| WorstSearch {
         step_s: args.tolerance_step,
         resolution_n: args.tolerance_resolution,
         ..WorstSearch::default()
     });
-    let done = crate::eval::run(
-        &batch,
-        args.controller.name(),
-        task,
-        factory.as_ref(),
-        &plan,
-        worst.as_ref(),
-        &mut |trace| {
-            log.trace(trace);
-            Ok(())
-        },
-    )?;
-    let log_error = log.finish(&done.row);
+    (plan, worst)
+}
+
+/// Prints the evaluation: its row as JSON (`--json`) or as a table with the real-time factor.
+fn print(args: &Args, done: &crate::eval::Evaluation) -> Result<()> {
     if args.json {
-        crate::outln!("{}", serde_json::to_string(&done.row)?)?;
-    } else {
-        super::render::print_row(&done.row)?;
-        if let Some(r) = done.real_time_factor {
-            let rate = format!("{r:.2} (simulated s per wall s, per episode)");
-            super::render::print_labelled(
-                super::render::ROW_LABELS,
-                &[("real-time factor", rate)],
-            )?;
-        }
+        return crate::outln!("{}", serde_json::to_string(&done.row)?);
     }
-    match log_error {
-        Some(e) => Err(e.context("the results above are complete, but the log was not written")),
+    super::render::print_row(&done.row)?;
+    match done.real_time_factor {
+        Some(r) => {
+            let rate = format!("{r:.2} (simulated s per wall s, per episode)");
+            super::render::print_labelled(super::render::ROW_LABELS, &[("real-time factor", rate)])
+        }
         None => Ok(()),
     }
 }
@@ -319,6 +304,33 @@ struct LogSink {
 }
 
 impl LogSink {
+    /// The log of the evaluation: to the file `target`, to `live`, both, or
+    /// neither (then it logs nothing).
+    fn open(
+        args: &Args,
+        task: Task,
+        batch: &Batch<'_>,
+        plan: &EvalPlan,
+        target: Option<PathBuf>,
+        live: Option<&crate::log::Live>,
+    ) -> Result<LogSink> {
+        let log = match (&target, live) {
+            (None, None) => None,
+            _ => Some(EvalLog::create(
+                target.as_deref(),
+                live,
+                &run_info(args, task, batch, plan)?,
+                batch.model,
+                batch.robot.edge_angle,
+            )?),
+        };
+        Ok(LogSink {
+            log,
+            target,
+            error: None,
+        })
+    }
+
     /// Logs one episode.
     fn trace(&mut self, trace: &Trace) {
         if let Some(l) = self.log.as_mut() {

@@ -24,6 +24,11 @@ pub fn run(args: Args) -> Result<()> {
         crate::outln!("{}", serde_json::to_string_pretty(&r)?)?;
         return Ok(());
     }
+    print_report(&args.mjcf, &r)
+}
+
+/// Prints the report as labelled lines, the actuators one per line.
+fn print_report(mjcf: &std::path::Path, r: &crate::inspect::Report) -> Result<()> {
     let width = 17;
     let print = super::render::print_labelled;
     print(
@@ -31,7 +36,7 @@ pub fn run(args: Args) -> Result<()> {
         &[
             (
                 "model",
-                format!("{} (MuJoCo {})", args.mjcf.display(), r.mujoco_version),
+                format!("{} (MuJoCo {})", mjcf.display(), r.mujoco_version),
             ),
             ("total mass", format!("{:.3} kg", r.total_mass_kg)),
             (

@@ -1,7 +1,7 @@
 //! `shellflip optimum`: the offline time-optimal bang-bang sequence ([`crate::optimum`]).
 
 use crate::error::{Error, Result};
-use crate::optimum::{scripted, search, Cem, Optimum};
+use crate::optimum::{convergence, scripted, search, Cem, Optimum};
 use crate::robot::Robot;
 use crate::sim::Model;
 
@@ -52,18 +52,7 @@ pub fn run(args: Args) -> Result<()> {
     let cap = 2.0 * scripted_s;
     let base = search(&model, &robot, &start, &cem, cap)?;
     let checks = if args.check {
-        let wide = Cem {
-            population: 2 * cem.population,
-            ..cem
-        };
-        let long = Cem {
-            iterations: 2 * cem.iterations,
-            ..cem
-        };
-        Some((
-            search(&model, &robot, &start, &wide, cap)?,
-            search(&model, &robot, &start, &long, cap)?,
-        ))
+        Some(convergence(&model, &robot, &start, &cem, cap)?)
     } else {
         None
     };
