@@ -5,9 +5,10 @@
 
 use shellflip::ddpg::Hyper;
 use shellflip::env::{EnvConfig, Push, Task};
-use shellflip::error::ErrorKind;
+use shellflip::error::{Error, ErrorKind, Result};
 use shellflip::eval::{Batch, EvalPlan};
 use shellflip::registry::{factory, ControllerKind};
+use shellflip::rollout::Trace;
 use shellflip::train::{start, Event, Options, Outcome, Schedule};
 use std::cell::RefCell;
 use std::sync::atomic::AtomicBool;
@@ -32,19 +33,14 @@ fn eval_hands_every_trace_to_the_sink_in_episode_order() {
         tolerance: false,
     };
     let f = factory("swing", None, &model, &robot).unwrap();
+    let eval = |sink: &mut dyn FnMut(&Trace) -> Result<()>| {
+        shellflip::eval::run(&batch, "swing", Task::Nominal, &f, &plan, None, sink)
+    };
     let mut seen = Vec::new();
-    let done = shellflip::eval::run(
-        &batch,
-        "swing",
-        Task::Nominal,
-        f.as_ref(),
-        &plan,
-        None,
-        &mut |t| {
-            seen.push((t.episode, t.seed));
-            Ok(())
-        },
-    )
+    let done = eval(&mut |t| {
+        seen.push((t.episode, t.seed));
+        Ok(())
+    })
     .unwrap();
     let returned: Vec<(usize, u64)> = done.traces.iter().map(|t| (t.episode, t.seed)).collect();
     assert_eq!(seen, returned);
@@ -56,16 +52,7 @@ fn eval_hands_every_trace_to_the_sink_in_episode_order() {
     assert_eq!(done.row.episodes, 3);
     assert!(done.real_time_factor.is_some_and(|r| r > 0.0));
     // A refusing sink stops the batch with its error.
-    let err = shellflip::eval::run(
-        &batch,
-        "swing",
-        Task::Nominal,
-        f.as_ref(),
-        &plan,
-        None,
-        &mut |_| Err(shellflip::error::Error::new("disk full")),
-    )
-    .unwrap_err();
+    let err = eval(&mut |_| Err(Error::new("disk full"))).unwrap_err();
     assert_eq!(err.to_string(), "disk full");
 }
 
