@@ -1,4 +1,5 @@
-//! A trained actor's numbers as `.npz`, for a numpy forward pass (`shellflip export`).
+//! A trained actor's numbers as `.npz`, for a numpy forward pass, or as one
+//! ONNX graph, for ONNX Runtime on a robot (`shellflip export`).
 //!
 //! Arrays (names and forward pass in `docs/ddpg.md`): `bn.weight`, `bn.bias`,
 //! `bn.running_mean`, `bn.running_var`, `bn.eps`, then `l0.weight`,
@@ -6,7 +7,9 @@
 //! `float32`, plus `features` — the input featurization as a string array.
 
 use crate::ddpg::{actor_tensors, FEATURES};
+use crate::env::{OBS_DIM, OBS_FIELDS, OBS_UNITS};
 use crate::error::{Error, Result};
+use crate::onnx::{Actor, Dense, Features};
 use std::path::Path;
 use tch::Tensor;
 
@@ -51,4 +54,120 @@ pub fn write_npz(dir: &Path, npz: &Path) -> Result<usize> {
     let bytes = built.map_err(|e| e.context(format!("building {}", scratch.display())))?;
     crate::files::write_bytes(&target, &bytes)?;
     Ok(tensors.len())
+}
+
+/// What [`write_onnx`] wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OnnxExport {
+    /// Size of the file (bytes).
+    pub bytes: usize,
+    /// The actor's layer widths, input first.
+    pub widths: Vec<usize>,
+    /// The control rate the policy was trained at (Hz).
+    pub control_hz: f64,
+}
+
+/// Writes the policy of the run in `dir` to the ONNX file `onnx` (never over
+/// one of the run's files): input `observation` (float32, batch × 7, the
+/// env's observation in the order of `OBS_FIELDS`), output `action`
+/// (float32, batch × 1, in [−1, 1]), and in the model's metadata the
+/// observation's fields and units, the control rate and the action's meaning.
+pub fn write_onnx(dir: &Path, onnx: &Path) -> Result<OnnxExport> {
+    if !dir.is_dir() {
+        return Err(Error::new(format!(
+            "run directory {} does not exist",
+            dir.display()
+        )));
+    }
+    let inputs = crate::rundir::run_files(dir);
+    let inputs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
+    let target = crate::files::output_target(onnx, "output", &inputs)?;
+    let checkpoint = crate::rundir::checkpoint_path(dir);
+    let config = crate::train::read_config(dir)?;
+    crate::ddpg::Policy::load_for(&checkpoint, &config.hyper)?;
+    let actor = actor_of(&actor_tensors(&checkpoint)?)?;
+    let features = Features {
+        obs_dim: OBS_DIM,
+        phi: index(&OBS_FIELDS, "phi"),
+        sin_phi: index(&FEATURES, "sin_phi"),
+        cos_phi: index(&FEATURES, "cos_phi"),
+        copies: FEATURES
+            .iter()
+            .map(|f| OBS_FIELDS.iter().position(|o| o == f))
+            .collect(),
+    };
+    let json = |v: serde_json::Value| v.to_string();
+    let metadata =
+        vec![
+        ("observation_fields".to_string(), json(serde_json::json!(OBS_FIELDS))),
+        ("observation_units".to_string(), json(serde_json::json!(OBS_UNITS))),
+        ("features".to_string(), FEATURES.join(",")),
+        ("control_hz".to_string(), config.env.control_hz.to_string()),
+        (
+            "action".to_string(),
+            "a in [-1, 1]: every hip servo's position target at a * hip_target_max of the model \
+             (rad), the knees held straight; hold it for one control period (docs/task.md)"
+                .to_string(),
+        ),
+        ("task".to_string(), config.env.task().name().to_string()),
+        ("mjcf_sha256".to_string(), config.mjcf_sha256.clone()),
+        ("seed".to_string(), config.seed.to_string()),
+    ];
+    let bytes = crate::onnx::actor_model(&actor, &features, &metadata)?;
+    crate::files::write_bytes(&target, &bytes)?;
+    let mut widths = vec![FEATURES.len()];
+    widths.extend(actor.layers.iter().map(|l| l.bias.len()));
+    Ok(OnnxExport {
+        bytes: bytes.len(),
+        widths,
+        control_hz: config.env.control_hz,
+    })
+}
+
+/// Where `name` stands in `names` (both are the program's own constants).
+fn index(names: &[&str], name: &str) -> usize {
+    names.iter().position(|n| *n == name).unwrap_or(usize::MAX)
+}
+
+/// The actor's batch norm (folded into a scale and shift) and dense layers,
+/// from its named tensors (`bn.*`, `l0.weight`, `l0.bias`, …).
+fn actor_of(tensors: &[(String, Tensor)]) -> Result<Actor> {
+    let get = |name: &str| -> Result<Vec<f32>> {
+        let t = tensors
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, t)| t)
+            .ok_or_else(|| Error::new(format!("the actor has no tensor {name}")))?;
+        Ok(Vec::<f32>::try_from(t.flatten(0, -1))?)
+    };
+    let (gamma, beta) = (get("bn.weight")?, get("bn.bias")?);
+    let (mean, var) = (get("bn.running_mean")?, get("bn.running_var")?);
+    let eps = get("bn.eps")?.first().copied().unwrap_or(0.0);
+    let bn_scale: Vec<f32> = gamma
+        .iter()
+        .zip(&var)
+        .map(|(g, v)| g / (v + eps).sqrt())
+        .collect();
+    let bn_shift = beta
+        .iter()
+        .zip(&mean)
+        .zip(&bn_scale)
+        .map(|((b, m), s)| b - m * s)
+        .collect();
+    let mut layers = Vec::new();
+    while tensors
+        .iter()
+        .any(|(n, _)| *n == format!("l{}.weight", layers.len()))
+    {
+        let k = layers.len();
+        layers.push(Dense {
+            weight: get(&format!("l{k}.weight"))?,
+            bias: get(&format!("l{k}.bias"))?,
+        });
+    }
+    Ok(Actor {
+        bn_scale,
+        bn_shift,
+        layers,
+    })
 }

@@ -21,6 +21,7 @@ pub mod files;
 pub mod inspect;
 pub mod log;
 pub mod metrics;
+pub mod onnx;
 pub mod optimum;
 pub mod rng;
 pub mod robot;

@@ -31,7 +31,9 @@ mod task;
 pub use config::{EnvConfig, Push, ResetNoise, MAX_PUSH_N, MAX_SUBSTEPS};
 pub use environment::Env;
 pub use error::EnvError;
-pub use observation::{leg_mount_angle, measure, wrap_pi, Observation, OBS_DIM, OBS_FIELDS};
+pub use observation::{
+    leg_mount_angle, measure, wrap_pi, Observation, OBS_DIM, OBS_FIELDS, OBS_UNITS,
+};
 pub use randomized::{Episode, Randomization};
 pub use recovered::RecoveryCriterion;
 pub use reset::{Snapshot, Start};

@@ -22,6 +22,9 @@ pub const OBS_FIELDS: [&str; OBS_DIM] = [
     "contact_force",
 ];
 
+/// The unit of each of [`OBS_FIELDS`].
+pub const OBS_UNITS: [&str; OBS_DIM] = ["m", "m/s", "rad", "rad/s", "rad", "rad/s", "N"];
+
 /// The paper's state S = [x, ẋ, θ, θ̇, φ, φ̇] plus the shell–ground contact force f.
 /// See `docs/model.md` for what each is on this robot.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

@@ -2,7 +2,7 @@
 //! says where the episode begins and on which model.
 
 use super::environment::Env;
-use super::observation::measure;
+use super::observation::{measure, Observation};
 use super::randomized::{self, Episode, Randomization};
 use crate::rng::Rng;
 use crate::robot::Robot;
@@ -48,7 +48,7 @@ impl<'m> Env<'m> {
     /// Starts an episode at time 0 from `start`: controls, forces, the
     /// recovered clock and the warning baseline reset, the first
     /// observation returned (as the controller sees it).
-    pub fn reset(&mut self, start: Start<'_>) -> Result<super::Observation, SimError> {
+    pub fn reset(&mut self, start: Start<'_>) -> Result<Observation, SimError> {
         match start {
             Start::Seed(seed) => match self.cfg.randomization {
                 Some(r) => self.fall(seed, &r),
@@ -142,7 +142,7 @@ impl<'m> Env<'m> {
 
     /// A randomized episode: draws it from `seed` ([`Env::randomized_world`]),
     /// places the fall, and lets it settle.
-    fn fall(&mut self, seed: u64, r: &Randomization) -> Result<super::Observation, SimError> {
+    fn fall(&mut self, seed: u64, r: &Randomization) -> Result<Observation, SimError> {
         let ep = self.randomized_world(seed, r)?;
         let robot = self.robot;
         self.pose(ep.roll, ep.roll_rate, ep.hips);
@@ -207,7 +207,7 @@ impl<'m> Env<'m> {
     }
 
     /// Zeroes controls and forces and computes the first observation.
-    fn begin(&mut self) -> Result<super::Observation, SimError> {
+    fn begin(&mut self) -> Result<Observation, SimError> {
         self.data.ctrl_mut().fill(0.0);
         self.data.xfrc_applied_mut().fill(0.0);
         self.data.forward()?;
