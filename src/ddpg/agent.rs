@@ -8,8 +8,9 @@ use super::net::{Net, Role};
 use super::noise::OuNoise;
 use super::policy::Policy;
 use super::replay::{record_step, End, Minibatch, Replay, Window};
+use super::tensors::Tensors;
 use crate::env::{Env, Observation};
-use crate::error::Result;
+use crate::error::{Error, ErrorKind, Result};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
@@ -52,8 +53,8 @@ pub struct Counters {
 /// TD3's second critic ([`Hyper::twin_critics`]): network, target, optimizer.
 pub struct SecondCritic {
     pub net: Net,
-    pub(super) target: Net,
-    pub(super) opt: Adam,
+    target: Net,
+    opt: Adam,
 }
 
 /// The DDPG learner: networks, targets, optimizers, replay, noise, RNG.
@@ -61,20 +62,46 @@ pub struct Agent {
     pub hyper: Hyper,
     pub actor: Net,
     pub critic: Net,
-    pub(super) target_actor: Net,
-    pub(super) target_critic: Net,
-    pub(super) actor_opt: Adam,
-    pub(super) critic_opt: Adam,
+    target_actor: Net,
+    target_critic: Net,
+    actor_opt: Adam,
+    critic_opt: Adam,
     /// The second critic with `--twin-critics`.
     pub critic2: Option<SecondCritic>,
-    pub(super) replay: Replay,
-    pub(super) rng: Rng,
-    pub(super) noise: OuNoise,
-    pub(super) policy: Policy,
-    pub(super) batch: Minibatch,
+    replay: Replay,
+    rng: Rng,
+    noise: OuNoise,
+    policy: Policy,
+    batch: Minibatch,
     /// The actor that did best in validation so far (the run's policy).
-    pub(super) best: Option<Net>,
+    best: Option<Net>,
     pub counters: Counters,
+}
+
+/// Everything of an [`Agent`]'s training state that is not a tensor (a
+/// checkpoint's header keeps it; the field names are the file format's).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Scalars {
+    pub hyper: Hyper,
+    pub counters: Counters,
+    rng: Rng,
+    noise: OuNoise,
+    actor_adam_t: i64,
+    critic_adam_t: i64,
+    /// Adam steps of the second critic (`Hyper::twin_critics` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    critic2_adam_t: Option<i64>,
+    replay_next: usize,
+}
+
+/// The name the run's policy has among an agent's saved tensors: the best
+/// validated actor's if the run kept one, else the current actor's.
+pub fn policy_prefix(src: &Tensors) -> &'static str {
+    if src.has("best_actor.l0.weight") {
+        "best_actor"
+    } else {
+        "actor"
+    }
 }
 
 impl Agent {
@@ -102,7 +129,7 @@ impl Agent {
             critic_opt: Adam::new(&critic, hyper.critic_lr),
             replay: Replay::new(hyper.buffer_size),
             rng: Rng::derive(seed, 2),
-            noise: OuNoise { state: 0.0 },
+            noise: OuNoise::default(),
             batch: Minibatch::new(hyper.batch_size),
             policy,
             actor,
@@ -129,6 +156,94 @@ impl Agent {
         self.counters = counters;
         self.best = best;
         Ok(())
+    }
+
+    /// Adds every tensor of the training state to `out` (networks, then
+    /// optimizers' moments, then the replay buffer) and returns the rest.
+    pub fn save_into(&self, out: &mut Tensors) -> Result<Scalars> {
+        self.actor.save_into("actor", out)?;
+        self.critic.save_into("critic", out)?;
+        self.target_actor.save_into("target_actor", out)?;
+        self.target_critic.save_into("target_critic", out)?;
+        if let Some(c2) = &self.critic2 {
+            c2.net.save_into("critic2", out)?;
+            c2.target.save_into("target_critic2", out)?;
+        }
+        if let Some(best) = &self.best {
+            best.save_into("best_actor", out)?;
+        }
+        let actor_adam_t = self.actor_opt.save_into("actor_adam", out)?;
+        let critic_adam_t = self.critic_opt.save_into("critic_adam", out)?;
+        let critic2_adam_t = match &self.critic2 {
+            Some(c2) => Some(c2.opt.save_into("critic2_adam", out)?),
+            None => None,
+        };
+        let replay_next = self.replay.save_into(&self.hyper, out);
+        Ok(Scalars {
+            hyper: self.hyper.clone(),
+            counters: self.counters,
+            rng: self.rng.clone(),
+            noise: self.noise,
+            actor_adam_t,
+            critic_adam_t,
+            critic2_adam_t,
+            replay_next,
+        })
+    }
+
+    /// The agent [`Agent::save_into`] saved as `src` and `state`. Every
+    /// network and optimizer comes from the saved numbers; nothing is drawn at
+    /// random first.
+    pub fn load_from(src: &Tensors, state: Scalars) -> Result<Agent> {
+        let hyper = state.hyper;
+        let net = |prefix: &str, role: Role| {
+            let hidden = match role {
+                Role::Actor => &hyper.actor_hidden,
+                Role::Critic => &hyper.critic_hidden,
+            };
+            Net::load_from(src, prefix, role, hidden)
+        };
+        let actor = net("actor", Role::Actor)?;
+        let critic = net("critic", Role::Critic)?;
+        let critic2 = if hyper.twin_critics {
+            let c2 = net("critic2", Role::Critic)?;
+            let t = state.critic2_adam_t.ok_or_else(|| {
+                Error::of_kind(
+                    ErrorKind::CorruptCheckpoint,
+                    "corrupt (no Adam step count of critic2)",
+                )
+            })?;
+            Some(SecondCritic {
+                target: net("target_critic2", Role::Critic)?.detached_copy(),
+                opt: Adam::load_from(src, "critic2_adam", &c2, hyper.critic_lr, t)?,
+                net: c2,
+            })
+        } else {
+            None
+        };
+        let best = if src.has("best_actor.l0.weight") {
+            Some(net("best_actor", Role::Actor)?.detached_copy())
+        } else {
+            None
+        };
+        let (actor_t, critic_t) = (state.actor_adam_t, state.critic_adam_t);
+        Ok(Agent {
+            target_actor: net("target_actor", Role::Actor)?.detached_copy(),
+            target_critic: net("target_critic", Role::Critic)?.detached_copy(),
+            actor_opt: Adam::load_from(src, "actor_adam", &actor, hyper.actor_lr, actor_t)?,
+            critic_opt: Adam::load_from(src, "critic_adam", &critic, hyper.critic_lr, critic_t)?,
+            critic2,
+            replay: Replay::load_from(src, &hyper, state.replay_next)?,
+            rng: state.rng,
+            noise: state.noise,
+            policy: Policy::from_actor(&actor, hyper.bn_eps)?,
+            batch: Minibatch::new(hyper.batch_size),
+            best,
+            counters: state.counters,
+            actor,
+            critic,
+            hyper,
+        })
     }
 
     /// The current actor as a thread-shareable policy.
@@ -302,7 +417,7 @@ impl Agent {
         //    settle first): ascend Q(s, μ(s)) through a fixed critic (no gradient to
         //    its weights; batch norm on its running statistics), plus the
         //    optional penalty on μ's pre-tanh output.
-        let _ = self.critic.params.set_requires_grad(false);
+        self.critic.set_trainable(false);
         let pre = self.actor.last_linear(&s, None, true, h);
         let actor_loss = -self
             .critic
@@ -312,7 +427,7 @@ impl Agent {
         Adam::zero_grad(&self.actor);
         let backward = actor_loss.f_backward();
         // The critic learns again whether or not the backward pass failed.
-        let _ = self.critic.params.set_requires_grad(true);
+        self.critic.set_trainable(true);
         backward?;
         self.actor_opt.step(&self.actor);
 

@@ -1,87 +1,30 @@
 //! The checkpoint: the whole training state in one verified file, for exact resume.
 
-use super::adam::Adam;
-use super::agent::{Agent, Counters, SecondCritic};
-use super::features::FEAT_DIM;
+use super::agent::{policy_prefix, Agent, Scalars};
 use super::hyper::Hyper;
-use super::layout::{Layout, Role, STATS};
+use super::layout::Role;
 use super::net::Net;
-use super::noise::OuNoise;
 use super::policy::Policy;
-use super::replay::{Minibatch, Replay};
+use super::tensors::Tensors;
 use crate::error::{Context, Error, ErrorKind, Result};
-use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::io::Write;
 use std::path::Path;
-use tch::{Kind, Tensor};
+use tch::Tensor;
 
 impl Agent {
     /// Writes the whole training state to `path` atomically (temporary file,
     /// then rename); `extra` is stored alongside (the caller's history).
     pub fn save(&self, path: &Path, extra: &serde_json::Value) -> Result<()> {
-        let mut tensors: Vec<(String, Vec<i64>, Vec<f32>)> = Vec::new();
-        let mut net = |prefix: &str, net: &Net| -> Result<()> {
-            for (name, t) in net.named() {
-                tensors.push((format!("{prefix}.{name}"), t.size(), to_vec(&t)?));
-            }
-            Ok(())
-        };
-        net("actor", &self.actor)?;
-        net("critic", &self.critic)?;
-        net("target_actor", &self.target_actor)?;
-        net("target_critic", &self.target_critic)?;
-        if let Some(c2) = &self.critic2 {
-            net("critic2", &c2.net)?;
-            net("target_critic2", &c2.target)?;
-        }
-        if let Some(best) = &self.best {
-            net("best_actor", best)?;
-        }
-        let mut opts = vec![
-            ("actor_adam", &self.actor_opt),
-            ("critic_adam", &self.critic_opt),
-        ];
-        if let Some(c2) = &self.critic2 {
-            opts.push(("critic2_adam", &c2.opt));
-        }
-        for (prefix, opt) in opts {
-            tensors.push((format!("{prefix}.m"), opt.m.size(), to_vec(&opt.m)?));
-            tensors.push((format!("{prefix}.v"), opt.v.size(), to_vec(&opt.v)?));
-        }
-        let rp = &self.replay;
-        let (n, d) = (rp.len as i64, FEAT_DIM as i64);
-        let rows = |v: &[f32], w: usize| v[..rp.len * w].to_vec();
-        tensors.push(("replay.obs".into(), vec![n, d], rows(&rp.obs, FEAT_DIM)));
-        tensors.push(("replay.act".into(), vec![n], rows(&rp.act, 1)));
-        tensors.push(("replay.rew".into(), vec![n], rows(&rp.rew, 1)));
-        tensors.push((
-            "replay.next_obs".into(),
-            vec![n, d],
-            rows(&rp.next_obs, FEAT_DIM),
-        ));
-        tensors.push(("replay.done".into(), vec![n], rows(&rp.done, 1)));
-        if self.hyper.n_step > 1 {
-            // With one-step returns every discount is γ: not stored.
-            tensors.push(("replay.discount".into(), vec![n], rows(&rp.discount, 1)));
-        }
+        let mut tensors = Tensors::new();
+        let state = self.save_into(&mut tensors)?;
         let header = Header {
-            hyper: self.hyper.clone(),
-            counters: self.counters,
-            rng: self.rng.clone(),
-            noise: self.noise,
-            actor_adam_t: self.actor_opt.t,
-            critic_adam_t: self.critic_opt.t,
-            critic2_adam_t: self.critic2.as_ref().map(|c2| c2.opt.t),
-            replay_next: rp.next,
-            tensors: tensors
-                .iter()
-                .map(|(n, s, _)| (n.clone(), s.clone()))
-                .collect(),
+            state,
+            tensors: tensors.names(),
             extra: extra.clone(),
         };
-        Checkpoint::write(path, &header, tensors.iter().map(|(_, _, v)| v.as_slice()))
+        Checkpoint::write(path, &header, tensors.data_in_order())
     }
 
     /// Restores an agent saved by [`Agent::save`]; returns it and the `extra`.
@@ -89,7 +32,7 @@ impl Agent {
     pub fn load(path: &Path, hyper: &Hyper) -> Result<(Agent, serde_json::Value)> {
         let ck = Checkpoint::read(path)?;
         let what = || format!("checkpoint {}", path.display());
-        if *hyper != ck.header.hyper {
+        if *hyper != ck.header.state.hyper {
             return Err(Error::of_kind(
                 ErrorKind::CheckpointMismatch,
                 format!(
@@ -98,103 +41,8 @@ impl Agent {
                 ),
             ));
         }
-        // Every network and optimizer comes from the checkpoint's numbers;
-        // nothing is drawn at random first.
         hyper.validate()?;
-        let net = |prefix: &str, role: Role| {
-            let hidden = match role {
-                Role::Actor => &hyper.actor_hidden,
-                Role::Critic => &hyper.critic_hidden,
-            };
-            ck.net(prefix, role, hidden).context(what())
-        };
-        let adam = |prefix: &str, net: &Net, lr: f64, t: i64| -> Result<Adam> {
-            let mut opt = Adam::new(net, lr);
-            let shape = opt.m.size();
-            opt.m = ck.tensor(&format!("{prefix}.m"), &shape).context(what())?;
-            opt.v = ck.tensor(&format!("{prefix}.v"), &shape).context(what())?;
-            opt.t = t;
-            Ok(opt)
-        };
-        let actor = net("actor", Role::Actor)?;
-        let critic = net("critic", Role::Critic)?;
-        let critic2 = if hyper.twin_critics {
-            let c2 = net("critic2", Role::Critic)?;
-            let t = ck.header.critic2_adam_t.ok_or_else(|| {
-                Error::of_kind(
-                    ErrorKind::CorruptCheckpoint,
-                    format!("{}: corrupt (no Adam step count of critic2)", what()),
-                )
-            })?;
-            Some(SecondCritic {
-                target: net("target_critic2", Role::Critic)?.detached_copy(),
-                opt: adam("critic2_adam", &c2, hyper.critic_lr, t)?,
-                net: c2,
-            })
-        } else {
-            None
-        };
-        let best = if ck.index("best_actor.l0.weight").is_ok() {
-            Some(net("best_actor", Role::Actor)?.detached_copy())
-        } else {
-            None
-        };
-        let mut agent = Agent {
-            hyper: hyper.clone(),
-            target_actor: net("target_actor", Role::Actor)?.detached_copy(),
-            target_critic: net("target_critic", Role::Critic)?.detached_copy(),
-            actor_opt: adam("actor_adam", &actor, hyper.actor_lr, ck.header.actor_adam_t)?,
-            critic_opt: adam(
-                "critic_adam",
-                &critic,
-                hyper.critic_lr,
-                ck.header.critic_adam_t,
-            )?,
-            critic2,
-            replay: Replay::new(hyper.buffer_size),
-            rng: ck.header.rng.clone(),
-            noise: ck.header.noise,
-            policy: Policy::from_actor(&actor, hyper.bn_eps)?,
-            batch: Minibatch::new(hyper.batch_size),
-            best,
-            counters: ck.header.counters,
-            actor,
-            critic,
-        };
-        let n = ck
-            .shape("replay.act")
-            .context(what())?
-            .first()
-            .copied()
-            .unwrap_or(-1);
-        if n < 0 || n as usize > hyper.buffer_size || ck.header.replay_next >= hyper.buffer_size {
-            return Err(Error::of_kind(
-                ErrorKind::CorruptCheckpoint,
-                format!(
-                    "{}: replay buffer does not fit the hyperparameters' buffer_size",
-                    what()
-                ),
-            ));
-        }
-        let rp = &mut agent.replay;
-        rp.len = n as usize;
-        rp.next = ck.header.replay_next;
-        let d = FEAT_DIM as i64;
-        let fill = |name: &str, shape: &[i64], dst: &mut Vec<f32>| -> Result<()> {
-            let src = ck.data(name, shape).context(what())?;
-            dst[..src.len()].copy_from_slice(src);
-            Ok(())
-        };
-        fill("replay.obs", &[n, d], &mut rp.obs)?;
-        fill("replay.act", &[n], &mut rp.act)?;
-        fill("replay.rew", &[n], &mut rp.rew)?;
-        fill("replay.next_obs", &[n, d], &mut rp.next_obs)?;
-        fill("replay.done", &[n], &mut rp.done)?;
-        if hyper.n_step > 1 {
-            fill("replay.discount", &[n], &mut rp.discount)?;
-        } else {
-            rp.discount.fill(hyper.gamma as f32);
-        }
+        let agent = Agent::load_from(&ck.tensors, ck.header.state).context(what())?;
         Ok((agent, ck.header.extra))
     }
 }
@@ -204,7 +52,7 @@ impl Policy {
     /// `hyper`, its run's `config.json`.
     pub fn load_for(path: &Path, hyper: &Hyper) -> Result<Policy> {
         let ck = Checkpoint::read(path)?;
-        if *hyper != ck.header.hyper {
+        if *hyper != ck.header.state.hyper {
             return Err(Error::of_kind(
                 ErrorKind::CheckpointMismatch,
                 format!(
@@ -213,9 +61,7 @@ impl Policy {
             ),
             ));
         }
-        let actor = ck
-            .net(ck.policy_prefix(), Role::Actor, &hyper.actor_hidden)
-            .context(format!("checkpoint {}", path.display()))?;
+        let actor = ck.policy_actor(&hyper.actor_hidden, path)?;
         Policy::from_actor(&actor, hyper.bn_eps)
     }
 
@@ -223,54 +69,36 @@ impl Policy {
     /// actor if the run evaluated one, else the current actor.
     pub fn load(path: &Path) -> Result<Policy> {
         let ck = Checkpoint::read(path)?;
-        let hyper = ck.header.hyper.clone();
-        let actor = ck
-            .net(ck.policy_prefix(), Role::Actor, &hyper.actor_hidden)
-            .context(format!("checkpoint {}", path.display()))?;
+        let hyper = &ck.header.state.hyper;
+        let actor = ck.policy_actor(&hyper.actor_hidden, path)?;
         Policy::from_actor(&actor, hyper.bn_eps)
     }
 }
 
-/// A tensor's numbers as `f32`s.
-pub(super) fn to_vec(t: &Tensor) -> Result<Vec<f32>> {
-    let t = t.f_to_kind(Kind::Float)?.f_contiguous()?;
-    let n = t.numel();
-    let mut v = vec![0.0f32; n];
-    t.f_copy_data(&mut v, n)?;
-    Ok(v)
-}
-
 /// The JSON header of a checkpoint: everything that is not a tensor.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-pub(super) struct Header {
-    pub(super) hyper: Hyper,
-    pub(super) counters: Counters,
-    pub(super) rng: Rng,
-    pub(super) noise: OuNoise,
-    pub(super) actor_adam_t: i64,
-    pub(super) critic_adam_t: i64,
-    /// Adam steps of the second critic (`--twin-critics` only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub(super) critic2_adam_t: Option<i64>,
-    pub(super) replay_next: usize,
+struct Header {
+    /// The agent's scalars (its fields are the header's first ones).
+    #[serde(flatten)]
+    state: Scalars,
     /// Name and shape of each tensor, in the order of the data that follows.
-    pub(super) tensors: Vec<(String, Vec<i64>)>,
-    pub(super) extra: serde_json::Value,
+    tensors: Vec<(String, Vec<i64>)>,
+    extra: serde_json::Value,
 }
 
 /// First bytes of every checkpoint file.
-pub(super) const MAGIC: &[u8] = b"shellflip-ddpg-checkpoint-v1\n";
+const MAGIC: &[u8] = b"shellflip-ddpg-checkpoint-v1\n";
 
 /// A checkpoint file read and verified: `MAGIC`, header length (u64 LE), the
 /// JSON header, the tensors' `f32` LE data, then the SHA-256 of everything before.
-pub(super) struct Checkpoint {
-    pub(super) header: Header,
-    /// Each tensor's numbers, in the header's order.
-    pub(super) data: Vec<Vec<f32>>,
+struct Checkpoint {
+    header: Header,
+    /// The tensors the header lists, with their numbers.
+    tensors: Tensors,
 }
 
 impl Checkpoint {
-    pub(super) fn write<'a>(
+    fn write<'a>(
         path: &Path,
         header: &Header,
         data: impl Iterator<Item = &'a [f32]>,
@@ -302,7 +130,7 @@ impl Checkpoint {
             .context(format!("writing checkpoint {}", path.display()))
     }
 
-    pub(super) fn read(path: &Path) -> Result<Checkpoint> {
+    fn read(path: &Path) -> Result<Checkpoint> {
         let what = || format!("checkpoint {}", path.display());
         let bytes = crate::files::read_limited(
             path,
@@ -358,82 +186,20 @@ impl Checkpoint {
         if at != body.len() {
             return Err(corrupt("trailing bytes"));
         }
-        Ok(Checkpoint { header, data })
+        let tensors = Tensors::from_parts(header.tensors.clone(), data);
+        Ok(Checkpoint { header, tensors })
     }
 
-    /// Where the run's policy is: the best validated actor if there is one.
-    pub(super) fn policy_prefix(&self) -> &'static str {
-        if self.index("best_actor.l0.weight").is_ok() {
-            "best_actor"
-        } else {
-            "actor"
-        }
-    }
-
-    pub(super) fn index(&self, name: &str) -> Result<usize> {
-        self.header
-            .tensors
-            .iter()
-            .position(|(n, _)| n == name)
-            .ok_or_else(|| {
-                Error::of_kind(
-                    ErrorKind::CorruptCheckpoint,
-                    format!("has no tensor {name}"),
-                )
-            })
-    }
-
-    pub(super) fn shape(&self, name: &str) -> Result<Vec<i64>> {
-        Ok(self.header.tensors[self.index(name)?].1.clone())
-    }
-
-    /// The numbers of tensor `name`, which must have shape `shape`.
-    pub(super) fn data(&self, name: &str, shape: &[i64]) -> Result<&[f32]> {
-        let i = self.index(name)?;
-        let found = &self.header.tensors[i].1;
-        if found != shape {
-            return Err(Error::of_kind(
-                ErrorKind::CheckpointMismatch,
-                format!(
-                    "{name} has shape {found:?}, expected {shape:?} (a network of another shape?)"
-                ),
-            ));
-        }
-        Ok(&self.data[i])
-    }
-
-    pub(super) fn tensor(&self, name: &str, shape: &[i64]) -> Result<Tensor> {
-        Ok(Tensor::f_from_slice(self.data(name, shape)?)?.f_view(shape)?)
-    }
-
-    /// Network `prefix`, checked against the shapes `hidden` implies.
-    pub(super) fn net(&self, prefix: &str, role: Role, hidden: &[usize]) -> Result<Net> {
-        let layout = Layout::new(role, hidden);
-        let tensors = layout.tensors();
-        let mut params = Vec::with_capacity(layout.len);
-        for (name, shape, _) in &tensors {
-            params.extend_from_slice(self.data(&format!("{prefix}.{name}"), shape)?);
-        }
-        let mut stats = Vec::with_capacity(2 * FEAT_DIM);
-        for name in STATS {
-            stats.extend_from_slice(self.data(&format!("{prefix}.{name}"), &[FEAT_DIM as i64])?);
-        }
-        let expected = tensors.len() + STATS.len();
-        let found = self
-            .header
-            .tensors
-            .iter()
-            .filter(|(n, _)| n.strip_prefix(prefix).is_some_and(|r| r.starts_with('.')))
-            .count();
-        if found != expected {
-            return Err(Error::of_kind(
-                ErrorKind::CheckpointMismatch,
-                format!(
-                "{prefix} has {found} tensors, expected {expected} (a network of another depth?)"
-            ),
-            ));
-        }
-        Ok(Net::from_numbers(layout, &params, &stats))
+    /// The run's policy (see [`policy_prefix`]) as a network of hidden
+    /// widths `hidden`.
+    fn policy_actor(&self, hidden: &[usize], path: &Path) -> Result<Net> {
+        Net::load_from(
+            &self.tensors,
+            policy_prefix(&self.tensors),
+            Role::Actor,
+            hidden,
+        )
+        .context(format!("checkpoint {}", path.display()))
     }
 }
 
@@ -441,10 +207,8 @@ impl Checkpoint {
 /// tensors plus `bn.eps`, for `export`.
 pub fn actor_tensors(path: &Path) -> Result<Vec<(String, Tensor)>> {
     let ck = Checkpoint::read(path)?;
-    let hyper = ck.header.hyper.clone();
-    let actor = ck
-        .net(ck.policy_prefix(), Role::Actor, &hyper.actor_hidden)
-        .context(format!("checkpoint {}", path.display()))?;
+    let hyper = &ck.header.state.hyper;
+    let actor = ck.policy_actor(&hyper.actor_hidden, path)?;
     let mut out = actor.named();
     out.push(("bn.eps".into(), Tensor::from_slice(&[hyper.bn_eps as f32])));
     Ok(out)

@@ -7,7 +7,9 @@
 //! buffer, the exploration [`noise`], the trained actor as plain numbers
 //! ([`policy`]), the learner ([`agent`]: one training episode, Algorithm 1, and
 //! one update, critic loss → actor loss → soft target update, the page to
-//! read), and the [`checkpoint`] that resumes a run exactly.
+//! read), and the [`checkpoint`] that resumes a run exactly. Each part saves
+//! its own numbers into named [`tensors`] and restores itself from them
+//! (`save_into`/`load_from`); the checkpoint only writes and verifies the file.
 //!
 //! Two designs differ from tch's own DDPG example, on purpose: each network's
 //! trainable numbers are ONE flat leaf tensor (Adam, the soft update and the
@@ -27,6 +29,7 @@ pub mod net;
 pub mod noise;
 pub mod policy;
 pub mod replay;
+pub mod tensors;
 
 pub use agent::{restart_seed, Agent, Counters, EpisodeStats, SecondCritic};
 pub use checkpoint::actor_tensors;

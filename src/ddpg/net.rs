@@ -4,6 +4,8 @@ use super::features::FEAT_DIM;
 use super::hyper::Hyper;
 pub use super::layout::Role;
 use super::layout::{Layout, STATS};
+use super::tensors::Tensors;
+use crate::error::{Error, ErrorKind, Result};
 use crate::rng::Rng;
 use tch::Tensor;
 
@@ -13,8 +15,8 @@ use tch::Tensor;
 /// second tensor.
 pub struct Net {
     pub role: Role,
-    pub(super) params: Tensor,
-    pub(super) stats: Tensor,
+    params: Tensor,
+    stats: Tensor,
     /// Where each number of `params` is.
     pub layout: Layout,
 }
@@ -48,26 +50,67 @@ impl Net {
         }
     }
 
-    /// A network of `layout` holding `params` and the running statistics
-    /// `stats` (a checkpoint's), which must have the layout's lengths.
-    pub fn from_numbers(layout: Layout, params: &[f32], stats: &[f32]) -> Net {
-        assert_eq!(params.len(), layout.len, "parameters of another layout");
-        assert_eq!(
-            stats.len(),
-            2 * FEAT_DIM,
-            "running statistics of another size"
-        );
-        Net {
-            role: layout.role,
-            params: Tensor::from_slice(params).set_requires_grad(true),
-            stats: Tensor::from_slice(stats),
-            layout,
+    /// Network `prefix` of `src` (saved by [`Net::save_into`]), checked
+    /// against the shapes a `role` network with hidden widths `hidden` has.
+    pub fn load_from(src: &Tensors, prefix: &str, role: Role, hidden: &[usize]) -> Result<Net> {
+        let layout = Layout::new(role, hidden);
+        let tensors = layout.tensors();
+        let mut params = Vec::with_capacity(layout.len);
+        for (name, shape, _) in &tensors {
+            params.extend_from_slice(src.data(&format!("{prefix}.{name}"), shape)?);
         }
+        let mut stats = Vec::with_capacity(2 * FEAT_DIM);
+        for name in STATS {
+            stats.extend_from_slice(src.data(&format!("{prefix}.{name}"), &[FEAT_DIM as i64])?);
+        }
+        let expected = tensors.len() + STATS.len();
+        let found = src.count_under(prefix);
+        if found != expected {
+            return Err(Error::of_kind(
+                ErrorKind::CheckpointMismatch,
+                format!(
+                "{prefix} has {found} tensors, expected {expected} (a network of another depth?)"
+            ),
+            ));
+        }
+        Ok(Net {
+            role,
+            params: Tensor::from_slice(&params).set_requires_grad(true),
+            stats: Tensor::from_slice(&stats),
+            layout,
+        })
+    }
+
+    /// Adds every tensor of [`Net::named`] to `out` as `prefix.name`.
+    pub fn save_into(&self, prefix: &str, out: &mut Tensors) -> Result<()> {
+        for (name, t) in self.named() {
+            out.push_tensor(format!("{prefix}.{name}"), &t)?;
+        }
+        Ok(())
+    }
+
+    /// The trainable numbers: the one leaf tensor an optimizer updates.
+    pub fn params(&self) -> &Tensor {
+        &self.params
+    }
+
+    /// Whether gradients flow to the trainable numbers (off: the network is a
+    /// fixed function, as the critic is in the actor's update).
+    pub fn set_trainable(&self, on: bool) {
+        let _ = self.params.set_requires_grad(on);
+    }
+
+    /// Copies the trainable numbers into `params` and the running statistics
+    /// into `stats` (which must have the layout's lengths).
+    pub fn copy_numbers(&self, params: &mut [f32], stats: &mut [f32]) -> Result<()> {
+        self.params.f_copy_data(params, params.len())?;
+        self.stats.f_copy_data(stats, stats.len())?;
+        Ok(())
     }
 
     /// `n` numbers of `params` from `offset` as a tensor of `shape` (a view:
     /// gradients flow to `params`).
-    pub(super) fn part(&self, offset: usize, shape: &[i64]) -> Tensor {
+    fn part(&self, offset: usize, shape: &[i64]) -> Tensor {
         self.params
             .narrow(0, offset as i64, shape.iter().product())
             .view(shape)

@@ -8,9 +8,9 @@ use serde::{Deserialize, Serialize};
 /// pulled back to 0 with correlation time `tau_s`, stationary std `std`.
 /// Temporally correlated noise moves the position-servoed legs; white noise at
 /// 50 Hz would be averaged away by the servo.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct OuNoise {
-    pub(super) state: f64,
+    state: f64,
 }
 
 impl OuNoise {

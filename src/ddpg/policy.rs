@@ -13,17 +13,17 @@ use crate::error::Result;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Policy {
     /// The actor's parameters, in [`Net`]'s layout.
-    pub(super) params: Vec<f32>,
+    params: Vec<f32>,
     /// Running mean then running variance.
-    pub(super) stats: Vec<f32>,
+    stats: Vec<f32>,
     /// Batch norm folded into one scale and shift per feature.
-    pub(super) bn_scale: [f32; FEAT_DIM],
-    pub(super) bn_shift: [f32; FEAT_DIM],
+    bn_scale: [f32; FEAT_DIM],
+    bn_shift: [f32; FEAT_DIM],
     /// The actor's dense layers (its [`Layout`]).
-    pub(super) layers: Vec<Dense>,
-    pub(super) eps: f32,
-    pub(super) h: Vec<f32>,
-    pub(super) h2: Vec<f32>,
+    layers: Vec<Dense>,
+    eps: f32,
+    h: Vec<f32>,
+    h2: Vec<f32>,
 }
 
 impl Policy {
@@ -46,9 +46,7 @@ impl Policy {
 
     /// Copies `actor`'s current numbers in (no allocation).
     pub fn sync(&mut self, actor: &Net) -> Result<()> {
-        let n = self.params.len();
-        actor.params.f_copy_data(&mut self.params, n)?;
-        actor.stats.f_copy_data(&mut self.stats, 2 * FEAT_DIM)?;
+        actor.copy_numbers(&mut self.params, &mut self.stats)?;
         for i in 0..FEAT_DIM {
             let inv = 1.0 / (self.stats[FEAT_DIM + i] + self.eps).sqrt();
             self.bn_scale[i] = self.params[Layout::BN_WEIGHT + i] * inv;
@@ -95,7 +93,7 @@ impl Policy {
 
 /// The trained policy as a [`Controller`] (`eval --controller ddpg --policy DIR`).
 pub struct Ddpg {
-    pub(super) policy: Policy,
+    policy: Policy,
 }
 
 impl Ddpg {

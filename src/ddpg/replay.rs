@@ -2,6 +2,8 @@
 
 use super::features::FEAT_DIM;
 use super::hyper::Hyper;
+use super::tensors::Tensors;
+use crate::error::{Error, ErrorKind, Result};
 use crate::rng::Rng;
 
 /// The replay buffer: a ring of transitions in arrays allocated once. A
@@ -9,17 +11,17 @@ use crate::rng::Rng;
 /// ([`Hyper::n_step`]) R = Σ_{k<m} γᵏ·r_{t+k} is the discounted reward of m
 /// steps and s_{t+m} the state to bootstrap from (m = 1: one-step DDPG).
 pub struct Replay {
-    pub(super) capacity: usize,
-    pub(super) len: usize,
-    pub(super) next: usize,
-    pub(super) obs: Vec<f32>,
-    pub(super) act: Vec<f32>,
-    pub(super) rew: Vec<f32>,
-    pub(super) next_obs: Vec<f32>,
+    capacity: usize,
+    len: usize,
+    next: usize,
+    obs: Vec<f32>,
+    act: Vec<f32>,
+    rew: Vec<f32>,
+    next_obs: Vec<f32>,
     /// 1 where the transition ended in a recovery (no bootstrapping past it).
-    pub(super) done: Vec<f32>,
+    done: Vec<f32>,
     /// γᵐ: the discount of the bootstrapped value, m the transition's steps.
-    pub(super) discount: Vec<f32>,
+    discount: Vec<f32>,
 }
 
 impl Replay {
@@ -35,6 +37,61 @@ impl Replay {
             done: vec![0.0; capacity],
             discount: vec![0.0; capacity],
         }
+    }
+
+    /// Adds the stored transitions to `out` (`replay.obs`, `replay.act`,
+    /// `replay.rew`, `replay.next_obs`, `replay.done`, and `replay.discount`
+    /// unless every discount is γ, with one-step returns `h`); returns the
+    /// ring's cursor, the one number that is not a tensor.
+    pub fn save_into(&self, h: &Hyper, out: &mut Tensors) -> usize {
+        let (n, d) = (self.len as i64, FEAT_DIM as i64);
+        let rows = |v: &[f32], w: usize| v[..self.len * w].to_vec();
+        out.push("replay.obs".into(), vec![n, d], rows(&self.obs, FEAT_DIM));
+        out.push("replay.act".into(), vec![n], rows(&self.act, 1));
+        out.push("replay.rew".into(), vec![n], rows(&self.rew, 1));
+        out.push(
+            "replay.next_obs".into(),
+            vec![n, d],
+            rows(&self.next_obs, FEAT_DIM),
+        );
+        out.push("replay.done".into(), vec![n], rows(&self.done, 1));
+        if h.n_step > 1 {
+            // With one-step returns every discount is γ: not stored.
+            out.push("replay.discount".into(), vec![n], rows(&self.discount, 1));
+        }
+        self.next
+    }
+
+    /// The buffer of hyperparameters `h` saved by [`Replay::save_into`], its
+    /// cursor at `next`.
+    pub fn load_from(src: &Tensors, h: &Hyper, next: usize) -> Result<Replay> {
+        let mut rp = Replay::new(h.buffer_size);
+        let n = src.shape("replay.act")?.first().copied().unwrap_or(-1);
+        if n < 0 || n as usize > rp.capacity || next >= rp.capacity {
+            return Err(Error::of_kind(
+                ErrorKind::CorruptCheckpoint,
+                "replay buffer does not fit the hyperparameters' buffer_size",
+            ));
+        }
+        rp.len = n as usize;
+        rp.next = next;
+        let d = FEAT_DIM as i64;
+        let fill = |name: &str, shape: &[i64], dst: &mut Vec<f32>| -> Result<()> {
+            let data = src.data(name, shape)?;
+            dst[..data.len()].copy_from_slice(data);
+            Ok(())
+        };
+        fill("replay.obs", &[n, d], &mut rp.obs)?;
+        fill("replay.act", &[n], &mut rp.act)?;
+        fill("replay.rew", &[n], &mut rp.rew)?;
+        fill("replay.next_obs", &[n, d], &mut rp.next_obs)?;
+        fill("replay.done", &[n], &mut rp.done)?;
+        if h.n_step > 1 {
+            fill("replay.discount", &[n], &mut rp.discount)?;
+        } else {
+            rp.discount.fill(h.gamma as f32);
+        }
+        Ok(rp)
     }
 
     /// Transitions stored.
@@ -92,7 +149,7 @@ pub type Window = std::collections::VecDeque<([f32; FEAT_DIM], f32, f64)>;
 /// Moves the oldest step of `window` into `replay` as an n-step transition
 /// over every step in the window: return Σ γᵏ·r_k, bootstrapped (unless
 /// `done`) from `s_end`, the state after the window's last step, with γᵐ.
-pub(super) fn store_oldest(
+fn store_oldest(
     replay: &mut Replay,
     window: &mut Window,
     gamma: f64,
