@@ -7,6 +7,7 @@
 //! at the same log time. With no client subscribed, sending costs a check per
 //! message and nothing is serialized twice: the MCAP writer's bytes are sent.
 
+use super::format::{MESSAGE_ENCODING, SCHEMA_ENCODING};
 use crate::error::{Error, Result};
 use foxglove::{Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 use std::net::SocketAddr;
@@ -67,10 +68,10 @@ impl Live {
         let channel = self
             .context
             .channel_builder(topic)
-            .message_encoding("json")
+            .message_encoding(MESSAGE_ENCODING)
             .schema(Schema::new(
                 schema,
-                "jsonschema",
+                SCHEMA_ENCODING,
                 schema_text.as_bytes().to_vec(),
             ))
             .build_raw()

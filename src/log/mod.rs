@@ -1,10 +1,12 @@
 //! MCAP logs of rollouts and training runs, readable by Foxglove and by `compare`.
 //!
-//! The layout (topics, schemas, log times) is described in `docs/foxglove.md`:
-//! [`writer`] writes it, [`reader`] reads it back into traces, [`scene`] draws
+//! The layout (topics, schemas, log times) is described in `docs/foxglove.md`
+//! and named in one place, [`format`]: [`writer`] writes it, [`reader`] reads
+//! it back into traces (neither uses the other), [`scene`] draws
 //! the robot for Foxglove's 3D panel, [`schemas`] holds the JSON Schemas,
 //! [`live`] streams the same channels to Foxglove as they are written.
 
+pub mod format;
 pub mod live;
 mod messages;
 pub mod reader;
@@ -14,6 +16,7 @@ pub mod writer;
 
 pub use live::Live;
 pub use reader::{read_run, Run};
+pub use writer::RunInfo;
 
 use crate::error::Result;
 use crate::metrics::Table2;
@@ -22,18 +25,6 @@ use crate::rollout::Trace;
 use crate::sim::Model;
 use std::path::Path;
 use writer::LogWriter;
-
-/// What a log records about the run that produced it (the `shellflip` metadata record).
-#[derive(Debug, Clone, PartialEq)]
-pub struct RunInfo {
-    /// Topic prefix and controller name: "pid", "lqr", "energy", "swing", "ddpg".
-    pub controller: String,
-    pub seed: u64,
-    /// The MJCF file's text (attached to the log; its sha256 goes in the metadata).
-    pub mjcf_text: String,
-    /// Every parameter of the run (env config, controller gains, plan, hyperparameters).
-    pub parameters: serde_json::Value,
-}
 
 /// One finished training episode: the record `/train/episode` logs and the
 /// run's checkpoint keeps (its history, re-logged on resume).
@@ -195,7 +186,7 @@ impl TrainLog {
     /// Appends one training episode (log time: episode index × 20 s).
     pub fn episode(&mut self, e: &TrainEpisode) -> Result<()> {
         self.writer
-            .train_episode(e.episode as f64 * writer::SLOT_S, e)?;
+            .train_episode(e.episode as f64 * format::SLOT_S, e)?;
         self.episodes += 1;
         if self.episodes.is_multiple_of(TRAIN_FLUSH_EVERY) {
             self.writer.flush()?;

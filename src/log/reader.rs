@@ -5,13 +5,13 @@
 //! gives every episode that ended before the cut: reading stops at the first
 //! broken record.
 
+use super::format::{meta, topic};
+pub use super::format::{records, Records};
 use super::messages::{EventKind, EventMsg, StateMsg};
-use super::writer::{METADATA, SUMMARY, TRAIN_TOPIC, WORST_TOLERANCE};
 use crate::error::{Error, Result};
 use crate::metrics::WorstTolerance;
 use crate::rollout::Trace;
 use mcap::records::Record;
-use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
@@ -42,7 +42,7 @@ impl Run {
     pub fn task(&self) -> String {
         let params: serde_json::Value = self
             .metadata
-            .get("parameters")
+            .get(meta::PARAMETERS)
             .and_then(|p| serde_json::from_str(p).ok())
             .unwrap_or_default();
         if let Some(t) = params["task"].as_str() {
@@ -77,7 +77,7 @@ struct State {
 
 impl State {
     fn classify(&mut self, id: u16, topic: &str) {
-        if topic == TRAIN_TOPIC {
+        if topic == topic::TRAIN {
             self.train_channel = Some(id);
         }
         if let Some((state, event)) = &self.topics {
@@ -92,9 +92,9 @@ impl State {
     }
 
     fn on_metadata(&mut self, name: &str, map: BTreeMap<String, String>) -> Result<()> {
-        if name == SUMMARY {
+        if name == meta::SUMMARY {
             let v = map
-                .get("push_tolerance_n")
+                .get(meta::PUSH_TOLERANCE_N)
                 .map(String::as_str)
                 .unwrap_or("null");
             self.summary = Some(if v == "null" {
@@ -106,28 +106,33 @@ impl State {
                 )
             });
             self.worst = map
-                .get(WORST_TOLERANCE)
+                .get(meta::WORST_TOLERANCE)
                 .map(|v| {
-                    serde_json::from_str(v)
-                        .map_err(|e| Error::new(format!("bad {WORST_TOLERANCE} in {SUMMARY}: {e}")))
+                    serde_json::from_str(v).map_err(|e| {
+                        Error::new(format!(
+                            "bad {} in {}: {e}",
+                            meta::WORST_TOLERANCE,
+                            meta::SUMMARY
+                        ))
+                    })
                 })
                 .transpose()?;
             return Ok(());
         }
-        if name != METADATA || self.metadata.is_some() {
+        if name != meta::RUN || self.metadata.is_some() {
             return Ok(());
         }
         let c = map
-            .get("controller")
+            .get(meta::CONTROLLER)
             .ok_or_else(|| Error::new("the shellflip metadata has no controller"))?
             .clone();
         let edge = map
-            .get("edge_angle")
+            .get(meta::EDGE_ANGLE)
             .ok_or_else(|| Error::new("the shellflip metadata has no edge_angle"))?;
         self.edge_angle = edge.parse().map_err(|_| {
             Error::new(format!("bad edge_angle '{edge}' in the shellflip metadata"))
         })?;
-        self.topics = Some((format!("/{c}/state"), format!("/{c}/event")));
+        self.topics = Some((topic::state(&c), topic::event(&c)));
         self.metadata = Some(map);
         for (id, topic) in std::mem::take(&mut self.pending) {
             self.classify(id, &topic);
@@ -190,51 +195,6 @@ impl State {
             self.traces.extend(self.current.take());
         }
         Ok(())
-    }
-}
-
-/// Largest record (or decompressed chunk) the reader accepts: far above what
-/// the writer makes, so a corrupt size field cannot make it allocate gigabytes.
-pub const MAX_RECORD_BYTES: usize = 256 << 20;
-
-/// The records of an MCAP file in file order, chunks unpacked, end magic not
-/// required, each record and chunk at most [`MAX_RECORD_BYTES`].
-pub struct Records<'a> {
-    buf: &'a [u8],
-    reader: LinearReader,
-}
-
-/// [`Records`] of `bytes`.
-pub fn records(bytes: &[u8]) -> Records<'_> {
-    Records {
-        buf: bytes,
-        reader: LinearReader::new_with_options(
-            LinearReaderOptions::default()
-                .with_skip_end_magic(true)
-                .with_record_length_limit(MAX_RECORD_BYTES),
-        ),
-    }
-}
-
-impl Iterator for Records<'_> {
-    type Item = mcap::McapResult<Record<'static>>;
-
-    fn next(&mut self) -> Option<Self::Item> {
-        while let Some(event) = self.reader.next_event() {
-            match event {
-                Ok(LinearReadEvent::ReadRequest(need)) => {
-                    let len = need.min(self.buf.len());
-                    self.reader.insert(len).copy_from_slice(&self.buf[..len]);
-                    self.reader.notify_read(len);
-                    self.buf = &self.buf[len..];
-                }
-                Ok(LinearReadEvent::Record { data, opcode }) => {
-                    return Some(mcap::parse_record(opcode, data).map(|r| r.into_owned()))
-                }
-                Err(e) => return Some(Err(e)),
-            }
-        }
-        None
     }
 }
 
@@ -305,7 +265,7 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Run> {
         }));
     }
     Ok(Run {
-        controller: metadata.get("controller").cloned().unwrap_or_default(),
+        controller: metadata.get(meta::CONTROLLER).cloned().unwrap_or_default(),
         metadata,
         traces: st.traces,
         push_tolerance_n: st.summary,

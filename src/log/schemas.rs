@@ -17,18 +17,8 @@
 //! declared `number`, marked `"nullable": true`, and written as `null` when
 //! non-finite (JSON has no NaN); readers turn `null` back into NaN.
 
+use super::format::schema::{EVENT, FRAME_TRANSFORMS, SCENE_UPDATE, STATE, TRAIN_EPISODE};
 use serde_json::{json, Value};
-
-/// Schema name of `/{c}/state`.
-pub const STATE: &str = "shellflip.State";
-/// Schema name of `/{c}/event`.
-pub const EVENT: &str = "shellflip.Event";
-/// Schema name of `/train/episode`.
-pub const TRAIN_EPISODE: &str = "shellflip.TrainEpisode";
-/// Schema name of `/{c}/tf`.
-pub const FRAME_TRANSFORMS: &str = "foxglove.FrameTransforms";
-/// Schema name of `/{c}/scene`.
-pub const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
 
 /// The per-step fields of `/{c}/state` besides `t` and `episode`, in message order.
 pub const STATE_NUMBERS: [&str; 12] = [
@@ -46,7 +36,7 @@ pub const STATE_NUMBERS: [&str; 12] = [
     "peak_hip_torque",
 ];
 
-/// The schema text of `name` (one of the constants above).
+/// The schema text of `name` (one of [`super::format::schema`]'s names).
 pub fn text(name: &str) -> Option<String> {
     let schema = match name {
         STATE => state(),

@@ -7,9 +7,13 @@
 //! up to its last complete chunk. Nothing depends on the clock or the host, so
 //! the same inputs give the same bytes.
 
+use super::format::{
+    meta, records, schema, topic, ATTACHMENT, ATTACHMENT_MEDIA_TYPE, MESSAGE_ENCODING,
+    SCHEMA_ENCODING, SLOT_NS,
+};
 use super::live::{Live, LiveChannel};
 use super::messages::{EventKind, EventMsg, StateMsg, TfView, Time, Unwrap};
-use super::{scene, schemas, RunInfo};
+use super::{scene, schemas};
 use crate::error::{Context, Error, Result};
 use crate::metrics::Table2;
 use crate::rollout::Trace;
@@ -24,21 +28,18 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-/// Each rollout occupies a slot of this much log time (or a multiple, if
-/// longer), so episode `k` of every file starts at `k × 20 s`.
-pub const SLOT_S: f64 = 20.0;
-/// Topic of the training curve.
-pub const TRAIN_TOPIC: &str = "/train/episode";
-/// Name of the metadata record describing the run.
-pub const METADATA: &str = "shellflip";
-/// Name of the metadata record closing an eval file.
-pub const SUMMARY: &str = "shellflip.summary";
-/// Key of the summary holding the worst-case tolerance (JSON, as in `eval --json`).
-pub const WORST_TOLERANCE: &str = "worst_tolerance";
-/// Name of the MJCF attachment.
-pub const ATTACHMENT: &str = "robot.xml";
+/// What a log records about the run that produced it (the `shellflip` metadata record).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunInfo {
+    /// Topic prefix and controller name: "pid", "lqr", "energy", "swing", "ddpg".
+    pub controller: String,
+    pub seed: u64,
+    /// The MJCF file's text (attached to the log; its sha256 goes in the metadata).
+    pub mjcf_text: String,
+    /// Every parameter of the run (env config, controller gains, plan, hyperparameters).
+    pub parameters: serde_json::Value,
+}
 
-const SLOT_NS: u64 = 20_000_000_000;
 /// zstd's fastest level: logging must cost little next to the simulation
 /// (level 3 takes about twice as long for files about 10 % smaller).
 const ZSTD_LEVEL: u32 = 1;
@@ -137,31 +138,36 @@ impl LogWriter {
     ) -> Result<LogWriter> {
         let c = &info.controller;
         let mut outputs = Vec::new();
-        let mut channel = |topic: String, schema: &str| -> Result<usize> {
+        let mut channel = |name: String, schema: &str| -> Result<usize> {
             let text =
                 schemas::text(schema).ok_or_else(|| Error::new(format!("no schema {schema}")))?;
             let mcap = match file.as_mut() {
                 Some(f) => {
-                    let id = f.mcap.add_schema(schema, "jsonschema", text.as_bytes())?;
-                    Some(f.mcap.add_channel(id, &topic, "json", &BTreeMap::new())?)
+                    let id = f
+                        .mcap
+                        .add_schema(schema, SCHEMA_ENCODING, text.as_bytes())?;
+                    Some(
+                        f.mcap
+                            .add_channel(id, &name, MESSAGE_ENCODING, &BTreeMap::new())?,
+                    )
                 }
                 None => None,
             };
             let live = match live {
-                Some(l) => Some(l.channel(&topic, schema, &text)?),
+                Some(l) => Some(l.channel(&name, schema, &text)?),
                 None => None,
             };
             outputs.push(Output { mcap, live });
             Ok(outputs.len() - 1)
         };
         let channels = Channels {
-            state: channel(format!("/{c}/state"), schemas::STATE)?,
-            event: channel(format!("/{c}/event"), schemas::EVENT)?,
-            tf: channel(format!("/{c}/tf"), schemas::FRAME_TRANSFORMS)?,
-            scene: channel(format!("/{c}/scene"), schemas::SCENE_UPDATE)?,
+            state: channel(topic::state(c), schema::STATE)?,
+            event: channel(topic::event(c), schema::EVENT)?,
+            tf: channel(topic::tf(c), schema::FRAME_TRANSFORMS)?,
+            scene: channel(topic::scene(c), schema::SCENE_UPDATE)?,
         };
         let train = if train {
-            Some(channel(TRAIN_TOPIC.into(), schemas::TRAIN_EPISODE)?)
+            Some(channel(topic::TRAIN.into(), schema::TRAIN_EPISODE)?)
         } else {
             None
         };
@@ -253,9 +259,9 @@ impl LogWriter {
         rollouts: Option<(usize, u64)>,
     ) -> Result<usize> {
         let map: BTreeMap<String, usize> = [
-            (format!("/{controller}/state"), self.channels.state),
-            (format!("/{controller}/event"), self.channels.event),
-            (format!("/{controller}/tf"), self.channels.tf),
+            (topic::state(controller), self.channels.state),
+            (topic::event(controller), self.channels.event),
+            (topic::tf(controller), self.channels.tf),
         ]
         .into_iter()
         .collect();
@@ -263,11 +269,11 @@ impl LogWriter {
         let (mut copied, mut ended) = (0, 0);
         let mut slot_end = 0;
         let wanted = rollouts.map_or(usize::MAX, |r| r.0);
-        for record in super::reader::records(bytes) {
+        for record in records(bytes) {
             let Ok(record) = record else { break };
             match record {
                 mcap::records::Record::Channel(c) => {
-                    if c.topic == TRAIN_TOPIC {
+                    if c.topic == topic::TRAIN {
                         if let Some(t) = self.train {
                             channels.insert(c.id, (t, true));
                         }
@@ -411,12 +417,12 @@ impl LogWriter {
         let value = row
             .push_tolerance_n
             .map_or_else(|| "null".to_string(), |f| format!("{f}"));
-        let mut metadata = BTreeMap::from([("push_tolerance_n".to_string(), value)]);
+        let mut metadata = BTreeMap::from([(meta::PUSH_TOLERANCE_N.to_string(), value)]);
         if let Some(w) = &row.worst_tolerance {
-            metadata.insert(WORST_TOLERANCE.to_string(), serde_json::to_string(w)?);
+            metadata.insert(meta::WORST_TOLERANCE.to_string(), serde_json::to_string(w)?);
         }
         let r = f.mcap.write_metadata(&Metadata {
-            name: SUMMARY.into(),
+            name: meta::SUMMARY.into(),
             metadata,
         });
         self.named(r.map_err(Error::from))
@@ -484,14 +490,14 @@ fn open_file(path: &Path, partial: &Path, info: &RunInfo, edge_angle: f64) -> Re
         .profile("");
     let mut mcap = options.create(BufWriter::new(file))?;
     mcap.write_metadata(&Metadata {
-        name: METADATA.into(),
+        name: meta::RUN.into(),
         metadata: metadata(info, edge_angle)?,
     })?;
     mcap.attach(&Attachment {
         log_time: 0,
         create_time: 0,
         name: ATTACHMENT.into(),
-        media_type: "application/xml".into(),
+        media_type: ATTACHMENT_MEDIA_TYPE.into(),
         data: Cow::Borrowed(info.mjcf_text.as_bytes()),
     })?;
     Ok(FileOut {
@@ -506,17 +512,20 @@ fn metadata(info: &RunInfo, edge_angle: f64) -> Result<BTreeMap<String, String>>
     let sha = Sha256::digest(info.mjcf_text.as_bytes());
     let hex: String = sha.iter().map(|b| format!("{b:02x}")).collect();
     Ok(BTreeMap::from([
-        ("controller".to_string(), info.controller.clone()),
-        ("seed".to_string(), info.seed.to_string()),
-        ("model_sha256".to_string(), hex),
+        (meta::CONTROLLER.to_string(), info.controller.clone()),
+        (meta::SEED.to_string(), info.seed.to_string()),
+        (meta::MODEL_SHA256.to_string(), hex),
         (
-            "program_version".to_string(),
+            meta::PROGRAM_VERSION.to_string(),
             env!("CARGO_PKG_VERSION").to_string(),
         ),
-        ("mujoco_version".to_string(), crate::sim::mujoco_version()),
-        ("edge_angle".to_string(), format!("{edge_angle}")),
         (
-            "parameters".to_string(),
+            meta::MUJOCO_VERSION.to_string(),
+            crate::sim::mujoco_version(),
+        ),
+        (meta::EDGE_ANGLE.to_string(), format!("{edge_angle}")),
+        (
+            meta::PARAMETERS.to_string(),
             serde_json::to_string(&info.parameters)?,
         ),
     ]))
