@@ -60,7 +60,7 @@ pub fn train_live_overhead(
 /// (raw physics steps/s, env physics steps/s).
 pub fn env_vs_raw(model: &Model, robot: &Robot, steps: usize) -> Result<(f64, f64)> {
     let mut data = Data::new(model)?;
-    data.reset_keyframe(robot.key_inverted);
+    data.reset_keyframe(robot.key_inverted)?;
     let start = Instant::now();
     for i in 0..steps {
         let a = if (i / 500) % 2 == 0 { 0.3 } else { -0.3 };

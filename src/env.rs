@@ -572,7 +572,7 @@ impl<'m> Env<'m> {
         legs: [f64; 4],
     ) -> Result<Observation, SimError> {
         self.nominal_world();
-        self.pose(roll, roll_rate, legs);
+        self.pose(roll, roll_rate, legs)?;
         self.begin()
     }
 
@@ -600,15 +600,15 @@ impl<'m> Env<'m> {
     fn reset_randomized(&mut self, seed: u64, r: &Randomization) -> Result<Observation, SimError> {
         let ep = self.randomized_world(seed, r)?;
         let robot = self.robot;
-        self.pose(ep.roll, ep.roll_rate, ep.hips);
+        self.pose(ep.roll, ep.roll_rate, ep.hips)?;
         for (&a, &k) in robot.knee_qpos.iter().zip(&ep.knees) {
             self.data.qpos_mut()[a] = k;
         }
         // Lift it out of the ground (a side start's legs, a bent knee), then drop it.
         self.data.forward()?;
         let depth = (0..self.data.ncon())
-            .map(|i| -self.data.contact(i).dist)
-            .fold(0.0, f64::max);
+            .map(|i| self.data.contact(i))
+            .try_fold(0.0, |m: f64, c| c.map(|c| m.max(-c.dist)))?;
         self.data.qpos_mut()[robot.root_qpos + 2] += depth + ep.drop_height_m;
         {
             let ctrl = self.data.ctrl_mut();
@@ -636,9 +636,9 @@ impl<'m> Env<'m> {
     }
 
     /// Sets `inverted` rolled by `roll` at `roll_rate` with the hips at `legs`.
-    fn pose(&mut self, roll: f64, roll_rate: f64, legs: [f64; 4]) {
+    fn pose(&mut self, roll: f64, roll_rate: f64, legs: [f64; 4]) -> Result<(), SimError> {
         let r = self.robot;
-        self.data.reset_keyframe(r.key_inverted);
+        self.data.reset_keyframe(r.key_inverted)?;
         {
             let q = self.data.qpos_mut();
             // Roll about world x, rolling without slip on the arc: the centre
@@ -667,6 +667,7 @@ impl<'m> Env<'m> {
             v[r.root_dof + 3] = roll_rate;
             v[r.root_dof + 1] = -r.arc_radius * roll_rate;
         }
+        Ok(())
     }
 
     /// The current physical state.
@@ -704,7 +705,7 @@ impl<'m> Env<'m> {
 
     /// Starts at time 0 from `snap`'s positions and velocities, with the model in use.
     fn snapshot_start(&mut self, snap: &Snapshot) -> Result<Observation, SimError> {
-        self.data.reset_keyframe(self.robot.key_inverted);
+        self.data.reset_keyframe(self.robot.key_inverted)?;
         self.data.qpos_mut().copy_from_slice(&snap.qpos);
         self.data.qvel_mut().copy_from_slice(&snap.qvel);
         self.begin()
@@ -716,8 +717,8 @@ impl<'m> Env<'m> {
     /// (its model, sensor noise and latency). Both must share one model. The
     /// configuration (push, time limit) stays this environment's own, so a
     /// planner can look ahead from a live episode without its future push.
-    pub fn copy_state_from(&mut self, other: &Env<'_>) {
-        self.data.copy_from(&other.data);
+    pub fn copy_state_from(&mut self, other: &Env<'_>) -> Result<(), SimError> {
+        self.data.copy_from(&other.data)?;
         self.obs = other.obs;
         self.recovered_since = other.recovered_since;
         self.over = other.over;
@@ -727,13 +728,14 @@ impl<'m> Env<'m> {
         self.seen = other.seen;
         self.pending = other.pending;
         self.last_action = other.last_action;
+        Ok(())
     }
 
     /// Starts an episode from keyframe `key` as it is (e.g. `standing`, for tests
     /// of the recovered criterion), with the nominal model.
     pub fn reset_keyframe(&mut self, key: usize) -> Result<Observation, SimError> {
         self.nominal_world();
-        self.data.reset_keyframe(key);
+        self.data.reset_keyframe(key)?;
         self.begin()
     }
 
@@ -747,7 +749,7 @@ impl<'m> Env<'m> {
         self.warnings = self.data.warning_count();
         self.pending = 0.0;
         self.last_action = 0.0;
-        self.obs = self.measure();
+        self.obs = self.measure()?;
         self.seen = self.sense(self.obs);
         Ok(self.seen)
     }
@@ -860,7 +862,7 @@ impl<'m> Env<'m> {
             });
         }
         let prev = self.obs;
-        let mut obs = self.measure();
+        let mut obs = self.measure()?;
         obs.x_dot = (obs.x - prev.x) / self.dt();
         self.obs = obs;
 
@@ -933,7 +935,7 @@ impl<'m> Env<'m> {
     }
 
     /// Reads the observation from the current state (`x_dot` is filled by `step`).
-    fn measure(&self) -> Observation {
+    fn measure(&self) -> Result<Observation, SimError> {
         let r = self.robot;
         let d = &self.data;
         let q = d.qpos();
@@ -957,13 +959,13 @@ impl<'m> Env<'m> {
         x /= 4.0;
         let mut force = 0.0;
         for i in 0..d.ncon() {
-            let c = d.contact(i);
+            let c = d.contact(i)?;
             let pair = (c.geom1, c.geom2);
             if pair == (r.shell_geom, r.floor_geom) || pair == (r.floor_geom, r.shell_geom) {
                 force += c.normal_force;
             }
         }
-        Observation {
+        Ok(Observation {
             x,
             x_dot: 0.0,
             theta,
@@ -971,7 +973,7 @@ impl<'m> Env<'m> {
             phi,
             phi_dot,
             contact_force: force,
-        }
+        })
     }
 }
 

@@ -162,7 +162,7 @@ impl Robot {
     /// measures the centre height, the overall height and the leg length.
     fn measure_standing(&mut self, model: &Model, verts: &[[f64; 3]]) -> Result<(), SimError> {
         let mut data = Data::new(model)?;
-        data.reset_keyframe(self.key_standing);
+        data.reset_keyframe(self.key_standing)?;
         data.forward()?;
         let hip = data.body_pos(self.thighs[0]);
         let foot = {
@@ -193,7 +193,7 @@ impl Robot {
     /// the contact line (the model behind the energy controller and `inspect`).
     pub fn rolling(&self, model: &Model) -> Result<Rolling, SimError> {
         let mut data = Data::new(model)?;
-        data.reset_keyframe(self.key_inverted);
+        data.reset_keyframe(self.key_inverted)?;
         data.forward()?;
         let com = &data.subtree_com()[3 * self.shell..3 * self.shell + 3];
         let centre = data.body_pos(self.shell);

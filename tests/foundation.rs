@@ -340,7 +340,7 @@ fn blown_up_physics_truncates_cleanly() {
 fn linearization_has_the_state_space_shape() {
     let (model, robot) = load();
     let mut data = Data::new(&model).unwrap();
-    data.reset_keyframe(robot.key_inverted);
+    data.reset_keyframe(robot.key_inverted).unwrap();
     data.forward().unwrap();
     let lin = transition_fd(&mut data, 1e-6, true).unwrap();
     let n = 2 * model.nv();
@@ -431,7 +431,7 @@ fn a_mujoco_fatal_error_becomes_an_error_value() {
     );
     let model = Model::from_xml_str(&xml).unwrap();
     let mut data = Data::new(&model).unwrap();
-    data.reset_keyframe(1);
+    data.reset_keyframe(1).unwrap();
     let err = (0..100)
         .find_map(|_| data.step().err())
         .expect("a stack overflow error");
@@ -439,6 +439,44 @@ fn a_mujoco_fatal_error_becomes_an_error_value() {
         matches!(&err, SimError::Mujoco(m) if m.to_lowercase().contains("stack")),
         "{err}"
     );
+}
+
+#[test]
+fn keyframe_reset_and_state_copy_refuse_bad_input_and_copy_exactly() {
+    let (model, robot) = load();
+    let mut data = Data::new(&model).unwrap();
+    // A keyframe the model does not have is an error value, not a panic.
+    let err = data.reset_keyframe(model.nkey()).unwrap_err();
+    assert!(
+        matches!(&err, SimError::Invalid(m) if m.contains("keyframe")),
+        "{err}"
+    );
+    // So is copying the state of another model's simulation.
+    let other_model = Model::from_xml_file(MJCF).unwrap();
+    let other = Data::new(&other_model).unwrap();
+    assert!(matches!(data.copy_from(&other), Err(SimError::Invalid(_))));
+    // Within one model the copy is exact, the changed model it steps with
+    // included: both go on identically.
+    data.use_changed_model(|m| m.set_gravity([0.0, 2.0, -9.81]))
+        .unwrap();
+    data.reset_keyframe(robot.key_inverted).unwrap();
+    for _ in 0..50 {
+        data.step().unwrap();
+    }
+    let mut copy = Data::new(&model).unwrap();
+    copy.copy_from(&data).unwrap();
+    for _ in 0..200 {
+        data.step().unwrap();
+        copy.step().unwrap();
+    }
+    assert_eq!((copy.time(), copy.qpos()), (data.time(), data.qpos()));
+    assert!(data.qvel().iter().any(|v| v.abs() > 1e-3), "it moved");
+    // Contact forces come back through the same guard: the shell rests on the floor.
+    assert!(data.ncon() > 0);
+    let force: f64 = (0..data.ncon())
+        .map(|i| data.contact(i).unwrap().normal_force)
+        .sum();
+    assert!(force > 1.0, "{force}");
 }
 
 #[test]

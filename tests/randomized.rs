@@ -264,8 +264,8 @@ fn a_slope_through_gravity_moves_the_robot_as_a_tilted_floor_does() {
             a.use_changed_model(|m| m.set_gravity(g)).unwrap();
         }
         let mut b = Data::new(&tilted).unwrap();
-        a.reset_keyframe(robot.key_inverted);
-        b.reset_keyframe(robot.key_inverted);
+        a.reset_keyframe(robot.key_inverted).unwrap();
+        b.reset_keyframe(robot.key_inverted).unwrap();
         {
             let (qa, qb) = (a.qpos().to_vec(), b.qpos_mut());
             let p = rotate(q_floor, [qa[0], qa[1], qa[2]]);

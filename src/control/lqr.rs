@@ -81,7 +81,7 @@ pub struct RockingModel {
 /// Linearizes the robot at the inverted rest over one control step of `substeps` physics steps.
 pub fn linearize_rocking(model: &Model, robot: &Robot, substeps: usize) -> Result<RockingModel> {
     let mut data = Data::new(model)?;
-    data.reset_keyframe(robot.key_inverted);
+    data.reset_keyframe(robot.key_inverted)?;
     // Let the contact settle into its rest penetration first.
     for _ in 0..500 {
         data.step()?;

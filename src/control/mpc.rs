@@ -223,19 +223,23 @@ impl<'m> Mpc<'m> {
             }
             candidates.push(c);
         }
-        for w in &mut self.workers {
-            w.start.copy_state_from(env);
-        }
+        // A candidate whose state MuJoCo could not copy keeps an infinite cost.
+        let copied: Vec<bool> = self
+            .workers
+            .iter_mut()
+            .map(|w| w.start.copy_state_from(env).is_ok())
+            .collect();
         let horizon = self.cfg.horizon_s;
         let threads = self.workers.len();
-        let candidates = &candidates;
+        let (candidates, copied) = (&candidates, &copied);
         // Worker k rolls out candidates k, k + threads, ... from its copy of the state.
         let work = move |k: usize, w: &mut Worker<'m>| -> Vec<(usize, f64)> {
             (k..candidates.len())
                 .step_by(threads)
-                .map(|i| {
-                    w.scratch.copy_state_from(&w.start);
-                    (i, Self::rollout(&mut w.scratch, &candidates[i], horizon))
+                .filter(|_| copied[k])
+                .map(|i| match w.scratch.copy_state_from(&w.start) {
+                    Ok(()) => (i, Self::rollout(&mut w.scratch, &candidates[i], horizon)),
+                    Err(_) => (i, f64::INFINITY),
                 })
                 .collect()
         };

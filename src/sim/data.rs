@@ -38,8 +38,10 @@ unsafe impl Send for Data<'_> {}
 
 impl Drop for Data<'_> {
     fn drop(&mut self) {
+        let d = self.ptr.as_ptr();
         // SAFETY: the pointer came from mj_makeData and is freed exactly once.
-        unsafe { ffi::mj_deleteData(self.ptr.as_ptr()) }
+        // A drop has no caller to report to: a MuJoCo error here is dropped too.
+        let _ = guard(|| unsafe { ffi::mj_deleteData(d) });
     }
 }
 
@@ -131,10 +133,16 @@ impl<'m> Data<'m> {
     }
 
     /// Resets to keyframe `key` (`mj_resetDataKeyframe`).
-    pub fn reset_keyframe(&mut self, key: usize) {
-        assert!(key < self.model.nkey(), "keyframe id out of range");
-        // SAFETY: valid model and data; key checked above.
-        unsafe { ffi::mj_resetDataKeyframe(self.m(), self.ptr.as_ptr(), key as i32) }
+    pub fn reset_keyframe(&mut self, key: usize) -> Result<(), SimError> {
+        let nkey = self.model.nkey();
+        if key >= nkey {
+            return Err(SimError::Invalid(format!(
+                "keyframe {key} out of range (the model has {nkey})"
+            )));
+        }
+        let (m, d) = (self.m(), self.ptr.as_ptr());
+        // SAFETY: valid model and data; key checked above, so it fits an i32.
+        guard(|| unsafe { ffi::mj_resetDataKeyframe(m, d, key as i32) })
     }
 
     /// Advances the simulation by one time step (`mj_step`).
@@ -218,20 +226,21 @@ impl<'m> Data<'m> {
     }
 
     /// Contact `i` (< [`Data::ncon`]) with its normal force.
-    pub fn contact(&self, i: usize) -> Contact {
+    pub fn contact(&self, i: usize) -> Result<Contact, SimError> {
         assert!(i < self.ncon(), "contact index out of range");
         // SAFETY: i < ncon, so contact[i] is initialised.
         let c = unsafe { &*self.raw().contact.add(i) };
         let mut f = [0.0f64; 6];
-        // SAFETY: valid model/data, i < ncon, f has 6 elements.
-        unsafe { ffi::mj_contactForce(self.m(), self.ptr.as_ptr(), i as i32, f.as_mut_ptr()) };
-        Contact {
+        let (m, d, out) = (self.m(), self.ptr.as_ptr(), f.as_mut_ptr());
+        // SAFETY: valid model/data, i < ncon (so it fits an i32), f has 6 elements.
+        guard(|| unsafe { ffi::mj_contactForce(m, d, i as i32, out) })?;
+        Ok(Contact {
             geom1: c.geom1 as usize,
             geom2: c.geom2 as usize,
             normal_force: f[0],
             pos: c.pos,
             dist: c.dist,
-        }
+        })
     }
 
     /// Total count of MuJoCo warnings raised on this state since the last reset
@@ -280,26 +289,25 @@ impl<'m> Data<'m> {
     /// Copies the full state (time, qpos, qvel, act, ctrl, applied forces, warnings)
     /// of `other`, which must belong to the same model, and the model it steps
     /// with (its private copy, if it uses one).
-    pub fn copy_from(&mut self, other: &Data<'_>) {
-        assert!(
-            std::ptr::eq(self.model, other.model),
-            "copy_from across models"
-        );
+    pub fn copy_from(&mut self, other: &Data<'_>) -> Result<(), SimError> {
+        if !std::ptr::eq(self.model, other.model) {
+            return Err(SimError::Invalid(
+                "cannot copy the state of another model's simulation".into(),
+            ));
+        }
         // Both private copies are copies of the one shared model, so their
-        // sizes agree and MuJoCo copies in place; only allocation can fail.
+        // sizes agree and MuJoCo copies in place.
         match &other.private {
             Some(src) => match &mut self.private {
-                Some(m) => m
-                    .copy_from(src)
-                    .expect("copies of one model have equal sizes"),
-                None => {
-                    self.private = Some(src.try_clone().expect("out of memory copying a model"))
-                }
+                Some(m) => m.copy_from(src)?,
+                None => self.private = Some(src.try_clone()?),
             },
             None => self.private = None,
         }
+        let (dst, m, src) = (self.ptr.as_ptr(), self.m(), other.ptr.as_ptr());
         // SAFETY: same model, so mj_copyData's sizes match.
-        unsafe { ffi::mj_copyData(self.ptr.as_ptr(), self.m(), other.ptr.as_ptr()) };
+        guard(|| unsafe { ffi::mj_copyData(dst, m, src) })?;
+        Ok(())
     }
 
     pub(super) fn as_mut_ptr(&mut self) -> *mut ffi::mjData {

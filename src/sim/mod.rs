@@ -15,10 +15,9 @@ pub use error::SimError;
 pub use linearize::{transition_fd, Linearization};
 pub use model::{GeomInfo, GeomKind, Model, ObjType};
 
-/// MuJoCo's version string, e.g. "2.2.2".
+/// MuJoCo's version string, e.g. "2.2.2" (or the error MuJoCo raised instead).
 pub fn mujoco_version() -> String {
     // SAFETY: returns a static NUL-terminated string.
-    unsafe { std::ffi::CStr::from_ptr(ffi::mj_versionString()) }
-        .to_string_lossy()
-        .into_owned()
+    callbacks::guard(|| unsafe { std::ffi::CStr::from_ptr(ffi::mj_versionString()) })
+        .map_or_else(|e| e.to_string(), |v| v.to_string_lossy().into_owned())
 }

@@ -63,8 +63,10 @@ unsafe impl Sync for Model {}
 
 impl Drop for Model {
     fn drop(&mut self) {
+        let m = self.ptr.as_ptr();
         // SAFETY: the pointer came from mj_loadXML and is freed exactly once.
-        unsafe { ffi::mj_deleteModel(self.ptr.as_ptr()) }
+        // A drop has no caller to report to: a MuJoCo error here is dropped too.
+        let _ = guard(|| unsafe { ffi::mj_deleteModel(m) });
     }
 }
 
@@ -112,47 +114,47 @@ impl Model {
                 message: "is larger than 64 MiB: not an MJCF model".into(),
             });
         }
+        let refused = |message: &str| SimError::Load {
+            path: "<string>".into(),
+            message: message.into(),
+        };
         let layout = std::alloc::Layout::new::<ffi::mjVFS>();
-        // SAFETY: mjVFS is plain data (~2 MB, too large for the stack); it is
-        // zeroed, initialised by mj_defaultVFS, filled through MuJoCo's own
-        // API, and released by mj_deleteVFS before being deallocated.
-        unsafe {
-            let vfs = std::alloc::alloc_zeroed(layout) as *mut ffi::mjVFS;
-            if vfs.is_null() {
-                std::alloc::handle_alloc_error(layout);
-            }
-            ffi::mj_defaultVFS(vfs);
-            let cname = CString::new(NAME).unwrap();
-            // MuJoCo's parser reads the buffer as a C string: add the NUL.
-            let result = if ffi::mj_makeEmptyFileVFS(vfs, cname.as_ptr(), xml.len() as i32 + 1) != 0
-            {
-                Err(SimError::Load {
-                    path: "<string>".into(),
-                    message: "MuJoCo's virtual file system refused the document".into(),
-                })
-            } else {
-                // The file just made, xml.len() + 1 bytes long (the size
-                // fits an i32: checked against MAX_XML_BYTES above).
-                let idx = ffi::mj_findFileVFS(vfs, cname.as_ptr());
-                match (*vfs).filedata.get(idx as usize) {
-                    Some(&data) if idx >= 0 && !data.is_null() => {
-                        let dst = data as *mut u8;
-                        std::ptr::copy_nonoverlapping(xml.as_ptr(), dst, xml.len());
-                        *dst.add(xml.len()) = 0;
-                        Self::load("<string>", |err| {
-                            ffi::mj_loadXML(cname.as_ptr(), vfs, err, ERR_LEN as i32)
-                        })
-                    }
-                    _ => Err(SimError::Load {
-                        path: "<string>".into(),
-                        message: "MuJoCo's virtual file system lost the document".into(),
-                    }),
-                }
-            };
-            ffi::mj_deleteVFS(vfs);
-            std::alloc::dealloc(vfs as *mut u8, layout);
-            result
+        // SAFETY: mjVFS is plain data (~2 MB, too large for the stack), zeroed here.
+        let vfs = unsafe { std::alloc::alloc_zeroed(layout) } as *mut ffi::mjVFS;
+        if vfs.is_null() {
+            std::alloc::handle_alloc_error(layout);
         }
+        let cname = CString::new(NAME).unwrap();
+        // SAFETY: vfs is initialised by mj_defaultVFS and filled through
+        // MuJoCo's own API; the file written is the one just made, xml.len() + 1
+        // bytes long (the size fits an i32: checked against MAX_XML_BYTES above).
+        let loaded = guard(|| unsafe {
+            ffi::mj_defaultVFS(vfs);
+            // MuJoCo's parser reads the buffer as a C string: add the NUL.
+            if ffi::mj_makeEmptyFileVFS(vfs, cname.as_ptr(), xml.len() as i32 + 1) != 0 {
+                return Err(refused("MuJoCo's virtual file system refused the document"));
+            }
+            let idx = ffi::mj_findFileVFS(vfs, cname.as_ptr());
+            match (*vfs).filedata.get(idx as usize) {
+                Some(&data) if idx >= 0 && !data.is_null() => {
+                    let dst = data as *mut u8;
+                    std::ptr::copy_nonoverlapping(xml.as_ptr(), dst, xml.len());
+                    *dst.add(xml.len()) = 0;
+                    Self::load("<string>", |err| {
+                        ffi::mj_loadXML(cname.as_ptr(), vfs, err, ERR_LEN as i32)
+                    })
+                }
+                _ => Err(refused("MuJoCo's virtual file system lost the document")),
+            }
+        });
+        // SAFETY: vfs is initialised (or still zeroed: no files) and released
+        // once, then deallocated with the layout it was allocated with. A
+        // MuJoCo error while releasing it has nothing left to report.
+        unsafe {
+            let _ = guard(|| ffi::mj_deleteVFS(vfs));
+            std::alloc::dealloc(vfs as *mut u8, layout);
+        }
+        loaded.map_err(|e| refused(&e.to_string()))?
     }
 
     fn load(
@@ -214,9 +216,10 @@ impl Model {
     /// Id of a named object, if it exists.
     pub fn id(&self, kind: ObjType, name: &str) -> Option<usize> {
         let cname = CString::new(name).ok()?;
-        // SAFETY: valid model and NUL-terminated name.
-        let id = unsafe { ffi::mj_name2id(self.as_ptr(), kind.raw(), cname.as_ptr()) };
-        (id >= 0).then_some(id as usize)
+        // SAFETY: valid model and NUL-terminated name. MuJoCo raises an error
+        // only for an object type it does not know, which `ObjType` never holds.
+        let id = guard(|| unsafe { ffi::mj_name2id(self.as_ptr(), kind.raw(), cname.as_ptr()) });
+        id.ok().filter(|&id| id >= 0).map(|id| id as usize)
     }
 
     /// Id of a named object, or an error naming what is missing.
@@ -248,15 +251,13 @@ impl Model {
         if id >= self.count(kind) {
             return String::new();
         }
-        // SAFETY: valid model, id in range (checked above, so it fits an i32);
-        // MuJoCo returns NULL or a NUL-terminated name.
-        unsafe {
-            let p = ffi::mj_id2name(self.as_ptr(), kind.raw(), id as i32);
-            if p.is_null() {
-                String::new()
-            } else {
-                CStr::from_ptr(p).to_string_lossy().into_owned()
-            }
+        // SAFETY: valid model, id in range (checked above, so it fits an i32).
+        // MuJoCo raises an error only for an object type it does not know.
+        let p = guard(|| unsafe { ffi::mj_id2name(self.as_ptr(), kind.raw(), id as i32) });
+        match p {
+            // SAFETY: MuJoCo returns NULL or a NUL-terminated name in the model.
+            Ok(p) if !p.is_null() => unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned(),
+            _ => String::new(),
         }
     }
 
