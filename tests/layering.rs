@@ -1,9 +1,10 @@
 //! The import layering of `docs/architecture.md`, checked on the sources: a
 //! module of `src/` may use only modules of the layers below its own, so
 //! nothing imports upwards and no two modules import each other. Every module
-//! must be listed in a layer.
+//! must be listed in a layer. Inside a module folder no files import each
+//! other in a circle either.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -189,6 +190,221 @@ fn the_parser_sees_grouped_and_plain_imports() {
         used_modules(&code, "crate::"),
         ["env", "error", "rng", "metrics"]
     );
+}
+
+/// A module folder of `src/` (`src/ddpg/`, …): the file that declares its
+/// files (`mod.rs`, or `ddpg.rs` beside `ddpg/`), its module path
+/// (`ddpg`, `env::terrain`) and its files by name (file stem, or the name of a
+/// sub-folder module).
+struct Folder {
+    dir: PathBuf,
+    root: PathBuf,
+    path: String,
+    files: BTreeMap<String, PathBuf>,
+}
+
+/// The node of a folder's graph that its declaring file is.
+const ROOT_NODE: &str = "mod";
+
+/// Every module folder under `dir` (whose module path is `path`).
+fn folders(dir: &Path, path: &str, out: &mut Vec<Folder>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let sub = entry.unwrap().path();
+        if !sub.is_dir() {
+            continue;
+        }
+        let name = sub.file_name().unwrap().to_string_lossy().to_string();
+        let root = if sub.join("mod.rs").exists() {
+            sub.join("mod.rs")
+        } else if dir.join(format!("{name}.rs")).exists() {
+            dir.join(format!("{name}.rs"))
+        } else {
+            continue; // data, not a module (`log/foxglove-schemas/`)
+        };
+        let path = if path.is_empty() {
+            name
+        } else {
+            format!("{path}::{name}")
+        };
+        let mut files = BTreeMap::new();
+        for entry in std::fs::read_dir(&sub).unwrap() {
+            let f = entry.unwrap().path();
+            let stem = f.file_stem().unwrap().to_string_lossy().to_string();
+            if f.extension().is_some_and(|e| e == "rs") && stem != "mod" {
+                files.insert(stem, f);
+            } else if f.is_dir() && f.join("mod.rs").exists() {
+                files.insert(stem, f.join("mod.rs"));
+            }
+        }
+        folders(&sub, &path, out);
+        out.push(Folder {
+            dir: sub,
+            root,
+            path,
+            files,
+        });
+    }
+}
+
+/// The code before its unit tests (`#[cfg(test)]` to the end), where
+/// `super::` names the file itself rather than its folder.
+fn without_tests(code: &str) -> &str {
+    code.split("#[cfg(test)]").next().unwrap()
+}
+
+/// The files of its folder that a file other than the declaring one uses
+/// (`code` without comments): each `super::name` and `crate::{path}::name`
+/// names file `name`, or the declaring file ([`ROOT_NODE`]) for anything else
+/// (an item defined or re-exported there, `super::*`).
+fn child_edges(code: &str, path: &str, files: &BTreeMap<String, PathBuf>) -> BTreeSet<String> {
+    let code = without_tests(code);
+    let mut names = used_modules(code, "super::");
+    names.extend(used_modules(code, &format!("crate::{path}::")));
+    let mut out: BTreeSet<String> = names
+        .into_iter()
+        .filter(|n| !matches!(n.as_str(), "super" | "self" | "crate"))
+        .map(|n| {
+            if files.contains_key(&n) {
+                n
+            } else {
+                ROOT_NODE.to_string()
+            }
+        })
+        .collect();
+    if code.contains("super::*") {
+        out.insert(ROOT_NODE.to_string());
+    }
+    out
+}
+
+/// The files of its folder that the declaring file uses: each `name::`,
+/// `self::name::` or `crate::{path}::name::` of one of `files` (declaring
+/// a file, `mod name;`, is not using it).
+fn root_edges(code: &str, path: &str, files: &BTreeMap<String, PathBuf>) -> BTreeSet<String> {
+    let code = without_tests(code);
+    let own = format!("crate::{path}::");
+    let mut out = BTreeSet::new();
+    for name in files.keys() {
+        for (i, _) in code.match_indices(&format!("{name}::")) {
+            let before = &code[..i];
+            let starts_token = !before
+                .chars()
+                .next_back()
+                .is_some_and(|c| c.is_ascii_alphanumeric() || c == '_' || c == ':');
+            if starts_token || before.ends_with("self::") || before.ends_with(&own) {
+                out.insert(name.clone());
+            }
+        }
+    }
+    out
+}
+
+/// The groups of nodes of `graph` that reach each other (its strongly
+/// connected components of more than one node): each a circle of imports.
+fn circles(graph: &BTreeMap<String, BTreeSet<String>>) -> Vec<Vec<String>> {
+    let reach = |from: &str| -> BTreeSet<String> {
+        let mut seen = BTreeSet::new();
+        let mut todo = vec![from.to_string()];
+        while let Some(n) = todo.pop() {
+            for m in graph.get(&n).into_iter().flatten() {
+                if seen.insert(m.clone()) {
+                    todo.push(m.clone());
+                }
+            }
+        }
+        seen
+    };
+    let reached: BTreeMap<&String, BTreeSet<String>> =
+        graph.keys().map(|n| (n, reach(n))).collect();
+    let mut out: Vec<Vec<String>> = Vec::new();
+    for (n, r) in &reached {
+        if !r.contains(*n) || out.iter().any(|c| c.contains(n)) {
+            continue;
+        }
+        let circle: Vec<String> = reached
+            .iter()
+            .filter(|(m, rm)| r.contains(**m) && rm.contains(*n))
+            .map(|(m, _)| (*m).clone())
+            .collect();
+        out.push(circle);
+    }
+    out
+}
+
+#[test]
+fn no_files_of_a_module_folder_import_each_other_in_a_circle() {
+    let mut all = Vec::new();
+    folders(&Path::new(ROOT).join("src"), "", &mut all);
+    assert!(
+        all.iter().any(|f| f.path == "ddpg"),
+        "no module folder found"
+    );
+    let mut found = Vec::new();
+    for folder in &all {
+        let read = |p: &Path| strip_comments(&std::fs::read_to_string(p).unwrap());
+        let mut graph = BTreeMap::new();
+        let root = read(&folder.root);
+        graph.insert(
+            ROOT_NODE.to_string(),
+            root_edges(&root, &folder.path, &folder.files),
+        );
+        for (name, file) in &folder.files {
+            let mut edges = child_edges(&read(file), &folder.path, &folder.files);
+            edges.remove(name);
+            graph.insert(name.clone(), edges);
+        }
+        let shown = |n: &String| match folder.files.get(n) {
+            Some(f) => f.strip_prefix(&folder.dir).unwrap().display().to_string(),
+            None => folder
+                .root
+                .file_name()
+                .unwrap()
+                .to_string_lossy()
+                .to_string(),
+        };
+        for circle in circles(&graph) {
+            let names: Vec<String> = circle.iter().map(shown).collect();
+            found.push(format!(
+                "{}: {}",
+                folder.dir.strip_prefix(ROOT).unwrap().display(),
+                names.join(", ")
+            ));
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "files of one folder importing each other in a circle:\n{}",
+        found.join("\n")
+    );
+}
+
+#[test]
+fn the_folder_graph_sees_sibling_files_the_declaring_file_and_circles() {
+    let files: BTreeMap<String, PathBuf> = ["a", "b", "c"]
+        .iter()
+        .map(|n| (n.to_string(), PathBuf::from(format!("{n}.rs"))))
+        .collect();
+    let child = strip_comments(
+        "use super::{a::X, b};\n// super::c in a comment\nuse super::Item;\n\
+         let y = crate::m::c::f();\n#[cfg(test)]\nmod tests { use super::*; }",
+    );
+    let edges: Vec<String> = child_edges(&child, "m", &files).into_iter().collect();
+    assert_eq!(edges, ["a", "b", "c", "mod"]);
+    assert!(child_edges("use super::*;", "m", &files).contains(ROOT_NODE));
+    let root = "pub mod a;\nmod b;\npub use a::X;\nfn f() { self::c::g(); crate::other::b::h(); }";
+    let edges: Vec<String> = root_edges(root, "m", &files).into_iter().collect();
+    assert_eq!(edges, ["a", "c"]);
+    let graph: BTreeMap<String, BTreeSet<String>> = [
+        ("mod", vec!["a"]),
+        ("a", vec!["b"]),
+        ("b", vec!["mod", "c"]),
+        ("c", vec![]),
+        ("d", vec!["c"]),
+    ]
+    .into_iter()
+    .map(|(n, e)| (n.to_string(), e.into_iter().map(String::from).collect()))
+    .collect();
+    assert_eq!(circles(&graph), [["a", "b", "mod"]]);
 }
 
 /// The string literals of Rust source `text` (contents as written, escapes
