@@ -22,6 +22,11 @@ pub mod schema {
     pub const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
 }
 
+/// Encoding of every message.
+pub const MESSAGE_ENCODING: &str = "json";
+/// Encoding of every schema.
+pub const SCHEMA_ENCODING: &str = "jsonschema";
+
 /// The topics: each controller's under its name, so that logs of several
 /// controllers open together without collisions.
 pub mod topic {
@@ -49,35 +54,42 @@ pub mod topic {
     }
 }
 
-/// Encoding of every message.
-pub const MESSAGE_ENCODING: &str = "json";
-/// Encoding of every schema.
-pub const SCHEMA_ENCODING: &str = "jsonschema";
-
 /// The metadata records and their keys (every value a string).
 pub mod meta {
     /// The record describing the run, first in the file.
     pub const RUN: &str = "shellflip";
     /// The record closing an eval file.
     pub const SUMMARY: &str = "shellflip.summary";
-    /// [`RUN`]: the controller's name, the topics' prefix.
-    pub const CONTROLLER: &str = "controller";
-    /// [`RUN`]: the batch's or the run's seed.
-    pub const SEED: &str = "seed";
-    /// [`RUN`]: SHA-256 of the MJCF attached.
-    pub const MODEL_SHA256: &str = "model_sha256";
-    /// [`RUN`]: the program's version.
-    pub const PROGRAM_VERSION: &str = "program_version";
-    /// [`RUN`]: MuJoCo's version.
-    pub const MUJOCO_VERSION: &str = "mujoco_version";
-    /// [`RUN`]: the shell's edge angle (rad).
-    pub const EDGE_ANGLE: &str = "edge_angle";
-    /// [`RUN`]: every parameter of the run, as JSON.
-    pub const PARAMETERS: &str = "parameters";
-    /// [`SUMMARY`]: the paper's push tolerance (N), `null` when not searched.
-    pub const PUSH_TOLERANCE_N: &str = "push_tolerance_n";
-    /// [`SUMMARY`]: the worst-case tolerance (JSON, as in `eval`'s JSON), when searched.
-    pub const WORST_TOLERANCE: &str = "worst_tolerance";
+
+    /// The keys of [`RUN`](super::meta::RUN) that say what ran.
+    pub mod run {
+        /// The controller's name, the topics' prefix.
+        pub const CONTROLLER: &str = "controller";
+        /// The batch's or the run's seed.
+        pub const SEED: &str = "seed";
+        /// The shell's edge angle (rad).
+        pub const EDGE_ANGLE: &str = "edge_angle";
+        /// Every parameter of the run, as JSON.
+        pub const PARAMETERS: &str = "parameters";
+    }
+
+    /// The keys of [`RUN`](super::meta::RUN) that say what it ran with.
+    pub mod provenance {
+        /// SHA-256 of the MJCF attached.
+        pub const MODEL_SHA256: &str = "model_sha256";
+        /// The program's version.
+        pub const PROGRAM_VERSION: &str = "program_version";
+        /// MuJoCo's version.
+        pub const MUJOCO_VERSION: &str = "mujoco_version";
+    }
+
+    /// The keys of [`SUMMARY`](super::meta::SUMMARY).
+    pub mod summary {
+        /// The paper's push tolerance (N), `null` when not searched.
+        pub const PUSH_TOLERANCE_N: &str = "push_tolerance_n";
+        /// The worst-case tolerance (JSON, as in `eval`'s JSON), when searched.
+        pub const WORST_TOLERANCE: &str = "worst_tolerance";
+    }
 }
 
 /// Name of the MJCF attachment.

@@ -42,7 +42,7 @@ impl Run {
     pub fn task(&self) -> String {
         let params: serde_json::Value = self
             .metadata
-            .get(meta::PARAMETERS)
+            .get(meta::run::PARAMETERS)
             .and_then(|p| serde_json::from_str(p).ok())
             .unwrap_or_default();
         if let Some(t) = params["task"].as_str() {
@@ -94,7 +94,7 @@ impl State {
     fn on_metadata(&mut self, name: &str, map: BTreeMap<String, String>) -> Result<()> {
         if name == meta::SUMMARY {
             let v = map
-                .get(meta::PUSH_TOLERANCE_N)
+                .get(meta::summary::PUSH_TOLERANCE_N)
                 .map(String::as_str)
                 .unwrap_or("null");
             self.summary = Some(if v == "null" {
@@ -106,12 +106,12 @@ impl State {
                 )
             });
             self.worst = map
-                .get(meta::WORST_TOLERANCE)
+                .get(meta::summary::WORST_TOLERANCE)
                 .map(|v| {
                     serde_json::from_str(v).map_err(|e| {
                         Error::new(format!(
                             "bad {} in {}: {e}",
-                            meta::WORST_TOLERANCE,
+                            meta::summary::WORST_TOLERANCE,
                             meta::SUMMARY
                         ))
                     })
@@ -123,11 +123,11 @@ impl State {
             return Ok(());
         }
         let c = map
-            .get(meta::CONTROLLER)
+            .get(meta::run::CONTROLLER)
             .ok_or_else(|| Error::new("the shellflip metadata has no controller"))?
             .clone();
         let edge = map
-            .get(meta::EDGE_ANGLE)
+            .get(meta::run::EDGE_ANGLE)
             .ok_or_else(|| Error::new("the shellflip metadata has no edge_angle"))?;
         self.edge_angle = edge.parse().map_err(|_| {
             Error::new(format!("bad edge_angle '{edge}' in the shellflip metadata"))
@@ -265,7 +265,10 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Run> {
         }));
     }
     Ok(Run {
-        controller: metadata.get(meta::CONTROLLER).cloned().unwrap_or_default(),
+        controller: metadata
+            .get(meta::run::CONTROLLER)
+            .cloned()
+            .unwrap_or_default(),
         metadata,
         traces: st.traces,
         push_tolerance_n: st.summary,

@@ -417,9 +417,12 @@ impl LogWriter {
         let value = row
             .push_tolerance_n
             .map_or_else(|| "null".to_string(), |f| format!("{f}"));
-        let mut metadata = BTreeMap::from([(meta::PUSH_TOLERANCE_N.to_string(), value)]);
+        let mut metadata = BTreeMap::from([(meta::summary::PUSH_TOLERANCE_N.to_string(), value)]);
         if let Some(w) = &row.worst_tolerance {
-            metadata.insert(meta::WORST_TOLERANCE.to_string(), serde_json::to_string(w)?);
+            metadata.insert(
+                meta::summary::WORST_TOLERANCE.to_string(),
+                serde_json::to_string(w)?,
+            );
         }
         let r = f.mcap.write_metadata(&Metadata {
             name: meta::SUMMARY.into(),
@@ -512,20 +515,20 @@ fn metadata(info: &RunInfo, edge_angle: f64) -> Result<BTreeMap<String, String>>
     let sha = Sha256::digest(info.mjcf_text.as_bytes());
     let hex: String = sha.iter().map(|b| format!("{b:02x}")).collect();
     Ok(BTreeMap::from([
-        (meta::CONTROLLER.to_string(), info.controller.clone()),
-        (meta::SEED.to_string(), info.seed.to_string()),
-        (meta::MODEL_SHA256.to_string(), hex),
+        (meta::run::CONTROLLER.to_string(), info.controller.clone()),
+        (meta::run::SEED.to_string(), info.seed.to_string()),
+        (meta::provenance::MODEL_SHA256.to_string(), hex),
         (
-            meta::PROGRAM_VERSION.to_string(),
+            meta::provenance::PROGRAM_VERSION.to_string(),
             env!("CARGO_PKG_VERSION").to_string(),
         ),
         (
-            meta::MUJOCO_VERSION.to_string(),
+            meta::provenance::MUJOCO_VERSION.to_string(),
             crate::sim::mujoco_version(),
         ),
-        (meta::EDGE_ANGLE.to_string(), format!("{edge_angle}")),
+        (meta::run::EDGE_ANGLE.to_string(), format!("{edge_angle}")),
         (
-            meta::PARAMETERS.to_string(),
+            meta::run::PARAMETERS.to_string(),
             serde_json::to_string(&info.parameters)?,
         ),
     ]))

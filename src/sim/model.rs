@@ -76,6 +76,56 @@ const MAX_XML_BYTES: u64 = 64 << 20;
 /// Size of MuJoCo's error buffer for load errors.
 const ERR_LEN: usize = 1000;
 
+/// Counts of `mjModel` (its `int` size fields) as `usize`: `name;`.
+macro_rules! model_sizes {
+    ($($(#[$doc:meta])* $name:ident;)*) => {
+        $(
+            $(#[$doc])*
+            pub fn $name(&self) -> usize {
+                self.raw().$name as usize
+            }
+        )*
+    };
+}
+
+/// Whole `mjModel` arrays of `f64`, read and written: `get, get_mut, field,
+/// length(model);`.
+macro_rules! model_arrays {
+    ($($(#[$doc:meta])* $get:ident, $get_mut:ident, $field:ident, $len:expr;)*) => {
+        $(
+            $(#[$doc])*
+            pub fn $get(&self) -> &[f64] {
+                self.array(self.raw().$field, $len(self))
+            }
+            #[doc = concat!("Writable [`Model::", stringify!($get), "`].")]
+            pub fn $get_mut(&mut self) -> &mut [f64] {
+                let (p, n) = (self.raw().$field, $len(self));
+                self.array_mut(p, n)
+            }
+        )*
+    };
+}
+
+/// One actuator's row of a per-actuator `mjModel` array of `width` numbers
+/// each, read and written: `get, get_mut, field, width;`.
+macro_rules! actuator_rows {
+    ($($(#[$doc:meta])* $get:ident, $get_mut:ident, $field:ident, $width:expr;)*) => {
+        $(
+            $(#[$doc])*
+            pub fn $get(&self, act: usize) -> &[f64] {
+                const N: usize = $width as usize;
+                &self.array(self.raw().$field, N * self.nu())[N * act..N * act + N]
+            }
+            #[doc = concat!("Writable [`Model::", stringify!($get), "`].")]
+            pub fn $get_mut(&mut self, act: usize) -> &mut [f64] {
+                const N: usize = $width as usize;
+                let (p, n) = (self.raw().$field, N * self.nu());
+                &mut self.array_mut(p, n)[N * act..N * act + N]
+            }
+        )*
+    };
+}
+
 impl Model {
     /// Loads and compiles an MJCF file.
     pub fn from_xml_file(path: impl AsRef<Path>) -> Result<Model, SimError> {
@@ -261,30 +311,23 @@ impl Model {
         }
     }
 
-    pub fn nq(&self) -> usize {
-        self.raw().nq as usize
-    }
-    pub fn nv(&self) -> usize {
-        self.raw().nv as usize
-    }
-    pub fn nu(&self) -> usize {
-        self.raw().nu as usize
-    }
-    pub fn na(&self) -> usize {
-        self.raw().na as usize
-    }
-    pub fn nbody(&self) -> usize {
-        self.raw().nbody as usize
-    }
-    pub fn ngeom(&self) -> usize {
-        self.raw().ngeom as usize
-    }
-    pub fn nsensordata(&self) -> usize {
-        self.raw().nsensordata as usize
-    }
-    /// Number of keyframes.
-    pub fn nkey(&self) -> usize {
-        self.raw().nkey as usize
+    model_sizes! {
+        /// Number of generalized positions.
+        nq;
+        /// Number of degrees of freedom (generalized velocities).
+        nv;
+        /// Number of actuators (controls).
+        nu;
+        /// Number of actuator activations.
+        na;
+        /// Number of bodies, the world (body 0) included.
+        nbody;
+        /// Number of geoms.
+        ngeom;
+        /// Number of sensor readings (`sensordata`'s length).
+        nsensordata;
+        /// Number of keyframes.
+        nkey;
     }
     /// Physics time step in seconds.
     pub fn timestep(&self) -> f64 {
@@ -324,66 +367,25 @@ impl Model {
         // SAFETY: `&mut self` is exclusive; opt is plain data inside the struct.
         unsafe { self.ptr.as_mut() }.opt.gravity = g;
     }
-    /// Writable `body_mass` (nbody).
-    pub fn body_mass_mut(&mut self) -> &mut [f64] {
-        let (p, n) = (self.raw().body_mass, self.nbody());
-        self.array_mut(p, n)
+    model_arrays! {
+        /// Mass of each body (`body_mass`, nbody values; body 0 is the world).
+        body_mass, body_mass_mut, body_mass, |m: &Model| m.nbody();
+        /// Principal moments of inertia of each body (nbody × 3, in its inertia frame).
+        body_inertia, body_inertia_mut, body_inertia, |m: &Model| 3 * m.nbody();
+        /// Centre of mass of each body in its frame (`body_ipos`, nbody × 3).
+        body_ipos, body_ipos_mut, body_ipos, |m: &Model| 3 * m.nbody();
+        /// Friction of each geom: sliding, torsional, rolling (`geom_friction`, ngeom × 3).
+        geom_friction, geom_friction_mut, geom_friction, |m: &Model| 3 * m.ngeom();
+        /// Damping of each degree of freedom (`dof_damping`, nv).
+        dof_damping, dof_damping_mut, dof_damping, |m: &Model| m.nv();
     }
-    /// Writable `body_inertia` (nbody × 3).
-    pub fn body_inertia_mut(&mut self) -> &mut [f64] {
-        let (p, n) = (self.raw().body_inertia, 3 * self.nbody());
-        self.array_mut(p, n)
-    }
-    /// Centre of mass of each body in its frame (`body_ipos`, nbody × 3).
-    pub fn body_ipos(&self) -> &[f64] {
-        self.array(self.raw().body_ipos, 3 * self.nbody())
-    }
-    /// Writable `body_ipos` (nbody × 3).
-    pub fn body_ipos_mut(&mut self) -> &mut [f64] {
-        let (p, n) = (self.raw().body_ipos, 3 * self.nbody());
-        self.array_mut(p, n)
-    }
-    /// Friction of each geom: sliding, torsional, rolling (`geom_friction`, ngeom × 3).
-    pub fn geom_friction(&self) -> &[f64] {
-        self.array(self.raw().geom_friction, 3 * self.ngeom())
-    }
-    /// Writable `geom_friction` (ngeom × 3).
-    pub fn geom_friction_mut(&mut self) -> &mut [f64] {
-        let (p, n) = (self.raw().geom_friction, 3 * self.ngeom());
-        self.array_mut(p, n)
-    }
-    /// Damping of each degree of freedom (`dof_damping`, nv).
-    pub fn dof_damping(&self) -> &[f64] {
-        self.array(self.raw().dof_damping, self.nv())
-    }
-    /// Writable `dof_damping` (nv).
-    pub fn dof_damping_mut(&mut self) -> &mut [f64] {
-        let (p, n) = (self.raw().dof_damping, self.nv());
-        self.array_mut(p, n)
-    }
-    /// Gain parameters of actuator `act` (`actuator_gainprm`, mjNGAIN = 10 each;
-    /// a position servo's kp is entry 0).
-    pub fn actuator_gainprm(&self, act: usize) -> &[f64] {
-        const N: usize = ffi::mjNGAIN as usize;
-        &self.array(self.raw().actuator_gainprm, N * self.nu())[N * act..N * act + N]
-    }
-    /// Writable gain parameters of actuator `act`.
-    pub fn actuator_gainprm_mut(&mut self, act: usize) -> &mut [f64] {
-        const N: usize = ffi::mjNGAIN as usize;
-        let (p, n) = (self.raw().actuator_gainprm, N * self.nu());
-        &mut self.array_mut(p, n)[N * act..N * act + N]
-    }
-    /// Bias parameters of actuator `act` (`actuator_biasprm`, mjNBIAS = 10 each;
-    /// a position servo's −kp and −kv are entries 1 and 2).
-    pub fn actuator_biasprm(&self, act: usize) -> &[f64] {
-        const N: usize = ffi::mjNBIAS as usize;
-        &self.array(self.raw().actuator_biasprm, N * self.nu())[N * act..N * act + N]
-    }
-    /// Writable bias parameters of actuator `act`.
-    pub fn actuator_biasprm_mut(&mut self, act: usize) -> &mut [f64] {
-        const N: usize = ffi::mjNBIAS as usize;
-        let (p, n) = (self.raw().actuator_biasprm, N * self.nu());
-        &mut self.array_mut(p, n)[N * act..N * act + N]
+    actuator_rows! {
+        /// Gain parameters of actuator `act` (`actuator_gainprm`, mjNGAIN = 10 each;
+        /// a position servo's kp is entry 0).
+        actuator_gainprm, actuator_gainprm_mut, actuator_gainprm, ffi::mjNGAIN;
+        /// Bias parameters of actuator `act` (`actuator_biasprm`, mjNBIAS = 10 each;
+        /// a position servo's −kp and −kv are entries 1 and 2).
+        actuator_biasprm, actuator_biasprm_mut, actuator_biasprm, ffi::mjNBIAS;
     }
     /// Writable force range `[lo, hi]` of actuator `act` (`actuator_forcerange`;
     /// it acts only where the actuator is force-limited).
@@ -392,14 +394,6 @@ impl Model {
         &mut self.array_mut(p, n)[2 * act..2 * act + 2]
     }
 
-    /// Mass of each body (`body_mass`, nbody values; body 0 is the world).
-    pub fn body_mass(&self) -> &[f64] {
-        self.array(self.raw().body_mass, self.nbody())
-    }
-    /// Principal moments of inertia of each body (nbody × 3, in its inertia frame).
-    pub fn body_inertia(&self) -> &[f64] {
-        self.array(self.raw().body_inertia, 3 * self.nbody())
-    }
     /// qpos address of joint `joint`.
     pub fn jnt_qposadr(&self, joint: usize) -> usize {
         self.array(self.raw().jnt_qposadr, self.count(ObjType::Joint))[joint] as usize
@@ -481,13 +475,26 @@ impl Model {
         }
     }
 
+    /// Mesh `mesh`'s part of a mesh array of 3 numbers a row (`data`, `rows`
+    /// rows in all), where `adr` and `num` give each mesh's first row and count.
+    fn mesh_rows<T>(
+        &self,
+        mesh: usize,
+        (adr, num): (*const i32, *const i32),
+        data: *const T,
+        rows: i32,
+    ) -> &[T] {
+        let n = self.count(ObjType::Mesh);
+        let first = self.array(adr, n)[mesh] as usize;
+        let count = self.array(num, n)[mesh] as usize;
+        &self.array(data, 3 * rows.max(0) as usize)[3 * first..3 * (first + count)]
+    }
+
     /// Vertices of mesh `mesh` (in the mesh's frame, as MuJoCo stores them).
     pub fn mesh_vertices(&self, mesh: usize) -> Vec<[f32; 3]> {
         let r = self.raw();
-        let n = self.count(ObjType::Mesh);
-        let adr = self.array(r.mesh_vertadr, n)[mesh] as usize;
-        let num = self.array(r.mesh_vertnum, n)[mesh] as usize;
-        self.array(r.mesh_vert, 3 * r.nmeshvert.max(0) as usize)[3 * adr..3 * (adr + num)]
+        let span = (r.mesh_vertadr.cast_const(), r.mesh_vertnum.cast_const());
+        self.mesh_rows(mesh, span, r.mesh_vert, r.nmeshvert)
             .chunks_exact(3)
             .map(|v| [v[0], v[1], v[2]])
             .collect()
@@ -496,10 +503,8 @@ impl Model {
     /// Triangles of mesh `mesh` (vertex indices into [`Model::mesh_vertices`]).
     pub fn mesh_faces(&self, mesh: usize) -> Vec<[u32; 3]> {
         let r = self.raw();
-        let n = self.count(ObjType::Mesh);
-        let adr = self.array(r.mesh_faceadr, n)[mesh] as usize;
-        let num = self.array(r.mesh_facenum, n)[mesh] as usize;
-        self.array(r.mesh_face, 3 * r.nmeshface.max(0) as usize)[3 * adr..3 * (adr + num)]
+        let span = (r.mesh_faceadr.cast_const(), r.mesh_facenum.cast_const());
+        self.mesh_rows(mesh, span, r.mesh_face, r.nmeshface)
             .chunks_exact(3)
             .map(|f| [f[0] as u32, f[1] as u32, f[2] as u32])
             .collect()
@@ -522,11 +527,18 @@ pub enum GeomKind {
 /// A geom's shape and placement in its body's frame, MuJoCo's `geom_*` arrays.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GeomInfo {
+    /// The body it is attached to.
     pub body: usize,
+    /// Its shape.
     pub kind: GeomKind,
+    /// Its dimensions (`geom_size`), which MuJoCo defines for each kind: a
+    /// sphere's radius, a capsule's radius and half length, a box's half sizes.
     pub size: [f64; 3],
+    /// Its position in the body's frame.
     pub pos: [f64; 3],
+    /// Its orientation in the body's frame (a quaternion w, x, y, z).
     pub quat: [f64; 4],
+    /// Its colour: red, green, blue and alpha in [0, 1].
     pub rgba: [f32; 4],
 }
 
