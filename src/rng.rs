@@ -100,26 +100,33 @@ mod tests {
                 0xf88b_b8a8_724c_81ec
             ]
         );
-        let mut r = Rng::new(0);
-        let first: Vec<u64> = (0..3).map(|_| r.next_u64()).collect();
-        assert_eq!(
-            first,
-            [
-                0x5317_5d61_490b_23df,
-                0x61da_6f3d_c380_d507,
-                0x5c0f_df91_ec9a_7bfc
-            ]
-        );
-        let mut r = Rng::new(42);
-        let first: Vec<u64> = (0..3).map(|_| r.next_u64()).collect();
-        assert_eq!(
-            first,
-            [
-                0xd076_4d4f_4476_689f,
-                0x519e_4174_576f_3791,
-                0xfbe0_7cfb_0c24_ed8c
-            ]
-        );
+        // The first three numbers of seeds 0 and 42.
+        let known: [(u64, [u64; 3]); 2] = [
+            (
+                0,
+                [
+                    0x5317_5d61_490b_23df,
+                    0x61da_6f3d_c380_d507,
+                    0x5c0f_df91_ec9a_7bfc,
+                ],
+            ),
+            (
+                42,
+                [
+                    0xd076_4d4f_4476_689f,
+                    0x519e_4174_576f_3791,
+                    0xfbe0_7cfb_0c24_ed8c,
+                ],
+            ),
+        ];
+        for (seed, expected) in known {
+            let mut r = Rng::new(seed);
+            assert_eq!(
+                [r.next_u64(), r.next_u64(), r.next_u64()],
+                expected,
+                "seed {seed}"
+            );
+        }
         let mut r = Rng::new(7);
         assert_eq!(r.uniform(), 0.05536043647833311);
         assert_eq!(r.below(1000), 172);

@@ -369,10 +369,10 @@ impl Agent {
             }
         }
         let b = &self.batch;
-        let s = Tensor::f_from_slice(&b.obs)?.view([n, FEAT_DIM as i64]);
-        let a = Tensor::f_from_slice(&b.act)?.view([n, 1]);
-        let r = Tensor::f_from_slice(&b.rew)?.view([n, 1]);
-        let s2 = Tensor::f_from_slice(&b.next_obs)?.view([n, FEAT_DIM as i64]);
+        let s = Tensor::f_from_slice(&b.rows.obs)?.view([n, FEAT_DIM as i64]);
+        let a = Tensor::f_from_slice(&b.rows.act)?.view([n, 1]);
+        let r = Tensor::f_from_slice(&b.rows.rew)?.view([n, 1]);
+        let s2 = Tensor::f_from_slice(&b.rows.next_obs)?.view([n, FEAT_DIM as i64]);
         let boot = Tensor::f_from_slice(&b.boot)?.view([n, 1]);
 
         // 1. Critic(s): regress Q(s, a) on the n-step target

@@ -14,10 +14,7 @@ pub struct Replay {
     capacity: usize,
     len: usize,
     next: usize,
-    obs: Vec<f32>,
-    act: Vec<f32>,
-    rew: Vec<f32>,
-    next_obs: Vec<f32>,
+    rows: Columns,
     /// 1 where the transition ended in a recovery (no bootstrapping past it).
     done: Vec<f32>,
     /// γᵐ: the discount of the bootstrapped value, m the transition's steps.
@@ -30,10 +27,7 @@ impl Replay {
             capacity,
             len: 0,
             next: 0,
-            obs: vec![0.0; capacity * FEAT_DIM],
-            act: vec![0.0; capacity],
-            rew: vec![0.0; capacity],
-            next_obs: vec![0.0; capacity * FEAT_DIM],
+            rows: Columns::new(capacity),
             done: vec![0.0; capacity],
             discount: vec![0.0; capacity],
         }
@@ -46,13 +40,14 @@ impl Replay {
     pub fn save_into(&self, h: &Hyper, out: &mut Tensors) -> usize {
         let (n, d) = (self.len as i64, FEAT_DIM as i64);
         let rows = |v: &[f32], w: usize| v[..self.len * w].to_vec();
-        out.push("replay.obs".into(), vec![n, d], rows(&self.obs, FEAT_DIM));
-        out.push("replay.act".into(), vec![n], rows(&self.act, 1));
-        out.push("replay.rew".into(), vec![n], rows(&self.rew, 1));
+        let c = &self.rows;
+        out.push("replay.obs".into(), vec![n, d], rows(&c.obs, FEAT_DIM));
+        out.push("replay.act".into(), vec![n], rows(&c.act, 1));
+        out.push("replay.rew".into(), vec![n], rows(&c.rew, 1));
         out.push(
             "replay.next_obs".into(),
             vec![n, d],
-            rows(&self.next_obs, FEAT_DIM),
+            rows(&c.next_obs, FEAT_DIM),
         );
         out.push("replay.done".into(), vec![n], rows(&self.done, 1));
         if h.n_step > 1 {
@@ -81,10 +76,10 @@ impl Replay {
             dst[..data.len()].copy_from_slice(data);
             Ok(())
         };
-        fill("replay.obs", &[n, d], &mut rp.obs)?;
-        fill("replay.act", &[n], &mut rp.act)?;
-        fill("replay.rew", &[n], &mut rp.rew)?;
-        fill("replay.next_obs", &[n, d], &mut rp.next_obs)?;
+        fill("replay.obs", &[n, d], &mut rp.rows.obs)?;
+        fill("replay.act", &[n], &mut rp.rows.act)?;
+        fill("replay.rew", &[n], &mut rp.rows.rew)?;
+        fill("replay.next_obs", &[n, d], &mut rp.rows.next_obs)?;
         fill("replay.done", &[n], &mut rp.done)?;
         if h.n_step > 1 {
             fill("replay.discount", &[n], &mut rp.discount)?;
@@ -116,10 +111,7 @@ impl Replay {
         discount: f32,
     ) {
         let i = self.next;
-        self.obs[i * FEAT_DIM..(i + 1) * FEAT_DIM].copy_from_slice(s);
-        self.next_obs[i * FEAT_DIM..(i + 1) * FEAT_DIM].copy_from_slice(s2);
-        self.act[i] = a;
-        self.rew[i] = r;
+        self.rows.set(i, s, a, r, s2);
         self.done[i] = f32::from(u8::from(done));
         self.discount[i] = discount;
         self.next = (i + 1) % self.capacity;
@@ -128,14 +120,9 @@ impl Replay {
 
     /// Fills `b` with a uniform sample (with replacement) drawn from `rng`.
     pub(super) fn sample(&self, rng: &mut Rng, b: &mut Minibatch) {
-        for k in 0..b.act.len() {
+        for k in 0..b.boot.len() {
             let i = rng.below(self.len);
-            b.obs[k * FEAT_DIM..(k + 1) * FEAT_DIM]
-                .copy_from_slice(&self.obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]);
-            b.next_obs[k * FEAT_DIM..(k + 1) * FEAT_DIM]
-                .copy_from_slice(&self.next_obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]);
-            b.act[k] = self.act[i];
-            b.rew[k] = self.rew[i];
+            b.rows.copy_row(k, &self.rows, i);
             b.boot[k] = (1.0 - self.done[i]) * self.discount[i];
         }
     }
@@ -203,12 +190,46 @@ pub fn record_step(
     }
 }
 
-/// One minibatch, in buffers allocated once.
-pub(super) struct Minibatch {
+/// Transitions column by column (row i of each column is transition i):
+/// states, actions, returns and the states they end in, as the replay buffer
+/// keeps them and a minibatch hands them to the update.
+pub(super) struct Columns {
     pub(super) obs: Vec<f32>,
     pub(super) act: Vec<f32>,
     pub(super) rew: Vec<f32>,
     pub(super) next_obs: Vec<f32>,
+}
+
+impl Columns {
+    /// `n` rows of zeros.
+    fn new(n: usize) -> Columns {
+        Columns {
+            obs: vec![0.0; n * FEAT_DIM],
+            act: vec![0.0; n],
+            rew: vec![0.0; n],
+            next_obs: vec![0.0; n * FEAT_DIM],
+        }
+    }
+
+    /// Row `i` becomes (`s`, `a`, `r`, `s2`).
+    fn set(&mut self, i: usize, s: &[f32], a: f32, r: f32, s2: &[f32]) {
+        self.obs[i * FEAT_DIM..(i + 1) * FEAT_DIM].copy_from_slice(s);
+        self.next_obs[i * FEAT_DIM..(i + 1) * FEAT_DIM].copy_from_slice(s2);
+        self.act[i] = a;
+        self.rew[i] = r;
+    }
+
+    /// Row `k` becomes row `i` of `src`.
+    fn copy_row(&mut self, k: usize, src: &Columns, i: usize) {
+        let states = i * FEAT_DIM..(i + 1) * FEAT_DIM;
+        let (s, s2) = (&src.obs[states.clone()], &src.next_obs[states]);
+        self.set(k, s, src.act[i], src.rew[i], s2);
+    }
+}
+
+/// One minibatch, in buffers allocated once.
+pub(super) struct Minibatch {
+    pub(super) rows: Columns,
     /// γᵐ·(1 − done): the weight of Q′ at the transition's end in the target.
     pub(super) boot: Vec<f32>,
     /// The clipped target-policy noise of each row (TD3's smoothing).
@@ -218,10 +239,7 @@ pub(super) struct Minibatch {
 impl Minibatch {
     pub(super) fn new(n: usize) -> Minibatch {
         Minibatch {
-            obs: vec![0.0; n * FEAT_DIM],
-            act: vec![0.0; n],
-            rew: vec![0.0; n],
-            next_obs: vec![0.0; n * FEAT_DIM],
+            rows: Columns::new(n),
             boot: vec![0.0; n],
             target_noise: vec![0.0; n],
         }
@@ -288,21 +306,21 @@ mod tests {
                 // What the update sees of transition i: a one-row minibatch.
                 let mut one = Replay::new(1);
                 let mut s = [0.0; FEAT_DIM];
-                s.copy_from_slice(&replay.obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]);
+                s.copy_from_slice(&replay.rows.obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]);
                 let mut s2 = [0.0; FEAT_DIM];
-                s2.copy_from_slice(&replay.next_obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]);
+                s2.copy_from_slice(&replay.rows.next_obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]);
                 let done = replay.done[i] == 1.0;
                 one.push(
                     &s,
-                    replay.act[i],
-                    replay.rew[i],
+                    replay.rows.act[i],
+                    replay.rows.rew[i],
                     &s2,
                     done,
                     replay.discount[i],
                 );
                 one.sample(&mut Rng::new(0), &mut batch);
-                assert_eq!((batch.obs[0], batch.next_obs[0]), (s[0], s2[0]));
-                let row = (s[0], replay.act[i], replay.rew[i], s2[0]);
+                assert_eq!((batch.rows.obs[0], batch.rows.next_obs[0]), (s[0], s2[0]));
+                let row = (s[0], replay.rows.act[i], replay.rows.rew[i], s2[0]);
                 (
                     row.0,
                     row.1,
@@ -414,14 +432,14 @@ mod wrap_around {
         replay.sample(&mut Rng::new(1), &mut batch);
         let mut seen = [false; 5];
         for i in 0..200 {
-            let a = batch.act[i];
+            let a = batch.rows.act[i];
             seen[a as usize] = true;
             // Each sampled row is one transition, all of its fields together.
-            assert_eq!(batch.rew[i], 10.0 * a);
-            assert!(batch.obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]
+            assert_eq!(batch.rows.rew[i], 10.0 * a);
+            assert!(batch.rows.obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]
                 .iter()
                 .all(|&x| x == a));
-            assert!(batch.next_obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]
+            assert!(batch.rows.next_obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]
                 .iter()
                 .all(|&x| x == a + 1.0));
             assert_eq!(batch.boot[i], if a == 4.0 { 0.0 } else { 0.5 });

@@ -7,32 +7,38 @@
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
-/// The schema names, one per kind of channel (Foxglove recognises a JSON
-/// channel by its schema's name; [`super::schemas`] holds the texts).
-pub mod schema {
+/// The schemas, one per kind of channel ([`super::schemas`] holds their
+/// texts).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Schema {
     /// `/{c}/state`: one message per control step.
-    pub const STATE: &str = "shellflip.State";
+    State,
     /// `/{c}/event`: an episode's start, its events and its end.
-    pub const EVENT: &str = "shellflip.Event";
+    Event,
     /// `/train/episode`: one message per training episode.
-    pub const TRAIN_EPISODE: &str = "shellflip.TrainEpisode";
+    TrainEpisode,
     /// `/{c}/tf`: the bodies' poses (Foxglove's own schema).
-    pub const FRAME_TRANSFORMS: &str = "foxglove.FrameTransforms";
+    FrameTransforms,
     /// `/{c}/scene`: the robot's shapes (Foxglove's own schema).
-    pub const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
+    SceneUpdate,
 }
 
-/// Encoding of every message.
-pub const MESSAGE_ENCODING: &str = "json";
-/// Encoding of every schema.
-pub const SCHEMA_ENCODING: &str = "jsonschema";
+impl Schema {
+    /// Its name in the file: Foxglove recognises a JSON channel by it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Schema::State => "shellflip.State",
+            Schema::Event => "shellflip.Event",
+            Schema::TrainEpisode => "shellflip.TrainEpisode",
+            Schema::FrameTransforms => "foxglove.FrameTransforms",
+            Schema::SceneUpdate => "foxglove.SceneUpdate",
+        }
+    }
+}
 
 /// The topics: each controller's under its name, so that logs of several
 /// controllers open together without collisions.
 pub mod topic {
-    /// The training curve.
-    pub const TRAIN: &str = "/train/episode";
-
     /// `controller`'s per-step states.
     pub fn state(controller: &str) -> String {
         format!("/{controller}/state")
@@ -52,17 +58,22 @@ pub mod topic {
     pub fn scene(controller: &str) -> String {
         format!("/{controller}/scene")
     }
+
+    /// The training curve.
+    pub const TRAIN: &str = "/train/episode";
 }
+
+/// Encoding of every message.
+pub const MESSAGE_ENCODING: &str = "json";
+/// Encoding of every schema.
+pub const SCHEMA_ENCODING: &str = "jsonschema";
 
 /// The metadata records and their keys (every value a string).
 pub mod meta {
-    /// The record describing the run, first in the file.
-    pub const RUN: &str = "shellflip";
-    /// The record closing an eval file.
-    pub const SUMMARY: &str = "shellflip.summary";
-
-    /// The keys of [`RUN`](super::meta::RUN) that say what ran.
+    /// The record describing the run, first in the file, and its keys.
     pub mod run {
+        /// The record's name.
+        pub const NAME: &str = "shellflip";
         /// The controller's name, the topics' prefix.
         pub const CONTROLLER: &str = "controller";
         /// The batch's or the run's seed.
@@ -71,10 +82,6 @@ pub mod meta {
         pub const EDGE_ANGLE: &str = "edge_angle";
         /// Every parameter of the run, as JSON.
         pub const PARAMETERS: &str = "parameters";
-    }
-
-    /// The keys of [`RUN`](super::meta::RUN) that say what it ran with.
-    pub mod provenance {
         /// SHA-256 of the MJCF attached.
         pub const MODEL_SHA256: &str = "model_sha256";
         /// The program's version.
@@ -83,8 +90,10 @@ pub mod meta {
         pub const MUJOCO_VERSION: &str = "mujoco_version";
     }
 
-    /// The keys of [`SUMMARY`](super::meta::SUMMARY).
+    /// The record closing an eval file, and its keys.
     pub mod summary {
+        /// The record's name.
+        pub const NAME: &str = "shellflip.summary";
         /// The paper's push tolerance (N), `null` when not searched.
         pub const PUSH_TOLERANCE_N: &str = "push_tolerance_n";
         /// The worst-case tolerance (JSON, as in `eval`'s JSON), when searched.
@@ -92,10 +101,13 @@ pub mod meta {
     }
 }
 
-/// Name of the MJCF attachment.
-pub const ATTACHMENT: &str = "robot.xml";
-/// Media type of the MJCF attachment.
-pub const ATTACHMENT_MEDIA_TYPE: &str = "application/xml";
+/// The one attachment: the MJCF file the run simulated.
+pub mod attachment {
+    /// Its name.
+    pub const NAME: &str = "robot.xml";
+    /// Its media type.
+    pub const MEDIA_TYPE: &str = "application/xml";
+}
 
 /// Each rollout occupies a slot of this much log time (or a multiple, if
 /// longer), so episode `k` of every file starts at `k × 20 s`.

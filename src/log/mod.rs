@@ -65,7 +65,7 @@ impl EvalLog {
         edge_angle: f64,
     ) -> Result<EvalLog> {
         Ok(EvalLog {
-            writer: LogWriter::create(path, live, info, model, edge_angle, false)?,
+            writer: LogWriter::create(info, model, edge_angle, path, live, false)?,
         })
     }
 
@@ -140,7 +140,7 @@ impl TrainLog {
     ) -> Result<TrainLog> {
         let edge_angle = Robot::new(model)?.edge_angle;
         Ok(TrainLog {
-            writer: LogWriter::create(Some(path), live, info, model, edge_angle, true)?,
+            writer: LogWriter::create(info, model, edge_angle, Some(path), live, true)?,
             episodes: 0,
             rollouts: 0,
         })

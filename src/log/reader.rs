@@ -92,7 +92,7 @@ impl State {
     }
 
     fn on_metadata(&mut self, name: &str, map: BTreeMap<String, String>) -> Result<()> {
-        if name == meta::SUMMARY {
+        if name == meta::summary::NAME {
             let v = map
                 .get(meta::summary::PUSH_TOLERANCE_N)
                 .map(String::as_str)
@@ -112,14 +112,14 @@ impl State {
                         Error::new(format!(
                             "bad {} in {}: {e}",
                             meta::summary::WORST_TOLERANCE,
-                            meta::SUMMARY
+                            meta::summary::NAME
                         ))
                     })
                 })
                 .transpose()?;
             return Ok(());
         }
-        if name != meta::RUN || self.metadata.is_some() {
+        if name != meta::run::NAME || self.metadata.is_some() {
             return Ok(());
         }
         let c = map

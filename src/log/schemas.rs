@@ -17,7 +17,7 @@
 //! declared `number`, marked `"nullable": true`, and written as `null` when
 //! non-finite (JSON has no NaN); readers turn `null` back into NaN.
 
-use super::format::schema::{EVENT, FRAME_TRANSFORMS, SCENE_UPDATE, STATE, TRAIN_EPISODE};
+use super::format::Schema;
 use serde_json::{json, Value};
 
 /// The per-step fields of `/{c}/state` besides `t` and `episode`, in message order.
@@ -36,17 +36,15 @@ pub const STATE_NUMBERS: [&str; 12] = [
     "peak_hip_torque",
 ];
 
-/// The schema text of `name` (one of [`super::format::schema`]'s names).
-pub fn text(name: &str) -> Option<String> {
-    let schema = match name {
-        STATE => state(),
-        EVENT => event(),
-        TRAIN_EPISODE => train_episode(),
-        FRAME_TRANSFORMS => return Some(FOXGLOVE_FRAME_TRANSFORMS.to_string()),
-        SCENE_UPDATE => return Some(FOXGLOVE_SCENE_UPDATE.to_string()),
-        _ => return None,
-    };
-    Some(schema.to_string())
+/// The text of `schema`.
+pub fn text(schema: Schema) -> String {
+    match schema {
+        Schema::State => state().to_string(),
+        Schema::Event => event().to_string(),
+        Schema::TrainEpisode => train_episode().to_string(),
+        Schema::FrameTransforms => FOXGLOVE_FRAME_TRANSFORMS.to_string(),
+        Schema::SceneUpdate => FOXGLOVE_SCENE_UPDATE.to_string(),
+    }
 }
 
 /// Foxglove's JSON Schema of `foxglove.FrameTransforms`, from `@foxglove/schemas`.
@@ -110,7 +108,7 @@ fn state() -> Value {
     }
     props.insert("episode".into(), integer("Episode index in its batch"));
     object(
-        STATE,
+        Schema::State.name(),
         "One control step of an episode (null: a non-finite value)",
         Value::Object(props),
     )
@@ -139,7 +137,7 @@ fn event() -> Value {
         }),
     );
     json!({
-        "title": EVENT,
+        "title": Schema::Event.name(),
         "description": "Something that happened in an episode; each episode starts with episode_start and ends with one of recovered, truncated, unstable",
         "type": "object",
         "properties": {
@@ -182,7 +180,7 @@ fn kind_requires(kind: &str, fields: &[&str]) -> Value {
 
 fn train_episode() -> Value {
     object(
-        TRAIN_EPISODE,
+        Schema::TrainEpisode.name(),
         "One finished DDPG training episode",
         json!({
             "episode": integer("Training episode index"),

@@ -8,8 +8,7 @@
 //! the same inputs give the same bytes.
 
 use super::format::{
-    meta, records, schema, topic, ATTACHMENT, ATTACHMENT_MEDIA_TYPE, MESSAGE_ENCODING,
-    SCHEMA_ENCODING, SLOT_NS,
+    attachment, meta, records, topic, Schema, MESSAGE_ENCODING, SCHEMA_ENCODING, SLOT_NS,
 };
 use super::live::{Live, LiveChannel};
 use super::messages::{EventKind, EventMsg, StateMsg, TfView, Time, Unwrap};
@@ -97,16 +96,17 @@ pub fn partial_path(path: &Path) -> PathBuf {
 }
 
 impl LogWriter {
-    /// Starts `path` (as `path.partial`): header, metadata, attachment, the
-    /// channels of `info.controller` (and `/train/episode` with `train`), and
-    /// the scene; the same channels are advertised on `live`. Needs at least
-    /// one of the two.
+    /// Starts the log of the run `info` on `model` (shell edge at
+    /// `edge_angle`) in `path` (as `path.partial`): header, metadata,
+    /// attachment, the channels of `info.controller` (and `/train/episode`
+    /// with `train`), and the scene; the same channels are advertised on
+    /// `live`. Needs at least one of the two.
     pub fn create(
-        path: Option<&Path>,
-        live: Option<&Live>,
         info: &RunInfo,
         model: &Model,
         edge_angle: f64,
+        path: Option<&Path>,
+        live: Option<&Live>,
         train: bool,
     ) -> Result<LogWriter> {
         if path.is_none() && live.is_none() {
@@ -138,14 +138,13 @@ impl LogWriter {
     ) -> Result<LogWriter> {
         let c = &info.controller;
         let mut outputs = Vec::new();
-        let mut channel = |name: String, schema: &str| -> Result<usize> {
-            let text =
-                schemas::text(schema).ok_or_else(|| Error::new(format!("no schema {schema}")))?;
+        let mut channel = |name: String, schema: Schema| -> Result<usize> {
+            let text = schemas::text(schema);
             let mcap = match file.as_mut() {
                 Some(f) => {
                     let id = f
                         .mcap
-                        .add_schema(schema, SCHEMA_ENCODING, text.as_bytes())?;
+                        .add_schema(schema.name(), SCHEMA_ENCODING, text.as_bytes())?;
                     Some(
                         f.mcap
                             .add_channel(id, &name, MESSAGE_ENCODING, &BTreeMap::new())?,
@@ -154,20 +153,20 @@ impl LogWriter {
                 None => None,
             };
             let live = match live {
-                Some(l) => Some(l.channel(&name, schema, &text)?),
+                Some(l) => Some(l.channel(&name, schema.name(), &text)?),
                 None => None,
             };
             outputs.push(Output { mcap, live });
             Ok(outputs.len() - 1)
         };
         let channels = Channels {
-            state: channel(topic::state(c), schema::STATE)?,
-            event: channel(topic::event(c), schema::EVENT)?,
-            tf: channel(topic::tf(c), schema::FRAME_TRANSFORMS)?,
-            scene: channel(topic::scene(c), schema::SCENE_UPDATE)?,
+            state: channel(topic::state(c), Schema::State)?,
+            event: channel(topic::event(c), Schema::Event)?,
+            tf: channel(topic::tf(c), Schema::FrameTransforms)?,
+            scene: channel(topic::scene(c), Schema::SceneUpdate)?,
         };
         let train = if train {
-            Some(channel(topic::TRAIN.into(), schema::TRAIN_EPISODE)?)
+            Some(channel(topic::TRAIN.into(), Schema::TrainEpisode)?)
         } else {
             None
         };
@@ -425,7 +424,7 @@ impl LogWriter {
             );
         }
         let r = f.mcap.write_metadata(&Metadata {
-            name: meta::SUMMARY.into(),
+            name: meta::summary::NAME.into(),
             metadata,
         });
         self.named(r.map_err(Error::from))
@@ -493,14 +492,14 @@ fn open_file(path: &Path, partial: &Path, info: &RunInfo, edge_angle: f64) -> Re
         .profile("");
     let mut mcap = options.create(BufWriter::new(file))?;
     mcap.write_metadata(&Metadata {
-        name: meta::RUN.into(),
+        name: meta::run::NAME.into(),
         metadata: metadata(info, edge_angle)?,
     })?;
     mcap.attach(&Attachment {
         log_time: 0,
         create_time: 0,
-        name: ATTACHMENT.into(),
-        media_type: ATTACHMENT_MEDIA_TYPE.into(),
+        name: attachment::NAME.into(),
+        media_type: attachment::MEDIA_TYPE.into(),
         data: Cow::Borrowed(info.mjcf_text.as_bytes()),
     })?;
     Ok(FileOut {
@@ -517,13 +516,13 @@ fn metadata(info: &RunInfo, edge_angle: f64) -> Result<BTreeMap<String, String>>
     Ok(BTreeMap::from([
         (meta::run::CONTROLLER.to_string(), info.controller.clone()),
         (meta::run::SEED.to_string(), info.seed.to_string()),
-        (meta::provenance::MODEL_SHA256.to_string(), hex),
+        (meta::run::MODEL_SHA256.to_string(), hex),
         (
-            meta::provenance::PROGRAM_VERSION.to_string(),
+            meta::run::PROGRAM_VERSION.to_string(),
             env!("CARGO_PKG_VERSION").to_string(),
         ),
         (
-            meta::provenance::MUJOCO_VERSION.to_string(),
+            meta::run::MUJOCO_VERSION.to_string(),
             crate::sim::mujoco_version(),
         ),
         (meta::run::EDGE_ANGLE.to_string(), format!("{edge_angle}")),
