@@ -1,7 +1,7 @@
 //! MCAP logs of rollouts and training runs, readable by Foxglove and by `compare`.
 //!
 //! The layout (topics, schemas, log times) is described in `docs/foxglove.md`
-//! and named in one place, [`format`]: [`writer`] writes it, [`reader`] reads
+//! and named in one place, [`format`](mod@format): [`writer`] writes it, [`reader`] reads
 //! it back into traces (neither uses the other), [`scene`] draws
 //! the robot for Foxglove's 3D panel, [`schemas`] holds the JSON Schemas,
 //! [`live`] streams the same channels to Foxglove as they are written.
