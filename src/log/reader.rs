@@ -5,8 +5,8 @@
 //! gives every episode that ended before the cut: reading stops at the first
 //! broken record.
 
+pub use super::format::records;
 use super::format::{meta, topic};
-pub use super::format::{records, Records};
 use super::messages::{EventKind, EventMsg, StateMsg};
 use crate::error::{Error, Result};
 use crate::metrics::WorstTolerance;
