@@ -30,7 +30,7 @@ pub struct Args {
     pub seed: u64,
     /// The task: `nominal` (Table 2's) or `randomized` (random falls, body,
     /// ground, sensing; `docs/task.md`).
-    #[arg(long, value_parser = super::task_parser(), default_value_t = Task::Nominal)]
+    #[arg(long, value_parser = super::flags::task_parser(), default_value_t = Task::Nominal)]
     pub task: Task,
     /// The randomized task (implied) with the ranges of this JSON file (keys
     /// of `Randomization`, `docs/task.md`; a missing key keeps its default).

@@ -2,8 +2,9 @@
 //! field, its help the field's doc comment and its default the field's, so
 //! a setting is written once, in the library, and its flag is made here.
 
+use crate::error::Error;
 use crate::settings::{Kind, Settings};
-use clap::builder::{PossibleValue, PossibleValuesParser};
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Arg, ArgAction, ArgMatches, Command};
 
 /// The settings `T` as flags under the `--help` heading `heading`.
@@ -101,4 +102,24 @@ impl<T: Settings> clap::FromArgMatches for Flags<T> {
         *self = Self::from_arg_matches(m)?;
         Ok(())
     }
+}
+
+/// `--task`'s parser: the library's task names ([`crate::env::Task::ALL`]),
+/// listed by `--help` and checked by clap.
+pub fn task_parser() -> impl clap::builder::TypedValueParser<Value = crate::env::Task> {
+    use crate::env::Task;
+    clap::builder::PossibleValuesParser::new(Task::ALL.map(Task::name))
+        .map(|name| Task::from_name(&name).unwrap_or_default())
+}
+
+/// The flag that sets the library's field `setting`, as clap derives a
+/// flag from a field of `Args`: `--` and the name with `-` for `_`
+/// (`eval_every` → `--eval-every`).
+pub fn flag(setting: &str) -> String {
+    format!("--{}", setting.replace('_', "-"))
+}
+
+/// `e` with the settings it names written as their flags ([`flag`]).
+pub fn in_flags(e: Error) -> Error {
+    e.rename_settings(flag)
 }

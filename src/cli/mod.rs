@@ -1,7 +1,7 @@
 //! The command layer: each command's flags (`Args`) and what it runs. The
 //! library below never imports this module and never names a flag: it
 //! refuses a value by naming its field ([`crate::error::ErrorKind::Invalid`]),
-//! and this layer names the flag the user typed instead ([`flag`]; the
+//! and this layer names the flag the user typed instead ([`flags::flag`]; the
 //! commands whose flags are not their fields' names rename first, as
 //! `eval` does for the MPC planner's `--mpc-*`).
 
@@ -16,8 +16,6 @@ pub mod render;
 pub mod train;
 pub mod tune;
 
-use crate::error::Error;
-use clap::builder::TypedValueParser;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::io::Write;
 use std::process::ExitCode;
@@ -79,7 +77,7 @@ pub fn main() -> ExitCode {
         Command::Optimum(a) => optimum::run(a),
         Command::Tune(a) => tune::run(a),
     };
-    match result.map_err(in_flags) {
+    match result.map_err(flags::in_flags) {
         Ok(()) => ExitCode::SUCCESS,
         // The reader of stdout went away (`| head`): stop quietly, as other tools do.
         Err(e) if e.kind() == crate::error::ErrorKind::BrokenPipe => ExitCode::from(141),
@@ -88,26 +86,6 @@ pub fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
-}
-
-/// `--task`'s parser: the library's task names ([`crate::env::Task::ALL`]),
-/// listed by `--help` and checked by clap.
-pub fn task_parser() -> impl clap::builder::TypedValueParser<Value = crate::env::Task> {
-    use crate::env::Task;
-    clap::builder::PossibleValuesParser::new(Task::ALL.map(Task::name))
-        .map(|name| Task::from_name(&name).unwrap_or_default())
-}
-
-/// The flag that sets the library's field `setting`, as clap derives a
-/// flag from a field of `Args`: `--` and the name with `-` for `_`
-/// (`eval_every` → `--eval-every`).
-pub fn flag(setting: &str) -> String {
-    format!("--{}", setting.replace('_', "-"))
-}
-
-/// `e` with the settings it names written as their flags ([`flag`]).
-pub fn in_flags(e: Error) -> Error {
-    e.rename_settings(flag)
 }
 
 /// Prints a command-line error on one line (help and version as clap prints

@@ -84,7 +84,7 @@ pub fn apply_resume_flags(
     let hyper = serde_json::to_value(&config.hyper)?;
     let schedule = serde_json::to_value(&config.schedule)?;
     for (id, value) in given {
-        let flag = super::flag(id);
+        let flag = super::flags::flag(id);
         let current = match id.as_str() {
             "seed" => serde_json::json!(config.seed),
             "threads" => serde_json::json!(config.threads),
@@ -366,7 +366,7 @@ mod tests {
             .map(String::as_str)
             .chain(["threads", "final_episodes"])
         {
-            let flag = crate::cli::flag(field);
+            let flag = crate::cli::flags::flag(field);
             assert!(longs.contains(&flag), "{field}: no {flag} in {longs:?}");
         }
         // A refusal comes out naming the flags.
@@ -374,7 +374,7 @@ mod tests {
             buffer_size: 10,
             ..Hyper::default()
         };
-        let err = crate::cli::in_flags(bad.validate().unwrap_err()).to_string();
+        let err = crate::cli::flags::in_flags(bad.validate().unwrap_err()).to_string();
         assert!(
             err.contains("--buffer-size must be at least --batch-size"),
             "{err}"

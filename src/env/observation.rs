@@ -3,7 +3,7 @@
 //! and the angle helpers the task and the learner share.
 
 use crate::robot::Robot;
-use crate::sim::Data;
+use crate::sim::{Data, SimError};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -62,7 +62,7 @@ impl Observation {
 
 /// Reads the observation from the state in `d` (`x_dot` is left 0: it is a
 /// rate over a control step, which the step fills in).
-pub fn measure(robot: &Robot, d: &Data<'_>) -> Observation {
+pub fn measure(robot: &Robot, d: &Data<'_>) -> Result<Observation, SimError> {
     let r = robot;
     let q = d.qpos();
     let v = d.qvel();
@@ -85,13 +85,13 @@ pub fn measure(robot: &Robot, d: &Data<'_>) -> Observation {
     x /= 4.0;
     let mut force = 0.0;
     for i in 0..d.ncon() {
-        let c = d.contact(i);
+        let c = d.contact(i)?;
         let pair = (c.geom1, c.geom2);
         if pair == (r.shell_geom, r.floor_geom) || pair == (r.floor_geom, r.shell_geom) {
             force += c.normal_force;
         }
     }
-    Observation {
+    Ok(Observation {
         x,
         x_dot: 0.0,
         theta,
@@ -99,7 +99,7 @@ pub fn measure(robot: &Robot, d: &Data<'_>) -> Observation {
         phi,
         phi_dot,
         contact_force: force,
-    }
+    })
 }
 
 /// Angle of the legs' mounting direction (the body's "down", the direction

@@ -3,7 +3,7 @@
 //! the instantaneous conditions, and the step keeps the clock of how long they
 //! have held.
 
-use super::config::invalid;
+use super::error::invalid;
 use crate::error::Result;
 use crate::robot::Robot;
 use crate::sim::Data;

@@ -62,7 +62,7 @@ impl<'m> Env<'m> {
                         *l = rng.range(-noise.leg, noise.leg);
                     }
                     self.nominal_world();
-                    self.pose(roll, roll_rate, legs);
+                    self.pose(roll, roll_rate, legs)?;
                     self.begin()
                 }
             },
@@ -72,7 +72,7 @@ impl<'m> Env<'m> {
                 legs,
             } => {
                 self.nominal_world();
-                self.pose(roll, roll_rate, legs);
+                self.pose(roll, roll_rate, legs)?;
                 self.begin()
             }
             Start::Snapshot { snapshot, world } => {
@@ -82,14 +82,14 @@ impl<'m> Env<'m> {
                     }
                     _ => self.nominal_world(),
                 }
-                self.data.reset_keyframe(self.robot.key_inverted);
+                self.data.reset_keyframe(self.robot.key_inverted)?;
                 self.data.qpos_mut().copy_from_slice(&snapshot.qpos);
                 self.data.qvel_mut().copy_from_slice(&snapshot.qvel);
                 self.begin()
             }
             Start::Keyframe(key) => {
                 self.nominal_world();
-                self.data.reset_keyframe(key);
+                self.data.reset_keyframe(key)?;
                 self.begin()
             }
         }
@@ -109,8 +109,8 @@ impl<'m> Env<'m> {
     /// (its model, sensor noise and latency). Both must share one model. The
     /// configuration (push, time limit) stays this environment's own, so a
     /// planner can look ahead from a live episode without its future push.
-    pub fn copy_state_from(&mut self, other: &Env<'_>) {
-        self.data.copy_from(&other.data);
+    pub fn copy_state_from(&mut self, other: &Env<'_>) -> Result<(), SimError> {
+        self.data.copy_from(&other.data)?;
         self.obs = other.obs;
         self.recovered_since = other.recovered_since;
         self.over = other.over;
@@ -120,6 +120,7 @@ impl<'m> Env<'m> {
         self.seen = other.seen;
         self.pending = other.pending;
         self.last_action = other.last_action;
+        Ok(())
     }
 
     /// The nominal model, no sensor noise, no latency.
@@ -145,15 +146,15 @@ impl<'m> Env<'m> {
     fn fall(&mut self, seed: u64, r: &Randomization) -> Result<Observation, SimError> {
         let ep = self.randomized_world(seed, r)?;
         let robot = self.robot;
-        self.pose(ep.roll, ep.roll_rate, ep.hips);
+        self.pose(ep.roll, ep.roll_rate, ep.hips)?;
         for (&a, &k) in robot.knee_qpos.iter().zip(&ep.knees) {
             self.data.qpos_mut()[a] = k;
         }
         // Lift it out of the ground (a side start's legs, a bent knee), then drop it.
         self.data.forward()?;
         let depth = (0..self.data.ncon())
-            .map(|i| -self.data.contact(i).dist)
-            .fold(0.0, f64::max);
+            .map(|i| self.data.contact(i))
+            .try_fold(0.0, |m: f64, c| c.map(|c| m.max(-c.dist)))?;
         self.data.qpos_mut()[robot.root_qpos + 2] += depth + ep.drop_height_m;
         hold_legs(&mut self.data.ctrl_mut()[..], robot, &ep);
         // Unstable settling leaves the warning count above this baseline,
@@ -173,9 +174,9 @@ impl<'m> Env<'m> {
     }
 
     /// Sets `inverted` rolled by `roll` at `roll_rate` with the hips at `legs`.
-    fn pose(&mut self, roll: f64, roll_rate: f64, legs: [f64; 4]) {
+    fn pose(&mut self, roll: f64, roll_rate: f64, legs: [f64; 4]) -> Result<(), SimError> {
         let r = self.robot;
-        self.data.reset_keyframe(r.key_inverted);
+        self.data.reset_keyframe(r.key_inverted)?;
         {
             let q = self.data.qpos_mut();
             // Roll about world x, rolling without slip on the arc: the centre
@@ -204,6 +205,7 @@ impl<'m> Env<'m> {
             v[r.root_dof + 3] = roll_rate;
             v[r.root_dof + 1] = -r.arc_radius * roll_rate;
         }
+        Ok(())
     }
 
     /// Zeroes controls and forces and computes the first observation.
@@ -216,7 +218,7 @@ impl<'m> Env<'m> {
         self.warnings = self.data.warning_count();
         self.pending = 0.0;
         self.last_action = 0.0;
-        self.obs = measure(self.robot, &self.data);
+        self.obs = measure(self.robot, &self.data)?;
         self.seen = self.sense(self.obs);
         Ok(self.seen)
     }

@@ -17,18 +17,8 @@
 //! declared `number`, marked `"nullable": true`, and written as `null` when
 //! non-finite (JSON has no NaN); readers turn `null` back into NaN.
 
+use super::format::Schema;
 use serde_json::{json, Value};
-
-/// Schema name of `/{c}/state`.
-pub const STATE: &str = "shellflip.State";
-/// Schema name of `/{c}/event`.
-pub const EVENT: &str = "shellflip.Event";
-/// Schema name of `/train/episode`.
-pub const TRAIN_EPISODE: &str = "shellflip.TrainEpisode";
-/// Schema name of `/{c}/tf`.
-pub const FRAME_TRANSFORMS: &str = "foxglove.FrameTransforms";
-/// Schema name of `/{c}/scene`.
-pub const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
 
 /// The per-step fields of `/{c}/state` besides `t` and `episode`, in message order.
 pub const STATE_NUMBERS: [&str; 12] = [
@@ -46,17 +36,15 @@ pub const STATE_NUMBERS: [&str; 12] = [
     "peak_hip_torque",
 ];
 
-/// The schema text of `name` (one of the constants above).
-pub fn text(name: &str) -> Option<String> {
-    let schema = match name {
-        STATE => state(),
-        EVENT => event(),
-        TRAIN_EPISODE => train_episode(),
-        FRAME_TRANSFORMS => return Some(FOXGLOVE_FRAME_TRANSFORMS.to_string()),
-        SCENE_UPDATE => return Some(FOXGLOVE_SCENE_UPDATE.to_string()),
-        _ => return None,
-    };
-    Some(schema.to_string())
+/// The text of `schema`.
+pub fn text(schema: Schema) -> String {
+    match schema {
+        Schema::State => state().to_string(),
+        Schema::Event => event().to_string(),
+        Schema::TrainEpisode => train_episode().to_string(),
+        Schema::FrameTransforms => FOXGLOVE_FRAME_TRANSFORMS.to_string(),
+        Schema::SceneUpdate => FOXGLOVE_SCENE_UPDATE.to_string(),
+    }
 }
 
 /// Foxglove's JSON Schema of `foxglove.FrameTransforms`, from `@foxglove/schemas`.
@@ -120,7 +108,7 @@ fn state() -> Value {
     }
     props.insert("episode".into(), integer("Episode index in its batch"));
     object(
-        STATE,
+        Schema::State.name(),
         "One control step of an episode (null: a non-finite value)",
         Value::Object(props),
     )
@@ -149,7 +137,7 @@ fn event() -> Value {
         }),
     );
     json!({
-        "title": EVENT,
+        "title": Schema::Event.name(),
         "description": "Something that happened in an episode; each episode starts with episode_start and ends with one of recovered, truncated, unstable",
         "type": "object",
         "properties": {
@@ -192,7 +180,7 @@ fn kind_requires(kind: &str, fields: &[&str]) -> Value {
 
 fn train_episode() -> Value {
     object(
-        TRAIN_EPISODE,
+        Schema::TrainEpisode.name(),
         "One finished DDPG training episode",
         json!({
             "episode": integer("Training episode index"),

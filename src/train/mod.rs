@@ -11,10 +11,8 @@
 //! A run stops only at episode boundaries, so a checkpoint never holds half
 //! an episode and resuming replays nothing.
 
-use crate::control::{Controller, Factory};
-use crate::ddpg::{Agent, Ddpg, Hyper, Policy};
+use crate::ddpg::{Agent, Hyper};
 use crate::error::{Context, Error, Result};
-use crate::eval::{Batch, EvalPlan};
 use crate::log::Live;
 use crate::metrics::Table2;
 use crate::robot::Robot;
@@ -36,12 +34,10 @@ pub use starts::{reference_states, Start, StartSampler};
 pub use trainer::Trainer;
 
 use progress::Progress;
+pub use trainer::{final_eval, FINAL_SEED};
 
 /// Episodes of the final evaluation (`eval.json`).
 pub const FINAL_EPISODES: usize = 100;
-/// Batch seed of the final evaluation: the same seeds as `shellflip eval --seed 0`,
-/// which training never resets from (its seeds come from the run's RNG).
-pub const FINAL_SEED: u64 = 0;
 
 /// How a call to [`start`] or [`resume`] ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -366,22 +362,4 @@ fn run_loop(
     }));
     let row = trainer.finish()?;
     Ok(Outcome::Finished(row))
-}
-
-/// The Table 2 row of `policy` on `episodes` final seeds, unpushed.
-pub fn final_eval(
-    batch: &Batch<'_>,
-    policy: &Policy,
-    episodes: usize,
-) -> Result<(Table2, Vec<crate::rollout::Trace>)> {
-    let p = policy.clone();
-    let factory: Box<Factory<'_>> =
-        Box::new(move || Ok(Box::new(Ddpg::new(p.clone())) as Box<dyn Controller>));
-    let plan = EvalPlan {
-        episodes,
-        seed: FINAL_SEED,
-        push: None,
-        tolerance: false,
-    };
-    crate::eval::evaluate(batch, "ddpg", factory.as_ref(), &plan)
 }

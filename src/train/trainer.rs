@@ -4,14 +4,13 @@
 //! current actor, a [`checkpoint`](Trainer::checkpoint).
 
 use super::config::Config;
-use super::final_eval;
 use super::progress::{Progress, Restart, Score, Validation};
 use super::starts::{Start, StartSampler};
-use crate::control::Controller;
-use crate::ddpg::{Agent, Ddpg};
+use crate::control::{Controller, Factory};
+use crate::ddpg::{Agent, Ddpg, Policy};
 use crate::env::Env;
 use crate::error::Result;
-use crate::eval::Batch;
+use crate::eval::{Batch, EvalPlan};
 use crate::log::{Live, RunInfo, TrainEpisode, TrainLog};
 use crate::metrics::Table2;
 use crate::rng::Rng;
@@ -280,4 +279,26 @@ fn open_log(
         log.episode(e)?;
     }
     Ok(log)
+}
+
+/// Batch seed of the final evaluation: the same seeds as `shellflip eval --seed 0`,
+/// which training never resets from (its seeds come from the run's RNG).
+pub const FINAL_SEED: u64 = 0;
+
+/// The Table 2 row of `policy` on `episodes` final seeds, unpushed.
+pub fn final_eval(
+    batch: &Batch<'_>,
+    policy: &Policy,
+    episodes: usize,
+) -> Result<(Table2, Vec<crate::rollout::Trace>)> {
+    let p = policy.clone();
+    let factory: Box<Factory<'_>> =
+        Box::new(move || Ok(Box::new(Ddpg::new(p.clone())) as Box<dyn Controller>));
+    let plan = EvalPlan {
+        episodes,
+        seed: FINAL_SEED,
+        push: None,
+        tolerance: false,
+    };
+    crate::eval::evaluate(batch, "ddpg", factory.as_ref(), &plan)
 }
