@@ -13,22 +13,43 @@ use crate::onnx::{Actor, Dense, Features};
 use std::path::Path;
 use tch::Tensor;
 
+/// A run whose policy is exported, and where to.
+struct Run {
+    /// The output, checked against the output rule (never one of the run's files).
+    target: std::path::PathBuf,
+    checkpoint: std::path::PathBuf,
+    config: crate::train::Config,
+}
+
+impl Run {
+    /// The run in `dir`, its checkpoint checked to be the network its
+    /// config.json describes, to be exported to `out`.
+    fn open(dir: &Path, out: &Path) -> Result<Run> {
+        if !dir.is_dir() {
+            return Err(Error::new(format!(
+                "run directory {} does not exist",
+                dir.display()
+            )));
+        }
+        let inputs = crate::rundir::run_files(dir);
+        let inputs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
+        let target = crate::files::output_target(out, "output", &inputs)?;
+        let checkpoint = crate::rundir::checkpoint_path(dir);
+        let config = crate::train::read_config(dir)?;
+        crate::ddpg::Policy::load_for(&checkpoint, &config.hyper)?;
+        Ok(Run {
+            target,
+            checkpoint,
+            config,
+        })
+    }
+}
+
 /// Writes the policy of the run in `dir` to the `.npz` file `npz` (never
 /// over one of the run's files); returns the number of arrays written.
 pub fn write_npz(dir: &Path, npz: &Path) -> Result<usize> {
-    if !dir.is_dir() {
-        return Err(Error::new(format!(
-            "run directory {} does not exist",
-            dir.display()
-        )));
-    }
-    let inputs = crate::rundir::run_files(dir);
-    let inputs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
-    let target = crate::files::output_target(npz, "output", &inputs)?;
-    let checkpoint = crate::rundir::checkpoint_path(dir);
-    // The checkpoint must be the network its config.json describes.
-    let config = crate::train::read_config(dir)?;
-    crate::ddpg::Policy::load_for(&checkpoint, &config.hyper)?;
+    let run = Run::open(dir, npz)?;
+    let (target, checkpoint) = (run.target, run.checkpoint);
     let mut tensors = actor_tensors(&checkpoint)?;
     // numpy has no string tensors through tch: the feature names go in as
     // their UTF-8 bytes joined by commas (`bytes(a).decode().split(',')`).
@@ -73,18 +94,11 @@ pub struct OnnxExport {
 /// (float32, batch × 1, in [−1, 1]), and in the model's metadata the
 /// observation's fields and units, the control rate and the action's meaning.
 pub fn write_onnx(dir: &Path, onnx: &Path) -> Result<OnnxExport> {
-    if !dir.is_dir() {
-        return Err(Error::new(format!(
-            "run directory {} does not exist",
-            dir.display()
-        )));
-    }
-    let inputs = crate::rundir::run_files(dir);
-    let inputs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
-    let target = crate::files::output_target(onnx, "output", &inputs)?;
-    let checkpoint = crate::rundir::checkpoint_path(dir);
-    let config = crate::train::read_config(dir)?;
-    crate::ddpg::Policy::load_for(&checkpoint, &config.hyper)?;
+    let Run {
+        target,
+        checkpoint,
+        config,
+    } = Run::open(dir, onnx)?;
     let actor = actor_of(&actor_tensors(&checkpoint)?)?;
     let features = Features {
         obs_dim: OBS_DIM,
