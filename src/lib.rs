@@ -21,11 +21,14 @@ pub mod files;
 pub mod inspect;
 pub mod log;
 pub mod metrics;
+pub mod onnx;
 pub mod optimum;
+pub mod registry;
 pub mod rng;
 pub mod robot;
 pub mod rollout;
 pub mod rundir;
+pub mod settings;
 #[allow(unsafe_code)]
 pub mod sim;
 pub mod train;

@@ -3,10 +3,10 @@
 //! leaks into the next episode or another thread, and a slope made by tilting
 //! gravity moves the robot as a tilted floor does.
 
-use shellflip::cli::controllers::factory;
 use shellflip::control::swing::{Swing, SwingGains};
 use shellflip::env::{Env, EnvConfig, Episode, Randomization, Start, Task};
 use shellflip::eval::{episode_seed, Batch};
+use shellflip::registry::factory;
 use shellflip::robot::rotate;
 use shellflip::rollout::run_episode;
 use shellflip::sim::{Data, Model};
@@ -270,8 +270,8 @@ fn a_slope_through_gravity_moves_the_robot_as_a_tilted_floor_does() {
             a.use_changed_model(|m| m.set_gravity(g)).unwrap();
         }
         let mut b = Data::new(&tilted).unwrap();
-        a.reset_keyframe(robot.key_inverted);
-        b.reset_keyframe(robot.key_inverted);
+        a.reset_keyframe(robot.key_inverted).unwrap();
+        b.reset_keyframe(robot.key_inverted).unwrap();
         {
             let (qa, qb) = (a.qpos().to_vec(), b.qpos_mut());
             let p = rotate(q_floor, [qa[0], qa[1], qa[2]]);

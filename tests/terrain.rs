@@ -213,7 +213,7 @@ fn no_ground_leaks_across_episodes_threads_or_into_the_shared_model() {
         let mut d = Data::new(&model).unwrap();
         d.use_changed_model(|m| g.write(m)).unwrap();
         let key = model.require(ObjType::Key, "inverted").unwrap();
-        d.reset_keyframe(key);
+        d.reset_keyframe(key).unwrap();
         for _ in 0..200 {
             d.step().unwrap();
         }
@@ -246,7 +246,7 @@ fn rest_on(
 ) -> (Vec<f64>, Vec<Touch>) {
     let mut d = Data::new(model).unwrap();
     d.use_changed_model(|m| ground.write(m)).unwrap();
-    d.reset_keyframe(robot.key_inverted);
+    d.reset_keyframe(robot.key_inverted).unwrap();
     for (q, s) in d.qpos_mut()[robot.root_qpos..robot.root_qpos + 3]
         .iter_mut()
         .zip(shift)
@@ -260,7 +260,7 @@ fn rest_on(
     }
     let contacts: Vec<Touch> = (0..d.ncon())
         .map(|i| {
-            let c = d.contact(i);
+            let c = d.contact(i).unwrap();
             (c.geom1, c.geom2, c.pos, c.normal_force)
         })
         .collect();
@@ -304,7 +304,7 @@ fn flat_terrain_holds_the_robot_as_the_floor_does() {
     };
     let (q, c) = rest_on(&model, &robot, &flat, [0.0; 3], 1.0);
     let mut d = Data::new(&plain).unwrap();
-    d.reset_keyframe(plain_robot.key_inverted);
+    d.reset_keyframe(plain_robot.key_inverted).unwrap();
     for _ in 0..500 {
         d.step().unwrap();
     }
@@ -394,11 +394,11 @@ fn the_shell_collides_with_a_step_edge() {
     // Lying on the lower ground 5 mm short of touching: no contact with the edge.
     // 1 cm past it: the edge's top is inside the arc.
     let edge_contacts = |d: &mut Data, y: f64| {
-        d.reset_keyframe(robot.key_inverted);
+        d.reset_keyframe(robot.key_inverted).unwrap();
         d.qpos_mut()[robot.root_qpos + 1] = y;
         d.forward().unwrap();
         (0..d.ncon())
-            .map(|i| d.contact(i))
+            .map(|i| d.contact(i).unwrap())
             .filter(|c| {
                 (c.geom1, c.geom2) == (geom, robot.shell_geom)
                     || (c.geom1, c.geom2) == (robot.shell_geom, geom)
@@ -440,7 +440,7 @@ fn the_shell_collides_with_a_step_edge() {
 
 /// Whether the shell touches the terrain above 5 cm now.
 fn edge_contacts_now(d: &Data, geom: usize, shell: usize) -> bool {
-    (0..d.ncon()).map(|i| d.contact(i)).any(|c| {
+    (0..d.ncon()).map(|i| d.contact(i).unwrap()).any(|c| {
         ((c.geom1, c.geom2) == (geom, shell) || (c.geom1, c.geom2) == (shell, geom))
             && c.pos[2] > 0.05
     })
@@ -747,9 +747,9 @@ fn bad_ranges_are_refused_in_one_line() {
 
 #[test]
 fn the_terrain_task_on_flat_ground_recovers_as_the_randomized_task_does() {
-    use shellflip::cli::controllers::factory;
     use shellflip::env::{Env, Task};
     use shellflip::eval::Batch;
+    use shellflip::registry::factory;
     let (plain, plain_robot) = load();
     let model = terrain::task_model(Path::new(MJCF), &Task::Terrain.config()).unwrap();
     let robot = Robot::new(&model).unwrap();

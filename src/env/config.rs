@@ -1,11 +1,12 @@
 //! What defines an episode besides the model and the seed: [`EnvConfig`] and
 //! its parts, each with its defaults and its one validation.
 
+use super::error::invalid;
 use super::randomized::Randomization;
 use super::recovered::RecoveryCriterion;
 use super::reward::RewardWeights;
 use super::terrain::Terrain;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use serde::{Deserialize, Serialize};
 
 /// Everything that defines an episode besides the model and the seed.
@@ -98,11 +99,6 @@ impl EnvConfig {
         }
         Ok(())
     }
-}
-
-/// A refused environment setting, named as config.json spells it.
-pub(super) fn invalid(setting: &'static str, msg: String) -> Error {
-    Error::invalid(&[setting], format!("invalid environment setting: {msg}"))
 }
 
 /// The paper's "interference": a lateral force on the shell's centre of mass,

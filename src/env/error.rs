@@ -53,3 +53,8 @@ impl From<SimError> for EnvError {
         EnvError::Sim(e)
     }
 }
+
+/// A refused environment setting, named as config.json spells it.
+pub(super) fn invalid(setting: &'static str, msg: String) -> Error {
+    Error::invalid(&[setting], format!("invalid environment setting: {msg}"))
+}

@@ -3,7 +3,7 @@
 //! and the angle helpers the task and the learner share.
 
 use crate::robot::Robot;
-use crate::sim::Data;
+use crate::sim::{Data, SimError};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -21,6 +21,9 @@ pub const OBS_FIELDS: [&str; OBS_DIM] = [
     "phi_dot",
     "contact_force",
 ];
+
+/// The unit of each of [`OBS_FIELDS`].
+pub const OBS_UNITS: [&str; OBS_DIM] = ["m", "m/s", "rad", "rad/s", "rad", "rad/s", "N"];
 
 /// The paper's state S = [x, ẋ, θ, θ̇, φ, φ̇] plus the shell–ground contact force f.
 /// See `docs/model.md` for what each is on this robot.
@@ -59,7 +62,7 @@ impl Observation {
 
 /// Reads the observation from the state in `d` (`x_dot` is left 0: it is a
 /// rate over a control step, which the step fills in).
-pub fn measure(robot: &Robot, d: &Data<'_>) -> Observation {
+pub fn measure(robot: &Robot, d: &Data<'_>) -> Result<Observation, SimError> {
     let r = robot;
     let q = d.qpos();
     let v = d.qvel();
@@ -82,7 +85,7 @@ pub fn measure(robot: &Robot, d: &Data<'_>) -> Observation {
     x /= 4.0;
     let mut force = 0.0;
     for i in 0..d.ncon() {
-        let c = d.contact(i);
+        let c = d.contact(i)?;
         let pair = (c.geom1, c.geom2);
         let ground = |g: usize| g == r.floor_geom || Some(g) == r.terrain_geom;
         if (pair.0 == r.shell_geom && ground(pair.1)) || (pair.1 == r.shell_geom && ground(pair.0))
@@ -90,7 +93,7 @@ pub fn measure(robot: &Robot, d: &Data<'_>) -> Observation {
             force += c.normal_force;
         }
     }
-    Observation {
+    Ok(Observation {
         x,
         x_dot: 0.0,
         theta,
@@ -98,7 +101,7 @@ pub fn measure(robot: &Robot, d: &Data<'_>) -> Observation {
         phi,
         phi_dot,
         contact_force: force,
-    }
+    })
 }
 
 /// Angle of the legs' mounting direction (the body's "down", the direction

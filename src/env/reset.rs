@@ -2,7 +2,7 @@
 //! says where the episode begins and on which model.
 
 use super::environment::Env;
-use super::observation::measure;
+use super::observation::{measure, Observation};
 use super::randomized::{self, Episode, Randomization};
 use super::terrain::{self, Ground};
 use crate::rng::Rng;
@@ -49,7 +49,7 @@ impl<'m> Env<'m> {
     /// Starts an episode at time 0 from `start`: controls, forces, the
     /// recovered clock and the warning baseline reset, the first
     /// observation returned (as the controller sees it).
-    pub fn reset(&mut self, start: Start<'_>) -> Result<super::Observation, SimError> {
+    pub fn reset(&mut self, start: Start<'_>) -> Result<Observation, SimError> {
         match start {
             Start::Seed(seed) => match self.cfg.randomization {
                 Some(r) => self.fall(seed, &r),
@@ -63,7 +63,7 @@ impl<'m> Env<'m> {
                         *l = rng.range(-noise.leg, noise.leg);
                     }
                     self.nominal_world();
-                    self.pose(roll, roll_rate, legs);
+                    self.pose(roll, roll_rate, legs)?;
                     self.begin()
                 }
             },
@@ -73,7 +73,7 @@ impl<'m> Env<'m> {
                 legs,
             } => {
                 self.nominal_world();
-                self.pose(roll, roll_rate, legs);
+                self.pose(roll, roll_rate, legs)?;
                 self.begin()
             }
             Start::Snapshot { snapshot, world } => {
@@ -83,14 +83,14 @@ impl<'m> Env<'m> {
                     }
                     _ => self.nominal_world(),
                 }
-                self.data.reset_keyframe(self.robot.key_inverted);
+                self.data.reset_keyframe(self.robot.key_inverted)?;
                 self.data.qpos_mut().copy_from_slice(&snapshot.qpos);
                 self.data.qvel_mut().copy_from_slice(&snapshot.qvel);
                 self.begin()
             }
             Start::Keyframe(key) => {
                 self.nominal_world();
-                self.data.reset_keyframe(key);
+                self.data.reset_keyframe(key)?;
                 self.begin()
             }
         }
@@ -110,8 +110,8 @@ impl<'m> Env<'m> {
     /// (its model, sensor noise and latency). Both must share one model. The
     /// configuration (push, time limit) stays this environment's own, so a
     /// planner can look ahead from a live episode without its future push.
-    pub fn copy_state_from(&mut self, other: &Env<'_>) {
-        self.data.copy_from(&other.data);
+    pub fn copy_state_from(&mut self, other: &Env<'_>) -> Result<(), SimError> {
+        self.data.copy_from(&other.data)?;
         self.obs = other.obs;
         self.recovered_since = other.recovered_since;
         self.over = other.over;
@@ -121,6 +121,7 @@ impl<'m> Env<'m> {
         self.seen = other.seen;
         self.pending = other.pending;
         self.last_action = other.last_action;
+        Ok(())
     }
 
     /// The nominal model, no sensor noise, no latency.
@@ -154,18 +155,18 @@ impl<'m> Env<'m> {
 
     /// A randomized episode: draws it from `seed` ([`Env::randomized_world`]),
     /// places the fall, and lets it settle.
-    fn fall(&mut self, seed: u64, r: &Randomization) -> Result<super::Observation, SimError> {
+    fn fall(&mut self, seed: u64, r: &Randomization) -> Result<Observation, SimError> {
         let ep = self.randomized_world(seed, r)?;
         let robot = self.robot;
-        self.pose(ep.roll, ep.roll_rate, ep.hips);
+        self.pose(ep.roll, ep.roll_rate, ep.hips)?;
         for (&a, &k) in robot.knee_qpos.iter().zip(&ep.knees) {
             self.data.qpos_mut()[a] = k;
         }
         // Lift it out of the ground (a side start's legs, a bent knee), then drop it.
         self.data.forward()?;
         let depth = (0..self.data.ncon())
-            .map(|i| -self.data.contact(i).dist)
-            .fold(0.0, f64::max);
+            .map(|i| self.data.contact(i))
+            .try_fold(0.0, |m: f64, c| c.map(|c| m.max(-c.dist)))?;
         self.data.qpos_mut()[robot.root_qpos + 2] += depth + ep.drop_height_m;
         hold_legs(&mut self.data.ctrl_mut()[..], robot, &ep);
         // Unstable settling leaves the warning count above this baseline,
@@ -185,9 +186,9 @@ impl<'m> Env<'m> {
     }
 
     /// Sets `inverted` rolled by `roll` at `roll_rate` with the hips at `legs`.
-    fn pose(&mut self, roll: f64, roll_rate: f64, legs: [f64; 4]) {
+    fn pose(&mut self, roll: f64, roll_rate: f64, legs: [f64; 4]) -> Result<(), SimError> {
         let r = self.robot;
-        self.data.reset_keyframe(r.key_inverted);
+        self.data.reset_keyframe(r.key_inverted)?;
         {
             let q = self.data.qpos_mut();
             // Roll about world x, rolling without slip on the arc: the centre
@@ -216,10 +217,11 @@ impl<'m> Env<'m> {
             v[r.root_dof + 3] = roll_rate;
             v[r.root_dof + 1] = -r.arc_radius * roll_rate;
         }
+        Ok(())
     }
 
     /// Zeroes controls and forces and computes the first observation.
-    fn begin(&mut self) -> Result<super::Observation, SimError> {
+    fn begin(&mut self) -> Result<Observation, SimError> {
         self.data.ctrl_mut().fill(0.0);
         self.data.xfrc_applied_mut().fill(0.0);
         self.data.forward()?;
@@ -228,7 +230,7 @@ impl<'m> Env<'m> {
         self.warnings = self.data.warning_count();
         self.pending = 0.0;
         self.last_action = 0.0;
-        self.obs = measure(self.robot, &self.data);
+        self.obs = measure(self.robot, &self.data)?;
         self.seen = self.sense(self.obs);
         Ok(self.seen)
     }

@@ -5,7 +5,7 @@
 //! its default), and an entry in [`TERMS`] that reads it and computes the
 //! term's value from the [`Transition`].
 
-use super::config::invalid;
+use super::error::invalid;
 use super::observation::{leg_mount_angle, Observation};
 use crate::error::Result;
 use crate::robot::Rolling;

@@ -80,7 +80,7 @@ impl<'m> Env<'m> {
             });
         }
         let prev = self.obs;
-        let mut obs = measure(self.robot, &self.data);
+        let mut obs = measure(self.robot, &self.data)?;
         obs.x_dot = (obs.x - prev.x) / self.dt();
         self.obs = obs;
         let (terminated, truncated, feet_down) = self.judge(physics.t);

@@ -1,0 +1,43 @@
+//! The generated height field's extent and resolution, and how a height is stored.
+
+/// Name of the geom (and its body) that places the terrain's height field,
+/// and of a generated terrain's height field asset.
+pub const NAME: &str = "terrain";
+/// Name of the height field asset of a user's map ([`Source::Map`]): one
+/// the episodes never write into.
+pub const MAP_NAME: &str = "terrain_map";
+/// Half the side of the square a generated terrain covers, centred on the
+/// world origin where the robot falls (m). Rocking and flipping carry the
+/// robot up to about 2 m sideways; beyond the edge there is no ground.
+pub const HALF_SIDE_M: f64 = 4.0;
+/// Vertices along each side of a generated terrain: 10 cm cells. Finer cells
+/// break the shell's contacts: MuJoCo 2.2.2 keeps at most 50 contacts per
+/// pair of geoms (`mjMAXCONPAIR`) and makes one per cell triangle the shell
+/// touches, so at 8 cm or less the shell lying on flat ground already fills
+/// the 50 and a step edge's contacts are dropped (the shell goes through).
+pub const VERTICES: usize = 81;
+/// Highest and lowest height a generated terrain reaches (m): [`Terrain::validate`]
+/// keeps every kind inside ±this, so no height is ever clipped.
+pub const MAX_HEIGHT_M: f64 = 3.0;
+/// Contacts and constraint rows the terrain model makes room for (MJCF
+/// `<size nconmax njmax>`; MuJoCo 2.2.2's defaults, 100 and 500, overflow:
+/// the shell alone makes up to 50 contacts with the height field).
+pub(super) const NCONMAX: usize = 500;
+pub(super) const NJMAX: usize = 3000;
+/// Depth of the height field's solid base below its lowest height (m).
+pub(super) const BASE_M: f64 = 0.1;
+
+/// The generated terrain's vertices (x, y), in MuJoCo's order: row by row
+/// from y = −[`HALF_SIDE_M`], each row from x = −[`HALF_SIDE_M`].
+pub fn grid_points() -> impl Iterator<Item = (f64, f64)> {
+    let step = 2.0 * HALF_SIDE_M / (VERTICES - 1) as f64;
+    (0..VERTICES).flat_map(move |r| {
+        (0..VERTICES).map(move |c| (c as f64 * step - HALF_SIDE_M, r as f64 * step - HALF_SIDE_M))
+    })
+}
+
+/// A generated height (m) as the height field stores it: its fraction of the
+/// way from −[`MAX_HEIGHT_M`] to +[`MAX_HEIGHT_M`].
+pub(super) fn stored(h: f64) -> f32 {
+    ((h + MAX_HEIGHT_M) / (2.0 * MAX_HEIGHT_M)).clamp(0.0, 1.0) as f32
+}

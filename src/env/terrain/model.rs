@@ -1,0 +1,195 @@
+//! The terrain model: the robot's own MJCF with a height field asset and geom put into its text.
+
+use super::field::*;
+use super::heightmap::*;
+use crate::error::{Error, Result};
+use crate::sim::{Model, ObjType};
+use std::path::Path;
+
+/// The randomized task's ranges as the terrain task draws them: everything
+/// but the slope, which the terrain makes as real inclined ground instead of
+/// by tilting gravity.
+pub fn randomization() -> crate::env::Randomization {
+    crate::env::Randomization {
+        slope_deg: [0.0, 0.0],
+        ..crate::env::Randomization::default()
+    }
+}
+
+/// Whether `model` is a terrain model of [`Source::Generated`]: one each
+/// episode writes its [`Ground`] into.
+pub fn is_generated(model: &Model) -> bool {
+    model.hfield_id(NAME).is_some()
+}
+
+/// The model an environment of `cfg` runs on: the terrain model of
+/// `mjcf` ([`Source::Generated`]) on the terrain task, else `mjcf` as it is.
+pub fn task_model(mjcf: &Path, cfg: &crate::env::EnvConfig) -> Result<Model> {
+    if cfg.terrain.is_some() {
+        model(mjcf, &Source::Generated)
+    } else {
+        Ok(Model::from_xml_file(mjcf)?)
+    }
+}
+
+/// Where a terrain model's heights come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Source {
+    /// Drawn per episode ([`Ground::draw`]): a [`VERTICES`]² field over
+    /// ±[`HALF_SIDE_M`], flat at 0 until an episode writes its ground.
+    Generated,
+    /// One user's map for every episode.
+    Map(HeightMap),
+}
+
+/// Where the first `<worldbody` tag outside comments starts, and where the
+/// last `</worldbody>` starts.
+fn worldbody(xml: &str) -> Option<(usize, usize)> {
+    let mut i = 0;
+    while i < xml.len() {
+        let rest = &xml[i..];
+        if rest.starts_with("<!--") {
+            i += rest.find("-->")? + 3;
+        } else if rest.starts_with("<worldbody") {
+            let close = xml.rfind("</worldbody>").filter(|&c| c > i)?;
+            return Some((i, close));
+        } else {
+            i += rest.chars().next().map_or(1, char::len_utf8);
+        }
+    }
+    None
+}
+
+/// The robot MJCF `mjcf` with a height field under it: the terrain model.
+///
+/// The height field asset (and room for its contacts: `<size nconmax njmax>`) goes into
+/// the robot's own MJCF text before its `<worldbody>`, and the geom that places it, in a fixed body of its own
+/// (all three named [`NAME`]), at the end of the world body: every body,
+/// joint and geom of the robot keeps its id. The model is compiled as if it
+/// were `mjcf` itself, so the robot's relative asset paths still resolve. The
+/// robot's `floor` geom stays but collides with nothing and is not drawn;
+/// the height field geom takes its contact bits and friction. A generated
+/// terrain starts flat at z = 0.
+pub fn model(mjcf: &Path, source: &Source) -> Result<Model> {
+    let xml = crate::files::read_text(mjcf, "the model", crate::files::MAX_MJCF_BYTES)?;
+    let shown = mjcf.display();
+    let (open, close) = worldbody(&xml)
+        .ok_or_else(|| Error::new(format!("{shown}: no <worldbody> to put the terrain in")))?;
+    let mut npy = None;
+    let (hfield, pos_z) = match source {
+        Source::Generated => (
+            format!(
+                r#"<hfield name="{NAME}" nrow="{VERTICES}" ncol="{VERTICES}" size="{HALF_SIDE_M} {HALF_SIDE_M} {} {BASE_M}"/>"#,
+                2.0 * MAX_HEIGHT_M
+            ),
+            -MAX_HEIGHT_M,
+        ),
+        Source::Map(map) => {
+            map.validate().map_err(Error::new)?;
+            let [sx, sy] = map.size_m;
+            let (bytes, format) = map.read()?;
+            match format {
+                MapFormat::Png => {
+                    let abs = std::fs::canonicalize(&map.file).map_err(|e| {
+                        Error::new(format!(
+                            "height map {}: {}",
+                            map.file.display(),
+                            crate::error::io_cause(&e)
+                        ))
+                    })?;
+                    let file = abs
+                        .to_str()
+                        .filter(|f| !f.contains(['"', '<', '&']))
+                        .ok_or_else(|| {
+                            Error::new(format!(
+                                "height map {}: its path cannot be written into an MJCF",
+                                map.file.display()
+                            ))
+                        })?;
+                    (
+                        format!(
+                            r#"<hfield name="{MAP_NAME}" file="{file}" size="{} {} {} {BASE_M}"/>"#,
+                            sx / 2.0,
+                            sy / 2.0,
+                            map.height_m.max(1e-6)
+                        ),
+                        0.0,
+                    )
+                }
+                MapFormat::Npy => {
+                    let grid = parse_npy(&bytes).map_err(|why| {
+                        Error::new(format!("height map {}: {why}", map.file.display()))
+                    })?;
+                    let lo = grid.values.iter().copied().fold(f64::INFINITY, f64::min);
+                    let hi = grid
+                        .values
+                        .iter()
+                        .copied()
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    let span = ((hi - lo) * map.height_m).max(1e-6);
+                    let text = format!(
+                        r#"<hfield name="{MAP_NAME}" nrow="{}" ncol="{}" size="{} {} {span} {BASE_M}"/>"#,
+                        grid.rows,
+                        grid.cols,
+                        sx / 2.0,
+                        sy / 2.0
+                    );
+                    let z = lo * map.height_m;
+                    npy = Some((grid, lo, hi));
+                    (text, z)
+                }
+            }
+        }
+    };
+    let hfield_name = match source {
+        Source::Generated => NAME,
+        Source::Map(_) => MAP_NAME,
+    };
+    let text = format!(
+        r#"{}<size nconmax="{NCONMAX}" njmax="{NJMAX}"/><asset>{hfield}</asset>{}<body name="{NAME}"><geom name="{NAME}" type="hfield" hfield="{hfield_name}" pos="0 0 {pos_z}" rgba="0.55 0.6 0.5 1"/></body>{}"#,
+        &xml[..open],
+        &xml[open..close],
+        &xml[close..]
+    );
+    let mut m = Model::from_xml_str_at(&text, mjcf).map_err(|e| match source {
+        Source::Map(map) => Error::new(format!("height map {}: {e}", map.file.display())),
+        Source::Generated => e.into(),
+    })?;
+    let floor = m.require(ObjType::Geom, "floor")?;
+    let geom = m.require(ObjType::Geom, NAME)?;
+    let hf = m.geom_hfield(geom).ok_or_else(|| {
+        Error::new(format!(
+            "{shown}: the terrain's height field did not compile"
+        ))
+    })?;
+    let (contype, conaffinity) = (m.geom_contype()[floor], m.geom_conaffinity()[floor]);
+    m.geom_contype_mut()[geom] = contype;
+    m.geom_conaffinity_mut()[geom] = conaffinity;
+    m.geom_contype_mut()[floor] = 0;
+    m.geom_conaffinity_mut()[floor] = 0;
+    m.geom_rgba_mut()[4 * floor + 3] = 0.0;
+    let friction: [f64; 3] = m.geom_friction()[3 * floor..3 * floor + 3]
+        .try_into()
+        .unwrap();
+    m.geom_friction_mut()[3 * geom..3 * geom + 3].copy_from_slice(&friction);
+    match (source, npy) {
+        (Source::Generated, _) => m.hfield_data_mut(hf).fill(stored(0.0)),
+        (Source::Map(_), Some((grid, lo, hi))) => {
+            let (rows, cols) = (grid.rows, grid.cols);
+            let data = m.hfield_data_mut(hf);
+            // MuJoCo's row 0 is the −y edge, the array's the +y edge.
+            for r in 0..rows {
+                for c in 0..cols {
+                    let v = grid.values[(rows - 1 - r) * cols + c];
+                    data[r * cols + c] = if hi > lo {
+                        ((v - lo) / (hi - lo)) as f32
+                    } else {
+                        0.0
+                    };
+                }
+            }
+        }
+        (Source::Map(_), None) => {}
+    }
+    Ok(m)
+}
