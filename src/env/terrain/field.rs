@@ -3,7 +3,7 @@
 /// Name of the geom (and its body) that places the terrain's height field,
 /// and of a generated terrain's height field asset.
 pub const NAME: &str = "terrain";
-/// Name of the height field asset of a user's map ([`Source::Map`]): one
+/// Name of the height field asset of a user's map ([`Source::Map`](super::Source::Map)): one
 /// the episodes never write into.
 pub const MAP_NAME: &str = "terrain_map";
 /// Half the side of the square a generated terrain covers, centred on the
@@ -16,7 +16,7 @@ pub const HALF_SIDE_M: f64 = 4.0;
 /// touches, so at 8 cm or less the shell lying on flat ground already fills
 /// the 50 and a step edge's contacts are dropped (the shell goes through).
 pub const VERTICES: usize = 81;
-/// Highest and lowest height a generated terrain reaches (m): [`Terrain::validate`]
+/// Highest and lowest height a generated terrain reaches (m): [`Terrain::validate`](super::Terrain::validate)
 /// keeps every kind inside ±this, so no height is ever clipped.
 pub const MAX_HEIGHT_M: f64 = 3.0;
 /// Contacts and constraint rows the terrain model makes room for (MJCF

@@ -273,7 +273,7 @@ impl Ground {
     }
 
     /// Writes this ground into the generated terrain's height field of
-    /// `model` (a copy of a [`model`] built for [`Source::Generated`]).
+    /// `model` (a copy of a [`model`](super::model()) built for [`Source::Generated`](super::Source::Generated)).
     pub fn write(&self, model: &mut Model) {
         let hf = model
             .hfield_id(NAME)

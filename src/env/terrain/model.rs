@@ -17,7 +17,7 @@ pub fn randomization() -> crate::env::Randomization {
 }
 
 /// Whether `model` is a terrain model of [`Source::Generated`]: one each
-/// episode writes its [`Ground`] into.
+/// episode writes its [`Ground`](super::Ground) into.
 pub fn is_generated(model: &Model) -> bool {
     model.hfield_id(NAME).is_some()
 }
@@ -35,7 +35,7 @@ pub fn task_model(mjcf: &Path, cfg: &crate::env::EnvConfig) -> Result<Model> {
 /// Where a terrain model's heights come from.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Source {
-    /// Drawn per episode ([`Ground::draw`]): a [`VERTICES`]² field over
+    /// Drawn per episode ([`Ground::draw`](super::Ground::draw)): a [`VERTICES`]² field over
     /// ±[`HALF_SIDE_M`], flat at 0 until an episode writes its ground.
     Generated,
     /// One user's map for every episode.
