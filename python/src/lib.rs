@@ -114,6 +114,15 @@ fn action_value(action: &Bound<'_, PyAny>) -> PyResult<f64> {
     if let Ok(a) = action.extract::<f64>() {
         return Ok(a);
     }
+    if let Ok(values) = action.extract::<Vec<f64>>() {
+        return match values[..] {
+            [a] => Ok(a),
+            _ => Err(ShellflipError::new_err(format!(
+                "action must hold exactly one number, got {}",
+                values.len()
+            ))),
+        };
+    }
     let values: Vec<f64> = action
         .call_method0("__array__")
         .and_then(|a| a.call_method0("ravel"))
@@ -370,6 +379,9 @@ impl PyLog {
         }
         let parameters: Value = serde_json::from_str(parameters_json)
             .map_err(|e| ShellflipError::new_err(format!("parameters are not valid JSON: {e}")))?;
+        // The binary's output rule: never over the model (an input), a device or a directory.
+        let path = shellflip::files::output_target(&path, "log", &[std::path::Path::new(mjcf)])
+            .map_err(py_err)?;
         let world = World::load(mjcf).map_err(py_err)?;
         let mjcf_text = std::fs::read_to_string(mjcf)
             .map_err(|e| py_err(Error::new(format!("cannot read {mjcf}: {e}"))))?;

@@ -166,7 +166,7 @@ def test_errors_are_exceptions_with_the_binarys_messages(tmp_path, shellflip):
         env.step(np.array([np.nan]))
     with pytest.raises(sf.ShellflipError, match="^action must hold exactly one number, got 2$"):
         env.step(np.array([0.1, 0.2]))
-    *_, truncated, _ = env.step(np.array([0.0]))  # the bad actions left the state alone
+    *_, truncated, _ = env.step([0.0])  # the bad actions left the state alone; a list is an action
     assert truncated
     with pytest.raises(sf.ShellflipError, match="^step called on an episode that is over; call reset$"):
         env.unwrapped.step(np.array([0.0]))
@@ -193,6 +193,17 @@ def test_errors_are_exceptions_with_the_binarys_messages(tmp_path, shellflip):
     fresh.reset(seed=0)
     with pytest.raises(sf.ShellflipError, match="^the environment's episode has not ended"):
         log.add(fresh)
+
+    # The binary's output rule: a log never replaces its model, nor a directory.
+    model = tmp_path / "robot.xml"
+    original = (ROOT / "mjcf" / "robot.xml").read_bytes()
+    model.write_bytes(original)
+    with pytest.raises(sf.ShellflipError, match="an input of this command"):
+        sf.McapLog(model, model, "sac")
+    assert model.read_bytes() == original
+    with pytest.raises(sf.ShellflipError, match="directory"):
+        sf.McapLog(tmp_path, MJCF, "sac")
+    assert not (tmp_path / "robot.xml.partial").exists() and not tmp_path.with_name(tmp_path.name + ".partial").exists()
 
 
 def test_no_panic_crosses_the_boundary():
