@@ -202,7 +202,11 @@ pub fn evaluate_with(
     } else {
         None
     };
-    Ok((table2(name, &traces, tolerance), traces))
+    let mut row = table2(name, &traces, tolerance);
+    // The row names the task its episodes were drawn from (training's
+    // validation and final evaluation too, not only `eval`'s).
+    row.task = batch.cfg.task().name().to_string();
+    Ok((row, traces))
 }
 
 /// What an evaluation found ([`run`]).

@@ -425,3 +425,35 @@ fn a_snapshot_start_on_the_randomized_task_draws_its_body_and_ground_from_the_se
     assert!(nominal.episode().is_none());
     assert!(std::ptr::eq(nominal.data().physics_model(), &model));
 }
+
+#[test]
+fn a_run_trained_on_the_randomized_task_labels_its_results_so() {
+    let dir = std::env::temp_dir().join(format!("shellflip-rand-train-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let os = |s: &str| std::ffi::OsString::from(s);
+    let (code, _, err) = common::shellflip(&[
+        &os("train"),
+        &os(MJCF),
+        &os("--out"),
+        dir.as_os_str(),
+        &os("--task"),
+        &os("randomized"),
+        &os("--steps"),
+        &os("300"),
+        &os("--warmup-steps"),
+        &os("1000"),
+        &os("--eval-every"),
+        &os("300"),
+        &os("--eval-episodes"),
+        &os("1"),
+        &os("--final-episodes"),
+        &os("2"),
+        &os("--threads"),
+        &os("1"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let row: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("eval.json")).unwrap()).unwrap();
+    assert_eq!(row["task"], "randomized");
+    let _ = std::fs::remove_dir_all(&dir);
+}
