@@ -7,6 +7,7 @@ mod callbacks;
 mod data;
 mod error;
 mod ffi;
+mod hfield;
 mod linearize;
 mod model;
 

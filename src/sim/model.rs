@@ -157,15 +157,21 @@ impl Model {
 
     /// Compiles an MJCF document held in memory (through MuJoCo's virtual file system).
     pub fn from_xml_str(xml: &str) -> Result<Model, SimError> {
-        const NAME: &str = "model.xml";
+        Self::from_document(xml, "model.xml", "<string>")
+    }
+
+    /// Compiles `xml` stored in MuJoCo's virtual file system as the file
+    /// `name` (relative assets resolve from its directory), every MuJoCo call
+    /// inside the guard; errors name the document `shown`.
+    fn from_document(xml: &str, name: &str, shown: &str) -> Result<Model, SimError> {
         if xml.len() as u64 > MAX_XML_BYTES {
             return Err(SimError::Load {
-                path: "<string>".into(),
+                path: shown.into(),
                 message: "is larger than 64 MiB: not an MJCF model".into(),
             });
         }
         let refused = |message: &str| SimError::Load {
-            path: "<string>".into(),
+            path: shown.into(),
             message: message.into(),
         };
         let layout = std::alloc::Layout::new::<ffi::mjVFS>();
@@ -174,7 +180,7 @@ impl Model {
         if vfs.is_null() {
             std::alloc::handle_alloc_error(layout);
         }
-        let cname = CString::new(NAME).unwrap();
+        let cname = CString::new(name).map_err(|_| refused("the path contains a NUL byte"))?;
         // SAFETY: vfs is initialised by mj_defaultVFS and filled through
         // MuJoCo's own API; the file written is the one just made, xml.len() + 1
         // bytes long (the size fits an i32: checked against MAX_XML_BYTES above).
@@ -190,7 +196,7 @@ impl Model {
                     let dst = data as *mut u8;
                     std::ptr::copy_nonoverlapping(xml.as_ptr(), dst, xml.len());
                     *dst.add(xml.len()) = 0;
-                    Self::load("<string>", |err| {
+                    Self::load(shown, |err| {
                         ffi::mj_loadXML(cname.as_ptr(), vfs, err, ERR_LEN as i32)
                     })
                 }
@@ -338,7 +344,7 @@ impl Model {
     /// `len` its length by the sizes `mjmodel.h` gives it. Every accessor
     /// below indexes into the slice, so an id out of range panics instead of
     /// reading past the array.
-    fn array<T>(&self, ptr: *const T, len: usize) -> &[T] {
+    pub(super) fn array<T>(&self, ptr: *const T, len: usize) -> &[T] {
         if len == 0 || ptr.is_null() {
             return &[];
         }
@@ -350,7 +356,7 @@ impl Model {
 
     /// A whole model array, writable: as [`Model::array`], with `&mut self`
     /// making the write exclusive. Indexing it is bounds-checked.
-    fn array_mut<T>(&mut self, ptr: *mut T, len: usize) -> &mut [T] {
+    pub(super) fn array_mut<T>(&mut self, ptr: *mut T, len: usize) -> &mut [T] {
         if len == 0 || ptr.is_null() {
             return &mut [];
         }
@@ -557,145 +563,6 @@ impl Model {
     /// file's name, so the document is stored under the name of `path`.
     pub fn from_xml_str_at(xml: &str, path: &Path) -> Result<Model, SimError> {
         let shown = path.display().to_string();
-        let load_error = |message: &str| SimError::Load {
-            path: shown.clone(),
-            message: message.into(),
-        };
-        if xml.len() as u64 > MAX_XML_BYTES {
-            return Err(load_error("is larger than 64 MiB: not an MJCF model"));
-        }
-        let cpath =
-            CString::new(shown.clone()).map_err(|_| load_error("path contains a NUL byte"))?;
-        let layout = std::alloc::Layout::new::<ffi::mjVFS>();
-        // SAFETY: as in `from_xml_str`: mjVFS is plain data, zeroed,
-        // initialised by mj_defaultVFS, filled through MuJoCo's own API and
-        // released by mj_deleteVFS before being deallocated. MuJoCo strips
-        // the directory from a VFS name both when storing and when looking up.
-        unsafe {
-            let vfs = std::alloc::alloc_zeroed(layout) as *mut ffi::mjVFS;
-            if vfs.is_null() {
-                std::alloc::handle_alloc_error(layout);
-            }
-            ffi::mj_defaultVFS(vfs);
-            let result = if ffi::mj_makeEmptyFileVFS(vfs, cpath.as_ptr(), xml.len() as i32 + 1) != 0
-            {
-                Err(load_error(
-                    "MuJoCo's virtual file system refused the document",
-                ))
-            } else {
-                let idx = ffi::mj_findFileVFS(vfs, cpath.as_ptr());
-                match (*vfs).filedata.get(idx as usize) {
-                    Some(&data) if idx >= 0 && !data.is_null() => {
-                        let dst = data as *mut u8;
-                        std::ptr::copy_nonoverlapping(xml.as_ptr(), dst, xml.len());
-                        *dst.add(xml.len()) = 0;
-                        Self::load(&shown, |err| {
-                            ffi::mj_loadXML(cpath.as_ptr(), vfs, err, ERR_LEN as i32)
-                        })
-                    }
-                    _ => Err(load_error("MuJoCo's virtual file system lost the document")),
-                }
-            };
-            ffi::mj_deleteVFS(vfs);
-            std::alloc::dealloc(vfs as *mut u8, layout);
-            result
-        }
-    }
-
-    /// Id of the height field (`<hfield>` asset) named `name`, if it exists.
-    pub fn hfield_id(&self, name: &str) -> Option<usize> {
-        let cname = CString::new(name).ok()?;
-        // SAFETY: valid model and NUL-terminated name.
-        let id = unsafe {
-            ffi::mj_name2id(
-                self.as_ptr(),
-                ffi::mjtObj__mjOBJ_HFIELD as i32,
-                cname.as_ptr(),
-            )
-        };
-        (id >= 0).then_some(id as usize)
-    }
-
-    /// Number of height fields.
-    pub fn nhfield(&self) -> usize {
-        self.raw().nhfield.max(0) as usize
-    }
-
-    /// Rows and columns of height field `hf` (`hfield_nrow`, `hfield_ncol`):
-    /// row r lies at y = −s + 2·s·r/(nrow − 1) with s = `hfield_size[1]`, column c at the
-    /// same in x.
-    pub fn hfield_shape(&self, hf: usize) -> (usize, usize) {
-        let (r, n) = (self.raw(), self.nhfield());
-        (
-            self.array(r.hfield_nrow, n)[hf].max(0) as usize,
-            self.array(r.hfield_ncol, n)[hf].max(0) as usize,
-        )
-    }
-
-    /// Size of height field `hf` (`hfield_size`): x and y half-extents, the
-    /// elevation a stored 1 stands for, and the depth of its base (m).
-    pub fn hfield_size(&self, hf: usize) -> [f64; 4] {
-        let s = &self.array(self.raw().hfield_size, 4 * self.nhfield())[4 * hf..4 * hf + 4];
-        [s[0], s[1], s[2], s[3]]
-    }
-
-    /// The stored heights of height field `hf`, row after row, each in
-    /// [0, 1] of its elevation (`hfield_data` from `hfield_adr`).
-    pub fn hfield_data(&self, hf: usize) -> &[f32] {
-        let r = self.raw();
-        let adr = self.array(r.hfield_adr, self.nhfield())[hf].max(0) as usize;
-        let (rows, cols) = self.hfield_shape(hf);
-        &self.array(r.hfield_data, r.nhfielddata.max(0) as usize)[adr..adr + rows * cols]
-    }
-
-    /// Writable heights of height field `hf` (as [`Model::hfield_data`]).
-    /// Collision reads them at every step, so a change takes effect at once;
-    /// a value outside [0, 1] would reach above the field's bounding size.
-    pub fn hfield_data_mut(&mut self, hf: usize) -> &mut [f32] {
-        let adr = self.array(self.raw().hfield_adr, self.nhfield())[hf].max(0) as usize;
-        let (rows, cols) = self.hfield_shape(hf);
-        let (p, n) = (
-            self.raw().hfield_data,
-            self.raw().nhfielddata.max(0) as usize,
-        );
-        &mut self.array_mut(p, n)[adr..adr + rows * cols]
-    }
-
-    /// The id of the height field geom `geom` draws (`geom_dataid`), if it is one.
-    pub fn geom_hfield(&self, geom: usize) -> Option<usize> {
-        let (r, n) = (self.raw(), self.ngeom());
-        (self.array(r.geom_type, n)[geom] as u32 == ffi::mjtGeom__mjGEOM_HFIELD)
-            .then(|| self.array(r.geom_dataid, n)[geom].max(0) as usize)
-    }
-
-    /// Radius of each geom's bounding sphere (`geom_rbound`, ngeom), which
-    /// the broad phase of collision uses.
-    pub fn geom_rbound(&self) -> &[f64] {
-        self.array(self.raw().geom_rbound, self.ngeom())
-    }
-
-    /// Contact type bits of each geom (`geom_contype`, ngeom): two geoms
-    /// collide when one's contype shares a bit with the other's conaffinity.
-    pub fn geom_contype(&self) -> &[i32] {
-        self.array(self.raw().geom_contype, self.ngeom())
-    }
-    /// Writable `geom_contype` (ngeom).
-    pub fn geom_contype_mut(&mut self) -> &mut [i32] {
-        let (p, n) = (self.raw().geom_contype, self.ngeom());
-        self.array_mut(p, n)
-    }
-    /// Contact affinity bits of each geom (`geom_conaffinity`, ngeom).
-    pub fn geom_conaffinity(&self) -> &[i32] {
-        self.array(self.raw().geom_conaffinity, self.ngeom())
-    }
-    /// Writable `geom_conaffinity` (ngeom).
-    pub fn geom_conaffinity_mut(&mut self) -> &mut [i32] {
-        let (p, n) = (self.raw().geom_conaffinity, self.ngeom());
-        self.array_mut(p, n)
-    }
-    /// Writable colour of each geom (`geom_rgba`, ngeom × 4).
-    pub fn geom_rgba_mut(&mut self) -> &mut [f32] {
-        let (p, n) = (self.raw().geom_rgba, 4 * self.ngeom());
-        self.array_mut(p, n)
+        Self::from_document(xml, &shown, &shown)
     }
 }
