@@ -15,8 +15,9 @@ pub struct Robot {
     pub shell: usize,
     pub shell_geom: usize,
     pub floor_geom: usize,
-    /// The terrain model's height field geom (`env::terrain`), if the model has one.
-    pub terrain_geom: Option<usize>,
+    /// The terrain model's body (`env::terrain`: its height field, plane
+    /// and spare geoms), if the model has one.
+    pub terrain_body: Option<usize>,
     pub foot_geoms: [usize; 4],
     /// qpos address of the free joint (position xyz, quaternion wxyz).
     pub root_qpos: usize,
@@ -133,7 +134,7 @@ impl Robot {
             shell,
             shell_geom,
             floor_geom: id(ObjType::Geom, "floor")?,
-            terrain_geom: model.id(ObjType::Geom, "terrain"),
+            terrain_body: model.id(ObjType::Body, "terrain"),
             foot_geoms: per_leg(ObjType::Geom, "foot")?,
             root_qpos: model.jnt_qposadr(root),
             root_dof: model.jnt_dofadr(root),

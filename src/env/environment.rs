@@ -42,7 +42,7 @@ impl<'m> Env<'m> {
     /// validated first ([`EnvConfig::validate`]).
     pub fn new(model: &'m Model, robot: &'m Robot, cfg: EnvConfig) -> Result<Env<'m>> {
         cfg.validate(model.timestep())?;
-        if cfg.terrain.is_some() && robot.terrain_geom.is_none() {
+        if cfg.terrain.is_some() && robot.terrain_body.is_none() {
             return Err(crate::error::Error::new(
                 "the terrain task runs on a terrain model (env::terrain::model), not on the plain MJCF",
             ));

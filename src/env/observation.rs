@@ -87,7 +87,9 @@ pub fn measure(robot: &Robot, d: &Data<'_>) -> Result<Observation, SimError> {
     for i in 0..d.ncon() {
         let c = d.contact(i)?;
         let pair = (c.geom1, c.geom2);
-        let ground = |g: usize| g == r.floor_geom || Some(g) == r.terrain_geom;
+        let ground = |g: usize| {
+            g == r.floor_geom || r.terrain_body.is_some_and(|b| d.model().geom_body(g) == b)
+        };
         if (pair.0 == r.shell_geom && ground(pair.1)) || (pair.1 == r.shell_geom && ground(pair.0))
         {
             force += c.normal_force;

@@ -61,7 +61,7 @@ impl RecoveryCriterion {
 /// standing across two steps is measured from between them; 0 while no foot
 /// touches (then "recovered" fails on its feet anyway).
 fn ground_level(robot: &Robot, d: &Data<'_>) -> f64 {
-    if robot.terrain_geom.is_none() {
+    if robot.terrain_body.is_none() {
         return 0.0;
     }
     let sens = d.sensordata();

@@ -127,48 +127,117 @@ impl Primitives {
                     "indices": indices,
                 }));
             }
+            GeomKind::Ellipsoid => self.spheres.push(json!({
+                "pose": pose(g.pos, g.quat),
+                "size": vec3([2.0 * s[0], 2.0 * s[1], 2.0 * s[2]]),
+                "color": c,
+            })),
+            GeomKind::HField(hf) => self.triangles.push(height_field(model, hf, g, c)),
             GeomKind::Other => {}
         }
     }
 }
 
-/// The `foxglove.SceneUpdate` drawing `model` with frames prefixed by `controller`.
-pub fn scene_update(model: &Model, controller: &str) -> Value {
-    let mut bodies: Vec<Primitives> = (0..model.nbody()).map(|_| Primitives::default()).collect();
+/// Half the side of the square of a height field drawn, around the body's
+/// origin (m): the ground the robot rolls on, not the whole field.
+const FIELD_DRAWN_M: f64 = 2.5;
+
+/// A height field as one triangle list (two triangles a cell), the part
+/// within ±[`FIELD_DRAWN_M`] of its geom's centre.
+fn height_field(model: &Model, hf: usize, g: &GeomInfo, c: Value) -> Value {
+    let (rows, cols) = model.hfield_shape(hf);
+    let [sx, sy, top, _] = model.hfield_size(hf);
+    let data = model.hfield_data(hf);
+    let at = |i: usize, n: usize, s: f64| -s + 2.0 * s * i as f64 / (n - 1).max(1) as f64;
+    let keep = |i: usize, n: usize, s: f64| at(i, n, s).abs() <= FIELD_DRAWN_M;
+    let (rs, cs): (Vec<usize>, Vec<usize>) = (
+        (0..rows).filter(|&r| keep(r, rows, sy)).collect(),
+        (0..cols).filter(|&c| keep(c, cols, sx)).collect(),
+    );
+    // Millimetres are enough to draw, and keep the message short.
+    let mm = |v: f64| (v * 1e3).round() / 1e3;
+    let points: Vec<Value> = rs
+        .iter()
+        .flat_map(|&r| cs.iter().map(move |&c| (r, c)))
+        .map(|(r, c)| {
+            vec3([
+                mm(at(c, cols, sx)),
+                mm(at(r, rows, sy)),
+                mm(data[r * cols + c] as f64 * top),
+            ])
+        })
+        .collect();
+    let w = cs.len() as u32;
+    let mut indices = Vec::new();
+    for r in 0..rs.len().saturating_sub(1) as u32 {
+        for c in 0..w.saturating_sub(1) {
+            let v = r * w + c;
+            indices.extend([v, v + 1, v + w, v + 1, v + w + 1, v + w]);
+        }
+    }
+    json!({
+        "pose": pose(g.pos, g.quat),
+        "points": points,
+        "color": c,
+        "colors": [],
+        "indices": indices,
+    })
+}
+
+/// The entity drawing body `body`'s geoms, if it has any drawn.
+fn entity(model: &Model, controller: &str, body: usize, p: Primitives) -> Option<Value> {
+    if p.is_empty() {
+        return None;
+    }
+    let zero = json!({"sec": 0, "nsec": 0});
+    let frame_id = frame(model, controller, body);
+    let id = if body == 0 {
+        format!("{controller}/world")
+    } else {
+        frame_id.clone()
+    };
+    Some(json!({
+        "timestamp": zero,
+        "frame_id": frame_id,
+        "id": id,
+        "lifetime": zero,
+        "frame_locked": true,
+        "metadata": [],
+        "arrows": [],
+        "cubes": p.cubes,
+        "spheres": p.spheres,
+        "cylinders": p.cylinders,
+        "lines": [],
+        "triangles": p.triangles,
+        "texts": [],
+        "models": [],
+    }))
+}
+
+/// The primitives of body `body`'s geoms that are drawn (not fully transparent).
+fn primitives(model: &Model, body: usize) -> Primitives {
+    let mut p = Primitives::default();
     for g in (0..model.ngeom()).map(|i| model.geom(i)) {
-        if let Some(p) = bodies.get_mut(g.body) {
+        if g.body == body && g.rgba[3] > 0.0 {
             p.add(model, &g);
         }
     }
-    let zero = json!({"sec": 0, "nsec": 0});
-    let entities: Vec<Value> = bodies
+    p
+}
+
+/// The `foxglove.SceneUpdate` drawing `model` with frames prefixed by `controller`.
+pub fn scene_update(model: &Model, controller: &str) -> Value {
+    let entities: Vec<Value> = (0..model.nbody())
+        .filter_map(|body| entity(model, controller, body, primitives(model, body)))
+        .collect();
+    json!({"deletions": [], "entities": entities})
+}
+
+/// The `foxglove.SceneUpdate` that redraws body `body` alone (its entity
+/// replaces the one of the same id): an episode's own ground.
+pub fn body_update(model: &Model, controller: &str, body: usize) -> Value {
+    let entities: Vec<Value> = entity(model, controller, body, primitives(model, body))
         .into_iter()
-        .enumerate()
-        .filter(|(_, p)| !p.is_empty())
-        .map(|(body, p)| {
-            let frame_id = frame(model, controller, body);
-            let id = if body == 0 {
-                format!("{controller}/world")
-            } else {
-                frame_id.clone()
-            };
-            json!({
-                "timestamp": zero,
-                "frame_id": frame_id,
-                "id": id,
-                "lifetime": zero,
-                "frame_locked": true,
-                "metadata": [],
-                "arrows": [],
-                "cubes": p.cubes,
-                "spheres": p.spheres,
-                "cylinders": p.cylinders,
-                "lines": [],
-                "triangles": p.triangles,
-                "texts": [],
-                "models": [],
-            })
-        })
         .collect();
     json!({"deletions": [], "entities": entities})
 }

@@ -373,6 +373,12 @@ impl Model {
         // SAFETY: `&mut self` is exclusive; opt is plain data inside the struct.
         unsafe { self.ptr.as_mut() }.opt.gravity = g;
     }
+    /// Turns on MuJoCo's multi-point convex collision (`mjENBL_MULTICCD`):
+    /// a mesh resting on a box face touches it at several points, not one.
+    pub fn enable_multiccd(&mut self) {
+        // SAFETY: as in `set_gravity`.
+        unsafe { self.ptr.as_mut() }.opt.enableflags |= ffi::mjtEnableBit__mjENBL_MULTICCD as i32;
+    }
     model_arrays! {
         /// Mass of each body (`body_mass`, nbody values; body 0 is the world).
         body_mass, body_mass_mut, body_mass, |m: &Model| m.nbody();
@@ -466,6 +472,10 @@ impl Model {
             ffi::mjtGeom__mjGEOM_CAPSULE => GeomKind::Capsule,
             ffi::mjtGeom__mjGEOM_CYLINDER => GeomKind::Cylinder,
             ffi::mjtGeom__mjGEOM_BOX => GeomKind::Box,
+            ffi::mjtGeom__mjGEOM_ELLIPSOID => GeomKind::Ellipsoid,
+            ffi::mjtGeom__mjGEOM_HFIELD => {
+                GeomKind::HField(self.array(r.geom_dataid, n)[geom] as usize)
+            }
             ffi::mjtGeom__mjGEOM_MESH => {
                 GeomKind::Mesh(self.array(r.geom_dataid, n)[geom] as usize)
             }
@@ -525,6 +535,9 @@ pub enum GeomKind {
     Capsule,
     Cylinder,
     Box,
+    Ellipsoid,
+    /// A height field geom, with its height field id.
+    HField(usize),
     /// A mesh geom, with its mesh id.
     Mesh(usize),
     Other,

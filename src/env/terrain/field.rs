@@ -1,8 +1,24 @@
-//! The generated height field's extent and resolution, and how a height is stored.
+//! A generated terrain's parts (its height field, plane and spare geoms), the
+//! height field's extent and resolution, and how a height is stored.
 
 /// Name of the geom (and its body) that places the terrain's height field,
 /// and of a generated terrain's height field asset.
 pub const NAME: &str = "terrain";
+/// Name of a generated terrain's plane: the ground of stones, stairs and
+/// slopes (moved and tilted per episode), switched off on rough ground.
+pub const PLANE: &str = "terrain_plane";
+/// Spare geoms of a generated terrain, named [`solid_name`]: each episode
+/// makes the ones it needs into the boxes of its steps and stone blocks and
+/// the ellipsoids of its domes; the rest collide with nothing and are not
+/// drawn. MuJoCo 2.2.2 loops over every pair of geoms of two touching
+/// bodies, so each spare geom costs time on every step even when unused.
+pub const SOLIDS: usize = 20;
+
+/// Name of spare geom `i` (below [`SOLIDS`]) of a generated terrain.
+pub fn solid_name(i: usize) -> String {
+    format!("{NAME}_solid{i}")
+}
+
 /// Name of the height field asset of a user's map ([`Source::Map`](super::Source::Map)): one
 /// the episodes never write into.
 pub const MAP_NAME: &str = "terrain_map";
@@ -10,7 +26,8 @@ pub const MAP_NAME: &str = "terrain_map";
 /// world origin where the robot falls (m). Rocking and flipping carry the
 /// robot up to about 2 m sideways; beyond the edge there is no ground.
 pub const HALF_SIDE_M: f64 = 4.0;
-/// Vertices along each side of a generated terrain: 10 cm cells. Finer cells
+/// Vertices along each side of a generated terrain's height field (rough
+/// ground): 10 cm cells. Finer cells
 /// break the shell's contacts: MuJoCo 2.2.2 keeps at most 50 contacts per
 /// pair of geoms (`mjMAXCONPAIR`) and makes one per cell triangle the shell
 /// touches, so at 8 cm or less the shell lying on flat ground already fills

@@ -1,11 +1,12 @@
 //! [`Ground`]: one episode's terrain, drawn from its seed, and written into its model copy.
 
 use super::field::*;
+use super::model::{switch, IDENTITY};
 use super::ranges::*;
 use crate::rng::Rng;
-use crate::sim::Model;
+use crate::sim::{Model, ObjType, Solid};
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
+use std::f64::consts::{PI, SQRT_2};
 
 /// The kinds of generated terrain.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -272,17 +273,90 @@ impl Ground {
         }
     }
 
-    /// Writes this ground into the generated terrain's height field of
-    /// `model` (a copy of a [`model`](super::model()) built for [`Source::Generated`](super::Source::Generated)).
+    /// Writes this ground into `model`, a fresh copy of a
+    /// [`model`](super::model()) built for [`Source::Generated`](super::Source::Generated) (which starts
+    /// flat, on its plane): rough ground into the height field, which
+    /// replaces the plane; stones as boxes and ellipsoids on the plane;
+    /// stairs as one box a step, on the plane lowered to the flight's foot;
+    /// a slope as the plane tilted. Every part is exact where MuJoCo collides
+    /// it with the robot, except rough ground, which the height field samples
+    /// at its vertices.
     pub fn write(&self, model: &mut Model) {
-        let hf = model
-            .hfield_id(NAME)
-            .expect("a generated terrain model has its height field");
-        let data = model.hfield_data_mut(hf);
-        for (v, (x, y)) in data.iter_mut().zip(grid_points()) {
-            *v = stored(self.height(x, y));
+        let id = |m: &Model, name: &str| {
+            m.id(ObjType::Geom, name)
+                .expect("a generated terrain model has its parts")
+        };
+        let plane = id(model, PLANE);
+        let on = (model.geom_contype()[plane], model.geom_conaffinity()[plane]);
+        let solids: Vec<usize> = (0..SOLIDS).map(|i| id(model, &solid_name(i))).collect();
+        let mut used = 0;
+        let mut solid = |m: &mut Model, shape: Solid, size: [f64; 3], pos: [f64; 3], yaw: f64| {
+            let g = solids[used];
+            used += 1;
+            m.set_geom_shape(g, shape, size);
+            m.set_geom_pose(g, pos, yaw_quat(yaw));
+            switch(m, g, on);
+        };
+        match self {
+            Ground::Rough { .. } => {
+                let field = id(model, NAME);
+                let hf = model
+                    .geom_hfield(field)
+                    .expect("a generated terrain model has its height field");
+                for (v, (x, y)) in model.hfield_data_mut(hf).iter_mut().zip(grid_points()) {
+                    *v = stored(self.height(x, y));
+                }
+                switch(model, field, on);
+                switch(model, plane, (0, 0));
+            }
+            Ground::Stones { stones } => {
+                for s in stones.iter().filter(|s| s.height_m > 0.0) {
+                    let [x, y] = s.centre_m;
+                    let (r, h) = (s.radius_m, s.height_m);
+                    if s.block {
+                        solid(model, Solid::Box, [r, r, h / 2.0], [x, y, h / 2.0], s.yaw);
+                    } else {
+                        solid(model, Solid::Ellipsoid, [r, r, h], [x, y, 0.0], 0.0);
+                    }
+                }
+            }
+            Ground::Stairs(st) => {
+                let floor = -st.risers_below(0.0);
+                model.set_geom_pose(plane, [0.0, 0.0, floor], IDENTITY);
+                let (c, s) = (st.azimuth.cos(), st.azimuth.sin());
+                // The last step reaches past the terrain's far corner.
+                let far = SQRT_2 * HALF_SIDE_M + st.tread_m;
+                for i in 0..st.steps {
+                    let from = st.first_riser_m + i as f64 * st.tread_m;
+                    let to = if i + 1 == st.steps { far.max(from + st.tread_m) } else { from + st.tread_m };
+                    let half_z = (i + 1) as f64 * st.rise_m / 2.0;
+                    if half_z <= 0.0 {
+                        continue;
+                    }
+                    let mid = (from + to) / 2.0;
+                    solid(
+                        model,
+                        Solid::Box,
+                        [(to - from) / 2.0, far, half_z],
+                        [mid * c, mid * s, floor + half_z],
+                        st.azimuth,
+                    );
+                }
+            }
+            Ground::Slope { slope, azimuth } => {
+                // The normal tilted away from the uphill direction: rotation
+                // by `slope` about (sin az, −cos az, 0).
+                let (h, k) = ((slope / 2.0).sin(), (slope / 2.0).cos());
+                let q = [k, h * azimuth.sin(), -h * azimuth.cos(), 0.0];
+                model.set_geom_pose(plane, [0.0; 3], q);
+            }
         }
     }
+}
+
+/// The rotation by `yaw` about world z (w, x, y, z).
+fn yaw_quat(yaw: f64) -> [f64; 4] {
+    [(yaw / 2.0).cos(), 0.0, 0.0, (yaw / 2.0).sin()]
 }
 
 impl Stairs {
@@ -294,7 +368,7 @@ impl Stairs {
     }
 
     /// Total rise of the risers at or below distance `s` uphill (m).
-    fn risers_below(&self, s: f64) -> f64 {
+    pub fn risers_below(&self, s: f64) -> f64 {
         let n = ((s - self.first_riser_m) / self.tread_m).floor() + 1.0;
         n.clamp(0.0, self.steps as f64) * self.rise_m
     }

@@ -22,6 +22,21 @@ pub fn is_generated(model: &Model) -> bool {
     model.hfield_id(NAME).is_some()
 }
 
+/// Colour of the terrain's geoms.
+const COLOUR: &str = "0.55 0.6 0.5 1";
+/// Height at which a spare geom waits, far below any ground (m).
+const PARKED_Z_M: f64 = -50.0;
+/// The identity rotation (w, x, y, z).
+pub(super) const IDENTITY: [f64; 4] = [1.0, 0.0, 0.0, 0.0];
+
+/// Sets geom `geom`'s contact bits to `(contype, conaffinity)`: (0, 0) turns
+/// it off and hides it, any other bits turn it on and show it.
+pub(super) fn switch(m: &mut Model, geom: usize, (contype, conaffinity): (i32, i32)) {
+    m.geom_contype_mut()[geom] = contype;
+    m.geom_conaffinity_mut()[geom] = conaffinity;
+    m.geom_rgba_mut()[4 * geom + 3] = if contype == 0 && conaffinity == 0 { 0.0 } else { 1.0 };
+}
+
 /// The model an environment of `cfg` runs on: the terrain model of
 /// `mjcf` ([`Source::Generated`]) on the terrain task, else `mjcf` as it is.
 pub fn task_model(mjcf: &Path, cfg: &crate::env::EnvConfig) -> Result<Model> {
@@ -68,8 +83,12 @@ fn worldbody(xml: &str) -> Option<(usize, usize)> {
 /// joint and geom of the robot keeps its id. The model is compiled as if it
 /// were `mjcf` itself, so the robot's relative asset paths still resolve. The
 /// robot's `floor` geom stays but collides with nothing and is not drawn;
-/// the height field geom takes its contact bits and friction. A generated
-/// terrain starts flat at z = 0.
+/// the ground takes its contact bits and friction. A user's map is the
+/// height field alone. A generated terrain's body also holds a plane
+/// ([`PLANE`]) and [`SOLIDS`] spare geoms, and its model collides convex
+/// shapes at several points (`mjENBL_MULTICCD`); it starts flat at z = 0, on
+/// the plane, with the height field and the spare geoms off (each episode's
+/// [`Ground::write`](super::Ground::write) turns on what it uses).
 pub fn model(mjcf: &Path, source: &Source) -> Result<Model> {
     let xml = crate::files::read_text(mjcf, "the model", crate::files::MAX_MJCF_BYTES)?;
     let shown = mjcf.display();
@@ -145,8 +164,23 @@ pub fn model(mjcf: &Path, source: &Source) -> Result<Model> {
         Source::Generated => NAME,
         Source::Map(_) => MAP_NAME,
     };
+    // A generated terrain's plane and spare geoms: compiled off the body's
+    // origin, so that their poses are theirs to change (`set_geom_pose`).
+    let spares = match source {
+        Source::Generated => std::iter::once(format!(
+            r#"<geom name="{PLANE}" type="plane" size="{HALF_SIDE_M} {HALF_SIDE_M} 0.1" pos="0 0 -1" rgba="{COLOUR}"/>"#
+        ))
+        .chain((0..SOLIDS).map(|i| {
+            format!(
+                r#"<geom name="{}" type="box" size="0.01 0.01 0.01" pos="0 0 {PARKED_Z_M}" rgba="{COLOUR}"/>"#,
+                solid_name(i)
+            )
+        }))
+        .collect(),
+        Source::Map(_) => String::new(),
+    };
     let text = format!(
-        r#"{}<size nconmax="{NCONMAX}" njmax="{NJMAX}"/><asset>{hfield}</asset>{}<body name="{NAME}"><geom name="{NAME}" type="hfield" hfield="{hfield_name}" pos="0 0 {pos_z}" rgba="0.55 0.6 0.5 1"/></body>{}"#,
+        r#"{}<size nconmax="{NCONMAX}" njmax="{NJMAX}"/><asset>{hfield}</asset>{}<body name="{NAME}"><geom name="{NAME}" type="hfield" hfield="{hfield_name}" pos="0 0 {pos_z}" rgba="{COLOUR}"/>{spares}</body>{}"#,
         &xml[..open],
         &xml[open..close],
         &xml[close..]
@@ -163,17 +197,30 @@ pub fn model(mjcf: &Path, source: &Source) -> Result<Model> {
         ))
     })?;
     let (contype, conaffinity) = (m.geom_contype()[floor], m.geom_conaffinity()[floor]);
-    m.geom_contype_mut()[geom] = contype;
-    m.geom_conaffinity_mut()[geom] = conaffinity;
-    m.geom_contype_mut()[floor] = 0;
-    m.geom_conaffinity_mut()[floor] = 0;
-    m.geom_rgba_mut()[4 * floor + 3] = 0.0;
+    switch(&mut m, geom, (contype, conaffinity));
+    switch(&mut m, floor, (0, 0));
     let friction: [f64; 3] = m.geom_friction()[3 * floor..3 * floor + 3]
         .try_into()
         .unwrap();
     m.geom_friction_mut()[3 * geom..3 * geom + 3].copy_from_slice(&friction);
     match (source, npy) {
-        (Source::Generated, _) => m.hfield_data_mut(hf).fill(stored(0.0)),
+        (Source::Generated, _) => {
+            m.hfield_data_mut(hf).fill(stored(0.0));
+            // The flat start: the plane at z = 0 takes the height field's
+            // contact bits; the height field and the spare geoms are off.
+            let plane = m.require(ObjType::Geom, PLANE)?;
+            m.set_geom_pose(plane, [0.0; 3], IDENTITY);
+            m.geom_friction_mut()[3 * plane..3 * plane + 3].copy_from_slice(&friction);
+            switch(&mut m, plane, (contype, conaffinity));
+            switch(&mut m, geom, (0, 0));
+            for i in 0..SOLIDS {
+                let solid = m.require(ObjType::Geom, &solid_name(i))?;
+                m.geom_friction_mut()[3 * solid..3 * solid + 3].copy_from_slice(&friction);
+                switch(&mut m, solid, (0, 0));
+            }
+            // Several contacts where the shell lies on a step's or block's face.
+            m.enable_multiccd();
+        }
         (Source::Map(_), Some((grid, lo, hi))) => {
             let (rows, cols) = (grid.rows, grid.cols);
             let data = m.hfield_data_mut(hf);

@@ -6,8 +6,8 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::SQRT_2;
 use std::path::Path;
 
-/// Most stones a terrain may hold.
-pub const MAX_STONES: usize = 64;
+/// Most stones a terrain may hold: one spare geom each.
+pub const MAX_STONES: usize = SOLIDS;
 
 /// Relative chances of the generated kinds (any non-negative weights, not all 0).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -198,9 +198,9 @@ impl Terrain {
         interval("stair_rise_m", self.stair_rise_m, 0.0, 0.5)?;
         interval("stair_tread_m", self.stair_tread_m, 0.05, 2.0)?;
         let [s0, s1] = self.stair_steps;
-        if !(1 <= s0 && s0 <= s1 && s1 <= 20) {
+        if !(1 <= s0 && s0 <= s1 && s1 <= SOLIDS) {
             return Err(format!(
-                "terrain stair_steps must be an interval [lo, hi] with 1 <= lo <= hi <= 20, got [{s0}, {s1}]"
+                "terrain stair_steps must be an interval [lo, hi] with 1 <= lo <= hi <= {SOLIDS}, got [{s0}, {s1}]"
             ));
         }
         if s1 as f64 * self.stair_rise_m[1] > MAX_HEIGHT_M {
