@@ -6,12 +6,12 @@
 //! gets a one-line error.
 
 use shellflip::env::terrain::{
-    self, grid_points, Ground, HeightMap, Kind, Placement, Source, Stairs, Terrain, Wave, MAP_NAME,
-    MAX_HEIGHT_M, NAME, VERTICES,
+    self, grid_points, solid_name, Ground, HeightMap, Kind, Placement, Source, Stairs, Terrain,
+    Wave, MAP_NAME, MAX_HEIGHT_M, NAME, PLANE, SOLIDS, VERTICES,
 };
 use shellflip::eval::episode_seed;
 use shellflip::robot::Robot;
-use shellflip::sim::{Data, Model, ObjType};
+use shellflip::sim::{Data, GeomKind, Model, ObjType};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
@@ -25,6 +25,30 @@ fn terrain_model() -> Model {
 
 fn within(v: f64, [lo, hi]: [f64; 2], what: &str) {
     assert!(v >= lo && v <= hi, "{what} = {v} outside [{lo}, {hi}]");
+}
+
+/// Everything a ground writes into a terrain model: the height field's
+/// heights, and the shape, place and contact bits of the plane and of every
+/// spare geom.
+fn written_ground(m: &Model) -> Vec<f64> {
+    let hf = m.hfield_id(NAME).unwrap();
+    let mut v: Vec<f64> = m.hfield_data(hf).iter().map(|&h| h as f64).collect();
+    let parts = std::iter::once(PLANE.to_string()).chain((0..SOLIDS).map(solid_name));
+    for name in std::iter::once(NAME.to_string()).chain(parts) {
+        let g = m.require(ObjType::Geom, &name).unwrap();
+        let info = m.geom(g);
+        v.extend(info.size.iter().chain(&info.pos).chain(&info.quat));
+        v.push(m.geom_contype()[g] as f64);
+        v.push(m.geom_conaffinity()[g] as f64);
+        v.push(m.geom_rbound()[g]);
+        v.push(f64::from(u8::from(info.kind == GeomKind::Box)));
+    }
+    v
+}
+
+/// Whether geom `g` is a part of the terrain (its height field, plane or a spare geom).
+fn is_terrain(model: &Model, g: usize) -> bool {
+    Some(model.geom_body(g)) == model.id(ObjType::Body, NAME)
 }
 
 /// Height of the terrain at (x, y) as the height field of `model` stores
@@ -137,14 +161,13 @@ fn same_seed_same_ground_other_seeds_other_grounds() {
     let written = |seed: u64| {
         let mut m = model.try_clone().unwrap();
         Ground::draw(&t, seed).write(&mut m);
-        let hf = m.hfield_id(NAME).unwrap();
-        m.hfield_data(hf).to_vec()
+        written_ground(&m)
     };
     for seed in [0, 7, 123_456] {
         assert_eq!(Ground::draw(&t, seed), Ground::draw(&t, seed));
         assert_eq!(written(seed), written(seed));
     }
-    let grounds: Vec<Vec<f32>> = (0..20).map(|i| written(episode_seed(1, i))).collect();
+    let grounds: Vec<Vec<f64>> = (0..20).map(|i| written(episode_seed(1, i))).collect();
     for i in 0..grounds.len() {
         for j in i + 1..grounds.len() {
             assert_ne!(
@@ -156,39 +179,79 @@ fn same_seed_same_ground_other_seeds_other_grounds() {
 }
 
 #[test]
-fn the_height_field_holds_the_drawn_heights() {
+fn the_ground_collides_where_its_heights_say() {
     let model = terrain_model();
     let hf = model.hfield_id(NAME).unwrap();
     assert_eq!(model.hfield_shape(hf), (VERTICES, VERTICES));
-    // A fresh terrain model is flat at z = 0.
+    // A fresh terrain model's height field is flat at z = 0 (and off: the
+    // plane at z = 0 is the ground).
     assert!(grid_points().all(|(x, y)| stored_height(&model, x, y).abs() < 1e-6));
+    let robot = Robot::new(&model).unwrap();
     let t = Terrain::default();
-    for i in 0..8 {
+    let mut kinds = std::collections::HashSet::new();
+    let mut checked = 0;
+    for i in 0..24 {
         let g = Ground::draw(&t, episode_seed(2, i));
-        let mut m = model.try_clone().unwrap();
-        g.write(&mut m);
-        for (x, y) in grid_points().step_by(37) {
-            let (want, got) = (g.height(x, y), stored_height(&m, x, y));
+        kinds.insert(g.kind());
+        let mut d = Data::new(&model).unwrap();
+        d.use_changed_model(|m| g.write(m)).unwrap();
+        // The robot out of the way, then a ray down from 5 m: where it first
+        // meets the terrain is the ground's height there.
+        d.reset_keyframe(robot.key_inverted).unwrap();
+        d.qpos_mut()[robot.root_qpos] = 100.0;
+        d.forward().unwrap();
+        let points: Vec<(f64, f64)> = match g.kind() {
+            // The height field is exact at its vertices only.
+            Kind::Rough => grid_points()
+                .filter(|(x, y)| x.abs() <= 2.0 && y.abs() <= 2.0)
+                .step_by(7)
+                .collect(),
+            _ => (0..41 * 41)
+                .map(|k| {
+                    (
+                        (k % 41) as f64 * 0.1 - 2.0,
+                        (k / 41) as f64 * 0.1 - 2.0 + 0.013,
+                    )
+                })
+                .collect(),
+        };
+        for (x, y) in points {
+            let want = g.height(x, y);
+            // Skip an edge (a riser, a block's side): within 1 cm the height jumps.
+            let near = [(0.01, 0.0), (-0.01, 0.0), (0.0, 0.01), (0.0, -0.01)]
+                .map(|(dx, dy)| g.height(x + dx, y + dy));
+            if g.kind() != Kind::Rough && near.iter().any(|h| (h - want).abs() > 1e-3) {
+                continue;
+            }
+            let (dist, geom) = d
+                .ray([x, y, 5.0], [0.0, 0.0, -1.0])
+                .unwrap()
+                .unwrap_or_else(|| panic!("{g:?}: no ground under ({x}, {y})"));
+            assert!(is_terrain(&model, geom), "the ray met geom {geom}");
             assert!(
-                (want - got).abs() < 1e-6,
-                "{g:?} at ({x}, {y}): {got} for {want}"
+                (5.0 - dist - want).abs() < 1e-4,
+                "{:?} at ({x}, {y}): the ground is at {} for {want}",
+                g.kind(),
+                5.0 - dist
             );
+            checked += 1;
         }
     }
+    assert_eq!(kinds.len(), Kind::ALL.len(), "24 draws reach every kind");
+    assert!(checked > 10_000, "{checked} points checked");
 }
 
 #[test]
 fn no_ground_leaks_across_episodes_threads_or_into_the_shared_model() {
     let model = terrain_model();
-    let hf = model.hfield_id(NAME).unwrap();
-    let flat = model.hfield_data(hf).to_vec();
+    let flat = written_ground(&model);
     let t = Terrain::default();
     let (a, b) = (Ground::draw(&t, 11), Ground::draw(&t, 12));
-    // The heights each ground writes into a fresh copy.
+    // What each ground writes into a fresh copy.
     let fresh = |g: &Ground| {
         let mut m = model.try_clone().unwrap();
         g.write(&mut m);
-        m.hfield_data(hf).to_vec()
+        written_ground(&m)
     };
     let (want_a, want_b) = (fresh(&a), fresh(&b));
     assert_ne!(want_a, want_b);
@@ -197,17 +260,32 @@ fn no_ground_leaks_across_episodes_threads_or_into_the_shared_model() {
     let mut db = Data::new(&model).unwrap();
     da.use_changed_model(|m| a.write(m)).unwrap();
     db.use_changed_model(|m| b.write(m)).unwrap();
-    assert_eq!(da.physics_model().hfield_data(hf), &want_a[..]);
-    assert_eq!(db.physics_model().hfield_data(hf), &want_b[..]);
-    assert_eq!(model.hfield_data(hf), &flat[..]);
-    // The next episode of `da` keeps nothing of its first ground: a slope
-    // writes every vertex, a ground of stones only some of them.
-    let stones = (0..50)
-        .map(|i| Ground::draw(&t, episode_seed(9, i)))
-        .find(|g| g.kind() == Kind::Stones)
-        .unwrap();
-    da.use_changed_model(|m| stones.write(m)).unwrap();
-    assert_eq!(da.physics_model().hfield_data(hf), &fresh(&stones)[..]);
+    assert_eq!(written_ground(da.physics_model()), want_a);
+    assert_eq!(written_ground(db.physics_model()), want_b);
+    assert_eq!(written_ground(&model), flat);
+    // Later episodes of `da` keep nothing of earlier grounds: rough ground
+    // turns the plane off, stairs move it and use many spare geoms, stones
+    // fewer, a slope none.
+    let of = |kind: Kind| {
+        (0..80)
+            .map(|i| Ground::draw(&t, episode_seed(9, i)))
+            .find(|g| g.kind() == kind)
+            .unwrap()
+    };
+    for g in [
+        of(Kind::Rough),
+        of(Kind::Stairs),
+        of(Kind::Stones),
+        of(Kind::Slope),
+    ] {
+        da.use_changed_model(|m| g.write(m)).unwrap();
+        assert_eq!(
+            written_ground(da.physics_model()),
+            fresh(&g),
+            "{:?}",
+            g.kind()
+        );
+    }
     // Threads: the same grounds, built at once on two threads, step the same.
     let settle = |g: &Ground| {
         let mut d = Data::new(&model).unwrap();
@@ -228,7 +306,7 @@ fn no_ground_leaks_across_episodes_threads_or_into_the_shared_model() {
     assert_eq!(alone_a, par_a);
     assert_eq!(alone_b, par_b);
     assert_ne!(alone_a, alone_b);
-    assert_eq!(model.hfield_data(hf), &flat[..]);
+    assert_eq!(written_ground(&model), flat);
 }
 
 /// Lays the inverted robot on `ground`, servos holding the legs, moved by
@@ -266,22 +344,28 @@ fn rest_on(
         .collect();
     // MuJoCo keeps at most 50 contacts per pair of geoms (mjMAXCONPAIR):
     // a pair at the cap may have lost the contacts that matter.
-    let geom = model.require(ObjType::Geom, NAME).unwrap();
-    let pair = contacts
-        .iter()
-        .filter(|t| t.0 == geom || t.1 == geom)
-        .count();
-    assert!(pair < 50, "{pair} terrain contacts: at MuJoCo's cap");
+    for g in (0..model.ngeom()).filter(|&g| is_terrain(model, g)) {
+        for r in 0..model.ngeom() {
+            let pair = contacts
+                .iter()
+                .filter(|t| (t.0, t.1) == (g, r) || (t.0, t.1) == (r, g))
+                .count();
+            assert!(
+                pair < 50,
+                "{pair} contacts of geoms {g} and {r}: at MuJoCo's cap"
+            );
+        }
+    }
     (d.qpos().to_vec(), contacts)
 }
 
-/// The contacts between the shell and the terrain geom: (point, normal force).
+/// The contacts between the shell and the terrain: (point, normal force).
 fn shell_terrain(model: &Model, robot: &Robot, contacts: &[Touch]) -> Vec<([f64; 3], f64)> {
-    let geom = model.require(ObjType::Geom, NAME).unwrap();
     contacts
         .iter()
         .filter(|(a, b, _, _)| {
-            (*a, *b) == (robot.shell_geom, geom) || (*a, *b) == (geom, robot.shell_geom)
+            (*a == robot.shell_geom && is_terrain(model, *b))
+                || (*b == robot.shell_geom && is_terrain(model, *a))
         })
         .map(|&(_, _, p, f)| (p, f))
         .collect()
@@ -292,11 +376,11 @@ fn flat_terrain_holds_the_robot_as_the_floor_does() {
     let (plain, plain_robot) = load();
     let model = terrain_model();
     let robot = Robot::new(&model).unwrap();
-    // Same parts, same ids: the height field geom comes after the robot's.
+    // Same parts, same ids: the terrain's geoms come after the robot's.
     assert_eq!(robot.shell_geom, plain_robot.shell_geom);
     assert_eq!(robot.foot_geoms, plain_robot.foot_geoms);
     assert_eq!(model.nq(), plain.nq());
-    // Standing and lying inverted, on the flat height field as on the plane.
+    // Standing and lying inverted, on the terrain's flat plane as on the floor.
     assert!((robot.standing_centre_z - plain_robot.standing_centre_z).abs() < 1e-3);
     let flat = Ground::Slope {
         slope: 0.0,
@@ -372,9 +456,10 @@ fn the_shell_rests_on_a_bump_at_its_height() {
 fn the_shell_collides_with_a_step_edge() {
     let model = terrain_model();
     let robot = Robot::new(&model).unwrap();
-    let geom = model.require(ObjType::Geom, NAME).unwrap();
+    // The step's box: the first spare geom.
+    let geom = model.require(ObjType::Geom, &solid_name(0)).unwrap();
     // A 15 cm step beside the shell, climbing across it (world +y), its
-    // riser reaching full height at y = 0.3 m (a vertex of the height field).
+    // vertical riser at y = 0.3 m.
     let (rise, edge) = (0.15, 0.3);
     let step = Ground::Stairs(Stairs {
         placement: Placement::Foot,
@@ -382,8 +467,7 @@ fn the_shell_collides_with_a_step_edge() {
         tread_m: 1.0,
         steps: 1,
         azimuth: PI / 2.0,
-        // Just below the vertex, which rounding may put a hair short of 0.3.
-        first_riser_m: edge - 1e-9,
+        first_riser_m: edge,
     });
     // The arc (radius R, its centre R above the lower ground) touches the
     // edge's top when its centre is sqrt(R² − (R − rise)²) short of it.
@@ -412,7 +496,7 @@ fn the_shell_collides_with_a_step_edge() {
     assert!(!hits.is_empty(), "the arc passes through the edge");
     for (p, dist) in &hits {
         assert!(
-            (p[1] - edge).abs() < 0.06 && p[2] < rise + 0.01,
+            (p[1] - edge).abs() < 0.02 && p[2] < rise + 0.01,
             "contact at {p:?}"
         );
         assert!(*dist < 0.0 && *dist > -0.01, "depth {dist}");
@@ -800,7 +884,7 @@ fn the_terrain_task_on_flat_ground_recovers_as_the_randomized_task_does() {
         n(&on_terrain) >= n(&on_plane) - 1,
         "terrain {on_terrain:?}, plane {on_plane:?}"
     );
-    // Recovered at nearly the same time: the flat height field is the plane.
+    // Recovered at nearly the same time: the terrain's flat plane is the floor.
     for (a, b) in on_terrain.iter().zip(&on_plane) {
         if let (Some(a), Some(b)) = (a, b) {
             assert!(

@@ -159,6 +159,30 @@ impl<'m> Data<'m> {
         guard(|| unsafe { ffi::mj_forward(m, d) })
     }
 
+    /// The first geom a ray from `from` along `dir` meets, of every group and
+    /// static geoms included (`mj_ray`, on the poses of the last
+    /// [`Data::forward`] or step; fully transparent geoms are not hit): its
+    /// distance in units of |`dir`| and its id.
+    pub fn ray(&self, from: [f64; 3], dir: [f64; 3]) -> Result<Option<(f64, usize)>, SimError> {
+        let (m, d) = (self.m(), self.ptr.as_ptr());
+        let mut geom = -1;
+        // SAFETY: valid model and data; the points are 3 numbers each, a null
+        // group filter means every group, and `geom` outlives the call.
+        let dist = guard(|| unsafe {
+            ffi::mj_ray(
+                m,
+                d,
+                from.as_ptr(),
+                dir.as_ptr(),
+                std::ptr::null(),
+                1,
+                -1,
+                &mut geom,
+            )
+        })?;
+        Ok((geom >= 0 && dist >= 0.0).then_some((dist, geom as usize)))
+    }
+
     /// Simulation time in seconds.
     pub fn time(&self) -> f64 {
         self.raw().time

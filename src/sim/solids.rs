@@ -38,7 +38,10 @@ impl Model {
                 ffi::mjtGeom__mjGEOM_BOX,
                 size.iter().map(|v| v * v).sum::<f64>().sqrt(),
             ),
-            Solid::Ellipsoid => (ffi::mjtGeom__mjGEOM_ELLIPSOID, size.iter().fold(0.0, |m: f64, &v| m.max(v))),
+            Solid::Ellipsoid => (
+                ffi::mjtGeom__mjGEOM_ELLIPSOID,
+                size.iter().fold(0.0, |m: f64, &v| m.max(v)),
+            ),
         };
         self.array_mut(t, n)[geom] = kind as i32;
         self.array_mut(s, 3 * n)[3 * geom..3 * geom + 3].copy_from_slice(&size);

@@ -328,7 +328,11 @@ impl Ground {
                 let far = SQRT_2 * HALF_SIDE_M + st.tread_m;
                 for i in 0..st.steps {
                     let from = st.first_riser_m + i as f64 * st.tread_m;
-                    let to = if i + 1 == st.steps { far.max(from + st.tread_m) } else { from + st.tread_m };
+                    let to = if i + 1 == st.steps {
+                        far.max(from + st.tread_m)
+                    } else {
+                        from + st.tread_m
+                    };
                     let half_z = (i + 1) as f64 * st.rise_m / 2.0;
                     if half_z <= 0.0 {
                         continue;

@@ -34,7 +34,11 @@ pub(super) const IDENTITY: [f64; 4] = [1.0, 0.0, 0.0, 0.0];
 pub(super) fn switch(m: &mut Model, geom: usize, (contype, conaffinity): (i32, i32)) {
     m.geom_contype_mut()[geom] = contype;
     m.geom_conaffinity_mut()[geom] = conaffinity;
-    m.geom_rgba_mut()[4 * geom + 3] = if contype == 0 && conaffinity == 0 { 0.0 } else { 1.0 };
+    m.geom_rgba_mut()[4 * geom + 3] = if contype == 0 && conaffinity == 0 {
+        0.0
+    } else {
+        1.0
+    };
 }
 
 /// The model an environment of `cfg` runs on: the terrain model of
