@@ -56,6 +56,7 @@ mod tests {
             samples: Vec::new(),
             events: vec![Event::Truncated { t: 20.0 }],
             poses: Vec::new(),
+            ground: None,
         };
         Run {
             metadata: BTreeMap::new(),

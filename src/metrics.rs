@@ -5,6 +5,7 @@
 
 use crate::rollout::Trace;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Hysteresis (rad) for reading the sign of φ̇ off the roll φ itself: the
 /// rolling direction changes once φ has come back this far from its latest
@@ -161,6 +162,11 @@ pub struct Table2 {
     /// The worst-case push tolerance (`eval --tolerance worst`), with its curve over push time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub worst_tolerance: Option<WorstTolerance>,
+    /// On the terrain task: the row of each terrain kind's episodes alone,
+    /// by kind name (`rough`, `stones`, `stairs`, `slope`; kinds no episode
+    /// drew are left out). Empty on the other tasks and inside these rows.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub by_terrain: BTreeMap<String, Table2>,
 }
 
 /// The tolerated force of one push start time, for both directions (N).
@@ -206,6 +212,15 @@ pub struct WorstTolerance {
 /// Table 2 from a batch of traces: the unpushed ones give the times, pairs of
 /// pushed/unpushed traces with the same seed give the push adjustment time.
 pub fn table2(controller: &str, traces: &[Trace], push_tolerance_n: Option<f64>) -> Table2 {
+    let all: Vec<&Trace> = traces.iter().collect();
+    Table2 {
+        by_terrain: by_terrain(controller, &all),
+        ..row(controller, &all, push_tolerance_n)
+    }
+}
+
+/// [`table2`] of `traces` without the per-terrain rows.
+fn row(controller: &str, traces: &[&Trace], push_tolerance_n: Option<f64>) -> Table2 {
     let (pushed, plain): (Vec<&Trace>, Vec<&Trace>) = traces.iter().partition(|t| t.push.is_some());
     let times: Vec<f64> = plain.iter().filter_map(|t| adjustment_time_s(t)).collect();
     let periods: Vec<f64> = plain
@@ -243,7 +258,26 @@ pub fn table2(controller: &str, traces: &[Trace], push_tolerance_n: Option<f64>)
         peak_hip_torque_nm: per_episode(peak_hip_torque_nm),
         action_rate_per_s: per_episode(action_rate_per_s),
         worst_tolerance: None,
+        by_terrain: BTreeMap::new(),
     }
+}
+
+/// [`table2`] of each terrain kind's traces (the pushed ones with them), by
+/// kind name; empty when no trace has a ground.
+fn by_terrain(controller: &str, traces: &[&Trace]) -> BTreeMap<String, Table2> {
+    let mut kinds: BTreeMap<String, Vec<&Trace>> = BTreeMap::new();
+    for &t in traces {
+        if let Some(g) = &t.ground {
+            kinds
+                .entry(g.kind().name().to_string())
+                .or_default()
+                .push(t);
+        }
+    }
+    kinds
+        .into_iter()
+        .map(|(kind, traces)| (kind, row(controller, &traces, None)))
+        .collect()
 }
 
 /// The task name of rows without one (written before the randomized task existed).
@@ -304,6 +338,7 @@ mod tests {
                 })
                 .unwrap_or_default(),
             poses: Vec::new(),
+            ground: None,
         }
     }
 

@@ -4,6 +4,7 @@
 //! Table 2 from it, [`crate::log`] writes it to MCAP and reads it back.
 
 use crate::control::Controller;
+use crate::env::terrain::Ground;
 use crate::env::{Env, EnvError, Observation, Push, Start, Step};
 use serde::{Deserialize, Serialize};
 
@@ -88,6 +89,9 @@ pub struct Trace {
     /// world. Empty unless the rollout was asked to record them.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub poses: Vec<f64>,
+    /// The terrain task's ground of this episode (`None` on the other tasks).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground: Option<Ground>,
 }
 
 impl Trace {
@@ -133,6 +137,7 @@ impl Recorder {
                 ),
                 events: Vec::new(),
                 poses: Vec::new(),
+                ground: env.ground().cloned(),
             },
             t: env.data().time(),
             was_pushing: false,

@@ -124,6 +124,7 @@ async function pixelStats(page, png) {
     const counts = new Map();
     let colored = 0;
     let orange = 0;
+    let green = 0;
     for (let i = 0; i < data.length; i += 4) {
       const r = data[i] / 255, g = data[i + 1] / 255, b = data[i + 2] / 255;
       const max = Math.max(r, g, b), min = Math.min(r, g, b);
@@ -137,6 +138,8 @@ async function pixelStats(page, png) {
       if (sat > 0.35 && max > 0.2) colored += 1;
       // The shell's colour, rgba 0.85 0.45 0.2, shaded: hue about 23°.
       if (sat > 0.45 && max > 0.2 && hue >= 12 && hue <= 40) orange += 1;
+      // The terrain's colour, rgba 0.35 0.5 0.25, shaded: hue about 96°.
+      if (sat > 0.3 && max > 0.1 && hue >= 75 && hue <= 130) green += 1;
       const key = (data[i] << 16) | (data[i + 1] << 8) | data[i + 2];
       counts.set(key, (counts.get(key) ?? 0) + 1);
     }
@@ -148,6 +151,7 @@ async function pixelStats(page, png) {
       non_background: 1 - background / n,
       colored: colored / n,
       shell_orange: orange / n,
+      terrain_green: green / n,
     };
   }, png.toString("base64"));
 }

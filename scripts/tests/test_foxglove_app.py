@@ -31,6 +31,9 @@ PLOT_COLORED = 0.005
 #: Fraction of the 3D panel's pixels in the shell's orange: about 0.0002 without the robot
 #: (label anti-aliasing), 0.05–0.1 with it.
 SHELL_ORANGE = 0.01
+#: Fraction of the 3D panel's pixels in the terrain's green: none on the plane of the other
+#: tasks (its grey is unsaturated), much of the panel where the terrain is drawn.
+TERRAIN_GREEN = 0.05
 
 
 def topics_of(path: Path) -> set[str]:
@@ -80,6 +83,12 @@ def studio(shellflip, train_run, tmp_path_factory) -> dict[str, dict]:
         files[c] = d / f"{c}.mcap"
         run([shellflip, "eval", mjcf, "--controller", c, *policy, "--episodes", 1, "--push", 10,
              "--log", files[c], "--json"])
+    # The terrain task on stairs: the episode's own ground in the scene.
+    stairs = d / "stairs.json"
+    stairs.write_text(json.dumps({"kinds": {"rough": 0, "stones": 0, "stairs": 1, "slope": 0}}))
+    files["terrain"] = d / "terrain.mcap"
+    run([shellflip, "eval", mjcf, "--controller", "swing", "--terrain", stairs, "--episodes", 1,
+         "--seed", 3, "--log", files["terrain"], "--json"])
     merge([files["pid"], files["lqr"], files["ddpg"]], d / "overlay.mcap")
     shutil.copy(train_run / "train.mcap", d / "train.mcap")
     rejected = json.dumps({"title": "shellflip.State", "type": "object", "properties": {
@@ -89,6 +98,8 @@ def studio(shellflip, train_run, tmp_path_factory) -> dict[str, dict]:
     # blank, so it waits only for its events, which do draw, to know the file was loaded.
     drawn = {p: ["colored", PLOT_COLORED] for p in PLOTS} | {"3D!shellflip": ["shell_orange", SHELL_ORANGE]}
     cases = [{"name": n, "file": f"{n}.mcap", "ready": drawn} for n in (*CONTROLLERS, "overlay", "train")]
+    cases.append({"name": "terrain", "file": "terrain.mcap",
+                  "ready": drawn | {"3D!shellflip": ["terrain_green", TERRAIN_GREEN]}})
     cases.append({"name": "control", "file": "control.mcap",
                   "ready": {"StateTransitions!events": ["colored", 0.01]}})
     (d / "cases.json").write_text(json.dumps(cases))
@@ -108,7 +119,7 @@ def panel(result: dict, panel_id: str) -> dict:
     return next(p for p in result["panels"] if p["id"] == panel_id)
 
 
-FILES = (*CONTROLLERS, "overlay", "train")
+FILES = (*CONTROLLERS, "overlay", "train", "terrain")
 
 
 @pytest.mark.parametrize("name", FILES)
@@ -130,6 +141,12 @@ def test_the_plots_and_the_robot_are_drawn(studio, name):
     for p in PLOTS:
         assert panel(r, p)["colored"] > PLOT_COLORED, (p, panel(r, p))
     assert panel(r, "3D!shellflip")["shell_orange"] > SHELL_ORANGE, panel(r, "3D!shellflip")
+
+
+def test_the_terrain_is_drawn_where_the_task_has_one(studio):
+    assert panel(studio["terrain"], "3D!shellflip")["terrain_green"] > TERRAIN_GREEN
+    for name in CONTROLLERS:
+        assert panel(studio[name], "3D!shellflip")["terrain_green"] < TERRAIN_GREEN / 10, name
 
 
 def test_the_events_panel_draws_transitions(studio):

@@ -69,7 +69,34 @@ pub fn print_row(row: &Table2) -> Result<()> {
             ),
         ));
     }
-    print_labelled(ROW_LABELS, &lines)
+    print_labelled(ROW_LABELS, &lines)?;
+    if !row.by_terrain.is_empty() {
+        crate::outln!("by terrain kind")?;
+    }
+    let median = |s: &Option<Stats>, unit: &str| {
+        s.map_or_else(|| "n/a".to_string(), |s| format!("{:.2}{unit}", s.median))
+    };
+    let kinds: Vec<(String, String)> = row
+        .by_terrain
+        .iter()
+        .map(|(kind, r)| {
+            (
+                format!("  {kind}"),
+                format!(
+                    "{:.1} % of {} ({} unstable); medians: {}, {} swings, {}, {}",
+                    100.0 * r.success_rate,
+                    r.episodes,
+                    r.unstable_episodes,
+                    median(&r.adjustment_time_s, " s"),
+                    median(&r.swing_periods, ""),
+                    median(&r.actuator_energy_j, " J"),
+                    median(&r.action_rate_per_s, " /s"),
+                ),
+            )
+        })
+        .collect();
+    let kinds: Vec<(&str, String)> = kinds.iter().map(|(k, v)| (k.as_str(), v.clone())).collect();
+    print_labelled(ROW_LABELS, &kinds)
 }
 
 /// Width of [`print_row`]'s labels (`eval`'s real-time factor lines up with them).

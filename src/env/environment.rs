@@ -4,6 +4,7 @@
 use super::config::{EnvConfig, Push};
 use super::observation::Observation;
 use super::randomized::Episode;
+use super::terrain::Ground;
 use crate::error::Result;
 use crate::rng::Rng;
 use crate::robot::{Robot, Rolling};
@@ -27,6 +28,8 @@ pub struct Env<'m> {
     pub(super) warnings: u64,
     /// The randomized task's draw for this episode (`None`: nominal).
     pub(super) episode: Option<Episode>,
+    /// The terrain task's ground for this episode (`None`: another task).
+    pub(super) ground: Option<Ground>,
     /// The observation noise of this episode (randomized task).
     pub(super) noise: Rng,
     /// The observation as the controller sees it: `obs` plus sensor noise.
@@ -60,6 +63,7 @@ impl<'m> Env<'m> {
             over: true,
             warnings: 0,
             episode: None,
+            ground: None,
             noise: Rng::new(0),
             seen: Observation::default(),
             pending: 0.0,
@@ -119,6 +123,11 @@ impl<'m> Env<'m> {
     /// The randomized task's draw for the current episode (`None` on the nominal task).
     pub fn episode(&self) -> Option<&Episode> {
         self.episode.as_ref()
+    }
+
+    /// The terrain task's ground for the current episode (`None` on the other tasks).
+    pub fn ground(&self) -> Option<&Ground> {
+        self.ground.as_ref()
     }
 
     /// What the controller sees of `obs`: the randomized task adds Gaussian

@@ -117,6 +117,7 @@ impl<'m> Env<'m> {
         self.over = other.over;
         self.warnings = other.warnings;
         self.episode = other.episode;
+        self.ground = other.ground.clone();
         self.noise = other.noise.clone();
         self.seen = other.seen;
         self.pending = other.pending;
@@ -128,6 +129,7 @@ impl<'m> Env<'m> {
     fn nominal_world(&mut self) {
         self.data.use_shared_model();
         self.episode = None;
+        self.ground = None;
     }
 
     /// Draws the episode of `seed` from `r`, applies its body and ground to
@@ -149,6 +151,7 @@ impl<'m> Env<'m> {
             }
         })?;
         self.episode = Some(ep);
+        self.ground = ground;
         self.noise = Rng::derive(seed, randomized::RANDOMIZED_STREAM + 1);
         Ok(ep)
     }

@@ -1,5 +1,6 @@
 //! The JSON messages of the log, as serde types shared by the writer and the reader.
 
+use crate::env::terrain::Ground;
 use crate::env::{Observation, Push};
 use crate::rollout::{Event, Sample};
 use serde::ser::{SerializeStruct, Serializer};
@@ -157,6 +158,9 @@ pub enum EventKind {
         /// Absent (older logs: `null`) when the episode has no push.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         push: Option<Push>,
+        /// The terrain task's ground of the episode (absent on the other tasks).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        ground: Option<Ground>,
     },
     PushStart {
         force_n: f64,
@@ -338,7 +342,11 @@ mod tests {
         let msg = EventMsg {
             t: 0.0,
             episode: 1,
-            kind: EventKind::EpisodeStart { seed, push: None },
+            kind: EventKind::EpisodeStart {
+                seed,
+                push: None,
+                ground: None,
+            },
         };
         let text = serde_json::to_string(&msg).unwrap();
         assert_eq!(

@@ -163,7 +163,7 @@ impl State {
         }
         let m: EventMsg = serde_json::from_slice(data)
             .map_err(|e| Error::new(format!("bad event message: {e}")))?;
-        if let EventKind::EpisodeStart { seed, push } = m.kind {
+        if let EventKind::EpisodeStart { seed, push, ground } = m.kind {
             if self.current.is_some() {
                 return Err(Error::new(format!(
                     "episode {} starts before the last one ended",
@@ -178,6 +178,7 @@ impl State {
                 samples: Vec::new(),
                 events: Vec::new(),
                 poses: Vec::new(),
+                ground,
             });
             return Ok(());
         }

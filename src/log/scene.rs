@@ -233,15 +233,6 @@ pub fn scene_update(model: &Model, controller: &str) -> Value {
     json!({"deletions": [], "entities": entities})
 }
 
-/// The `foxglove.SceneUpdate` that redraws body `body` alone (its entity
-/// replaces the one of the same id): an episode's own ground.
-pub fn body_update(model: &Model, controller: &str, body: usize) -> Value {
-    let entities: Vec<Value> = entity(model, controller, body, primitives(model, body))
-        .into_iter()
-        .collect();
-    json!({"deletions": [], "entities": entities})
-}
-
 #[cfg(test)]
 mod tests {
     use super::rotate;

@@ -18,6 +18,7 @@
 //! non-finite (JSON has no NaN); readers turn `null` back into NaN.
 
 use super::format::Schema;
+use crate::env::terrain::Kind;
 use serde_json::{json, Value};
 
 /// The per-step fields of `/{c}/state` besides `t` and `episode`, in message order.
@@ -154,6 +155,18 @@ fn event() -> Value {
                 "description": "episode_start: seed of the episode's reset, a u64 in decimal (a string, so JavaScript reads it exactly)",
             },
             "push": push,
+            "ground": {
+                "type": "object",
+                "description": "episode_start on the terrain task: the episode's ground, its kind and the parameters it was drawn with (docs/task.md, The terrain task)",
+                "properties": {
+                    "kind": {
+                        "type": "string",
+                        "enum": Kind::ALL.map(Kind::name),
+                        "description": "rough, stones, stairs or slope",
+                    },
+                },
+                "required": ["kind"],
+            },
             "force_n": number("push_start: force (N)"),
             "since": number("recovered: start of the recovered hold window (s)"),
             "detail": {"type": "string", "description": "unstable: MuJoCo's warnings"},

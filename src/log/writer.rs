@@ -13,6 +13,7 @@ use super::format::{
 use super::live::{Live, LiveChannel};
 use super::messages::{EventKind, EventMsg, StateMsg, TfView, Time, Unwrap};
 use super::{scene, schemas};
+use crate::env::terrain::{self, Ground};
 use crate::error::{Context, Error, Result};
 use crate::metrics::Table2;
 use crate::rollout::Trace;
@@ -86,6 +87,15 @@ pub struct LogWriter {
     sequence: u32,
     /// Log time at which the next rollout starts.
     next_slot_ns: u64,
+    /// A generated terrain's model and body, to draw each episode's ground.
+    terrain: Option<TerrainScene>,
+}
+
+/// What drawing an episode's ground takes: the shared terrain model (each
+/// episode's ground is written into a copy) and the frames' prefix.
+struct TerrainScene {
+    model: Model,
+    controller: String,
 }
 
 /// `path` with `.partial` appended.
@@ -183,6 +193,14 @@ impl LogWriter {
             buf: Vec::with_capacity(4096),
             sequence: 0,
             next_slot_ns: 0,
+            terrain: if terrain::is_generated(model) {
+                Some(TerrainScene {
+                    model: model.try_clone()?,
+                    controller: c.clone(),
+                })
+            } else {
+                None
+            },
         })
     }
 
@@ -192,6 +210,24 @@ impl LogWriter {
         self.emit(self.channels.scene, 0)?;
         self.scene = self.buf.clone();
         Ok(())
+    }
+
+    /// The whole scene again at log time `at`, on episode ground `g`
+    /// (nothing on a model without a generated terrain). Whole, not the
+    /// terrain alone: a Foxglove panel that seeks keeps only the last scene
+    /// message, which must hold the robot too.
+    fn ground_scene(&mut self, g: &Ground, at: u64) -> Result<()> {
+        let Some(t) = &self.terrain else {
+            return Ok(());
+        };
+        let mut m = t.model.try_clone()?;
+        g.write(&mut m);
+        self.buf = serde_json::to_vec(&scene::scene_update(&m, &t.controller))?;
+        self.scene = self.buf.clone();
+        if let Some(live) = &self.outputs[self.channels.scene].live {
+            live.send(&self.scene, at);
+        }
+        self.emit(self.channels.scene, at)
     }
 
     /// Some output takes `channel`'s messages now (else they need not be serialized).
@@ -352,9 +388,13 @@ impl LogWriter {
             kind: EventKind::EpisodeStart {
                 seed: trace.seed,
                 push: trace.push,
+                ground: trace.ground.clone(),
             },
         };
         self.message(self.channels.event, base + ns(start_t), &start)?;
+        if let Some(g) = &trace.ground {
+            self.ground_scene(g, base + ns(start_t))?;
+        }
         let mut events = trace.events.iter().peekable();
         let mut end_t = start_t;
         let mut unwrap = Unwrap::default();

@@ -23,7 +23,7 @@ pub fn is_generated(model: &Model) -> bool {
 }
 
 /// Colour of the terrain's geoms.
-const COLOUR: &str = "0.55 0.6 0.5 1";
+const COLOUR: &str = "0.35 0.5 0.25 1";
 /// Height at which a spare geom waits, far below any ground (m).
 const PARKED_Z_M: f64 = -50.0;
 /// The identity rotation (w, x, y, z).
