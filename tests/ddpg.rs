@@ -468,7 +468,7 @@ fn reference_starts_span_a_whole_scripted_recovery() {
         .iter()
         .map(|s| {
             env.reset(Start::Snapshot {
-                snapshot: s,
+                snapshot: &s.snapshot,
                 world: None,
             })
             .unwrap()
@@ -481,7 +481,7 @@ fn reference_starts_span_a_whole_scripted_recovery() {
     // From the last state (the push-up about done) a fresh agent, whose
     // actions are ≈ 0, stands: reference starts put the goal within reach.
     let mut agent = Agent::new(small(), 3).unwrap();
-    let last = states.last().unwrap();
+    let last = &states.last().unwrap().snapshot;
     let stats = agent
         .episode(&mut env, |e| {
             Ok(e.reset(Start::Snapshot {

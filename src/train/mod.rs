@@ -30,7 +30,7 @@ pub mod trainer;
 pub use crate::rundir::{checkpoint_path, default_run_dir, utc_stamp, CHECKPOINT};
 pub use config::{read_config, Config, Schedule};
 pub use progress::{Restart, Score, Validation, ValidationFile, SOLVED};
-pub use starts::{reference_states, Start, StartSampler};
+pub use starts::{reference_states, Reference, Start, StartSampler};
 pub use trainer::Trainer;
 
 use progress::Progress;

@@ -18,8 +18,17 @@ pub enum Start {
     /// The wide-start environment's reset from this seed.
     Wide(u64),
     /// Reference state number `state` of the sampler, with the task's body,
-    /// ground and sensing drawn from `seed` (on the randomized task).
+    /// ground and sensing drawn from `seed` (on the randomized task; on the
+    /// terrain task from the seed the state was recorded on, whose ground
+    /// the pose lies on).
     Reference { state: usize, seed: u64 },
+}
+
+/// A state of a scripted recovery and the seed of the episode it was recorded in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reference {
+    pub snapshot: Snapshot,
+    pub seed: u64,
 }
 
 /// Draws the start of each training episode from the run's RNG, in the
@@ -28,7 +37,10 @@ pub enum Start {
 pub struct StartSampler {
     wide_fraction: f64,
     reference_fraction: f64,
-    references: Vec<Snapshot>,
+    references: Vec<Reference>,
+    /// Replay a reference state in the world it was recorded in (the
+    /// terrain task: a pose belongs to its ground), not in the drawn one.
+    own_world: bool,
 }
 
 impl StartSampler {
@@ -44,6 +56,7 @@ impl StartSampler {
             wide_fraction: schedule.wide_start_fraction,
             reference_fraction: schedule.reference_start_fraction,
             references,
+            own_world: env.config().terrain.is_some(),
         })
     }
 
@@ -68,10 +81,13 @@ impl StartSampler {
     pub fn reset(&self, env: &mut Env<'_>, start: Start) -> Result<Observation> {
         Ok(match start {
             Start::Task(seed) | Start::Wide(seed) => env.reset(EnvStart::Seed(seed))?,
-            Start::Reference { state, seed } => env.reset(EnvStart::Snapshot {
-                snapshot: &self.references[state],
-                world: Some(seed),
-            })?,
+            Start::Reference { state, seed } => {
+                let r = &self.references[state];
+                env.reset(EnvStart::Snapshot {
+                    snapshot: &r.snapshot,
+                    world: Some(if self.own_world { r.seed } else { seed }),
+                })?
+            }
         })
     }
 }
@@ -81,7 +97,7 @@ impl StartSampler {
 /// (seeds drawn from `seed`), up to the start of the recovered hold. Only
 /// the states are used; the learner never sees the swing's actions. The
 /// episodes run through evaluation's loop ([`crate::rollout::run_episode`]).
-pub fn reference_states(env: &mut Env<'_>, seed: u64, episodes: usize) -> Result<Vec<Snapshot>> {
+pub fn reference_states(env: &mut Env<'_>, seed: u64, episodes: usize) -> Result<Vec<Reference>> {
     let mut swing = Swing::new(SwingGains::default());
     let mut recorder = Snapshots {
         ctrl: &mut swing,
@@ -89,12 +105,16 @@ pub fn reference_states(env: &mut Env<'_>, seed: u64, episodes: usize) -> Result
     };
     let mut states = Vec::new();
     for i in 0..episodes {
-        let trace = run_episode(env, &mut recorder, i, crate::eval::episode_seed(seed, i))?;
+        let episode_seed = crate::eval::episode_seed(seed, i);
+        let trace = run_episode(env, &mut recorder, i, episode_seed)?;
         if let Some(since) = trace.recovered_since() {
             recorder
                 .states
                 .truncate((since / env.dt()).round() as usize);
-            states.append(&mut recorder.states);
+            states.extend(recorder.states.drain(..).map(|snapshot| Reference {
+                snapshot,
+                seed: episode_seed,
+            }));
         }
     }
     if states.is_empty() {

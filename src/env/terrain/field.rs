@@ -37,10 +37,14 @@ pub const VERTICES: usize = 81;
 /// keeps every kind inside ±this, so no height is ever clipped.
 pub const MAX_HEIGHT_M: f64 = 3.0;
 /// Contacts and constraint rows the terrain model makes room for (MJCF
-/// `<size nconmax njmax>`; MuJoCo 2.2.2's defaults, 100 and 500, overflow:
-/// the shell alone makes up to 50 contacts with the height field).
-pub(super) const NCONMAX: usize = 500;
-pub(super) const NJMAX: usize = 3000;
+/// `<size nconmax njmax>`; MuJoCo 2.2.2's defaults, 100 and 500, overflow on
+/// rough ground, where the shell alone makes up to 50 contacts with the
+/// height field). Not more: MuJoCo sizes each state's stack by them
+/// (26 MB here, 363 MB at 500 and 3000), and copying a state, as the MPC
+/// oracle does for every look-ahead, copies the stack. Running out is
+/// MuJoCo's warning, which ends the episode as unstable.
+pub(super) const NCONMAX: usize = 200;
+pub(super) const NJMAX: usize = 800;
 /// Depth of the height field's solid base below its lowest height (m).
 pub(super) const BASE_M: f64 = 0.1;
 
