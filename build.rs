@@ -1,9 +1,12 @@
-//! Generates the MuJoCo FFI bindings from Debian's headers and points the
-//! final binaries at the project's libtorch.
+//! Generates the MuJoCo FFI bindings from Debian's headers, links OSMesa
+//! (offscreen OpenGL, for `render`) and points the final binaries at the
+//! project's libtorch.
 
 use std::path::Path;
 
 const MUJOCO_HEADER: &str = "/usr/include/mujoco/mujoco.h";
+/// OSMesa, Mesa's offscreen OpenGL, which `render` draws with (src/sim/render.rs).
+const OSMESA_HEADER: &str = "/usr/include/GL/osmesa.h";
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
@@ -17,6 +20,14 @@ fn main() {
         std::process::exit(1);
     }
     println!("cargo:rustc-link-lib=dylib=mujoco");
+    if !Path::new(OSMESA_HEADER).exists() {
+        eprintln!(
+            "error: {OSMESA_HEADER} not found: install OSMesa with \
+             `apt-get install libosmesa6-dev` (or run scripts/setup.sh)"
+        );
+        std::process::exit(1);
+    }
+    println!("cargo:rustc-link-lib=dylib=OSMesa");
 
     let bindings = bindgen::Builder::default()
         .header(MUJOCO_HEADER)

@@ -33,3 +33,4 @@ pub mod settings;
 pub mod sim;
 pub mod train;
 pub mod tune;
+pub mod video;

@@ -15,6 +15,7 @@ pub mod optimum;
 pub mod render;
 pub mod train;
 pub mod tune;
+pub mod video;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::io::Write;
@@ -49,6 +50,8 @@ enum Command {
     Tune(tune::Args),
     /// Measure speed ratios (env vs raw MuJoCo, logging overhead, training throughput).
     Bench(bench::Args),
+    /// Render a video (MP4 or GIF) of logged episodes side by side, or of a controller's run.
+    Render(video::Args),
 }
 
 /// Parses the command line, runs the command, and turns its outcome into the
@@ -76,6 +79,7 @@ pub fn main() -> ExitCode {
         Command::Bench(a) => bench::run(a),
         Command::Optimum(a) => optimum::run(a),
         Command::Tune(a) => tune::run(a),
+        Command::Render(a) => video::run(a),
     };
     match result.map_err(flags::in_flags) {
         Ok(()) => ExitCode::SUCCESS,

@@ -15,6 +15,8 @@ pub enum SimError {
     /// A model property or setting the program cannot work with (a sensor of
     /// the wrong size, a timestep out of range ...), in words.
     Invalid(String),
+    /// No OpenGL context to render with (OSMesa failed), in words.
+    Gl(String),
 }
 
 impl fmt::Display for SimError {
@@ -24,6 +26,7 @@ impl fmt::Display for SimError {
             SimError::Missing { kind, name } => write!(f, "model has no {kind} named '{name}'"),
             SimError::Mujoco(msg) => write!(f, "MuJoCo error: {msg}"),
             SimError::Invalid(msg) => write!(f, "{msg}"),
+            SimError::Gl(msg) => write!(f, "no OpenGL context: {msg}"),
         }
     }
 }
@@ -32,13 +35,15 @@ impl std::error::Error for SimError {}
 
 impl From<SimError> for crate::error::Error {
     /// A model that cannot be used is [`ErrorKind::Model`], MuJoCo's failure
-    /// during a call [`ErrorKind::Mujoco`]; the `SimError` stays the source.
+    /// during a call [`ErrorKind::Mujoco`], no OpenGL context
+    /// [`ErrorKind::Other`]; the `SimError` stays the source.
     fn from(e: SimError) -> Self {
         let kind = match e {
             SimError::Load { .. } | SimError::Missing { .. } | SimError::Invalid(_) => {
                 ErrorKind::Model
             }
             SimError::Mujoco(_) => ErrorKind::Mujoco,
+            SimError::Gl(_) => ErrorKind::Other,
         };
         crate::error::Error::with_source(kind, e)
     }

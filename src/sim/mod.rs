@@ -10,11 +10,13 @@ mod ffi;
 mod hfield;
 mod linearize;
 mod model;
+mod render;
 
 pub use data::{Contact, Data};
 pub use error::SimError;
 pub use linearize::{transition_fd, Linearization};
 pub use model::{GeomInfo, GeomKind, Model, ObjType};
+pub use render::{camera_id, Renderer, View};
 
 /// MuJoCo's version string, e.g. "2.2.2" (or the error MuJoCo raised instead).
 pub fn mujoco_version() -> String {
