@@ -89,6 +89,9 @@ pub fn run(args: Args) -> Result<()> {
         camera: args.camera.clone(),
         shadows: !args.no_shadows,
     };
+    let read = inputs(&args);
+    let read: Vec<&Path> = read.iter().map(PathBuf::as_path).collect();
+    let target = crate::files::output_target(&args.out, "--out", &read)?;
     let format = crate::video::Format::of(&args.out)?;
     let panels = if args.controller.is_some() {
         1
@@ -96,9 +99,6 @@ pub fn run(args: Args) -> Result<()> {
         args.inputs.len()
     };
     settings.validate(format, panels)?;
-    let read = inputs(&args);
-    let read: Vec<&Path> = read.iter().map(PathBuf::as_path).collect();
-    let target = crate::files::output_target(&args.out, "--out", &read)?;
     let clips = match args.controller {
         Some(kind) => vec![run_clip(&args, kind)?],
         None => log_clips(&args)?,

@@ -190,6 +190,13 @@ impl Renderer {
             ffi::mjr_defaultContext(con);
             ffi::mjr_makeContext(m, con, fontscale);
             ffi::mjr_setBuffer(ffi::mjtFramebuffer__mjFB_OFFSCREEN as c_int, con);
+        })
+        .map_err(|e| match e {
+            // MuJoCo refuses the OpenGL it was given (too old, no framebuffers).
+            SimError::Mujoco(msg) => {
+                SimError::Gl(format!("MuJoCo's renderer cannot use it: {msg}"))
+            }
+            other => other,
         })?;
         if r.con.offWidth < width as c_int || r.con.offHeight < height as c_int {
             return Err(SimError::Gl(format!(
