@@ -117,9 +117,10 @@ const MAX_GEOMS: c_int = 2000;
 
 impl Renderer {
     /// A renderer of `model`'s meshes, textures and height fields (uploaded
-    /// now: see [`Renderer::upload_hfields`]) for images of `width × height`
-    /// pixels, with shadows or without (a software renderer spends most of
-    /// a frame on them).
+    /// now: a model whose heights change per episode, as the terrain task's
+    /// copy does, is given as that episode's copy) for images of
+    /// `width × height` pixels, with shadows or without (a software renderer
+    /// spends about half of a frame on them).
     pub fn new(
         model: &Model,
         width: usize,
@@ -239,19 +240,6 @@ impl Renderer {
             return Err(SimError::Gl(
                 "OSMesa could not make its OpenGL context current".into(),
             ));
-        }
-        Ok(())
-    }
-
-    /// Uploads `model`'s height fields again: a model whose heights changed
-    /// since [`Renderer::new`] (the terrain task draws its ground per episode
-    /// into its model copy) is drawn with the new ones.
-    pub fn upload_hfields(&mut self, model: &Model) -> Result<(), SimError> {
-        self.make_current()?;
-        let (m, con) = (model.as_ptr(), &*self.con as *const ffi::mjrContext);
-        for id in 0..model.raw().nhfield.max(0) {
-            // SAFETY: current context, valid model, id in range.
-            guard(|| unsafe { ffi::mjr_uploadHField(m, con, id) })?;
         }
         Ok(())
     }

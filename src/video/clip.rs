@@ -36,13 +36,6 @@ impl Ending {
             _ => None,
         })
     }
-
-    /// When it ended (s).
-    pub fn t(self) -> f64 {
-        match self {
-            Ending::Recovered { t, .. } | Ending::Truncated(t) | Ending::Unstable(t) => t,
-        }
-    }
 }
 
 /// An episode to draw.

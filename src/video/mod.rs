@@ -95,7 +95,7 @@ pub fn write(
         for k in 0..frames {
             let tau = k as f64 / settings.fps as f64;
             for (i, p) in panels.iter_mut().enumerate() {
-                let image = draw(p, tau, &settings.camera, &mut poses)?;
+                let image = draw(p, tau, settings, &mut poses)?;
                 for (row, src) in image.chunks_exact(w * 3).enumerate() {
                     let at = (row * width + i * w) * 3;
                     frame[at..at + w * 3].copy_from_slice(src);
@@ -150,11 +150,12 @@ fn panel<'c>(clip: &'c Clip, settings: &Settings) -> Result<Panel<'c>> {
     })
 }
 
-/// Draws panel `p` at `tau` seconds into its clip; returns its image.
+/// Draws panel `p` at `tau` seconds into its clip, a frame of a video of
+/// `settings`; returns its image.
 fn draw<'p>(
     p: &'p mut Panel<'_>,
     tau: f64,
-    camera: &Camera,
+    settings: &Settings,
     poses: &mut Vec<f64>,
 ) -> Result<&'p [u8]> {
     let clip = p.clip;
@@ -162,7 +163,7 @@ fn draw<'p>(
     let t = t0 + tau.min(clip.duration());
     clip.poses_at(t, poses);
     p.data.set_body_poses(poses)?;
-    let view = match (camera, p.camera) {
+    let view = match (&settings.camera, p.camera) {
         (_, Some(id)) => View::Fixed(id),
         (
             Camera::Track {
@@ -182,17 +183,20 @@ fn draw<'p>(
         }
         (Camera::Named(_), None) => unreachable!("a named camera is resolved in `panel`"),
     };
-    let (titles, values) = caption(clip, t);
+    // The last frame of a clip (the next would be past its end) says how it ended.
+    let last = tau + 1.0 / settings.fps as f64 > clip.duration() + 1e-9;
+    let (titles, values) = caption(clip, t, last);
     Ok(p.renderer.render(&mut p.data, &view, (&titles, &values))?)
 }
 
 /// The panel's caption at sim time `t`: the controller's name and the
-/// clock, and once the episode has ended how (a recovery with its
-/// adjustment time, the start of the hold that ended it).
-fn caption(clip: &Clip, t: f64) -> (String, String) {
+/// clock, and once the episode is over (its last sample `finished`) how it
+/// ended (a recovery with its adjustment time, the start of the hold that
+/// ended it).
+fn caption(clip: &Clip, t: f64, finished: bool) -> (String, String) {
     let mut titles = clip.name.clone();
     let mut values = format!("t = {t:.2} s");
-    if let Some(end) = clip.ending.filter(|e| t >= e.t() - 1e-9) {
+    if let Some(end) = clip.ending.filter(|_| finished) {
         let (what, at) = match end {
             Ending::Recovered { since, .. } => ("recovered", since),
             Ending::Truncated(at) => ("not recovered", at),
@@ -214,5 +218,33 @@ mod tests {
         assert_eq!(frame_count(0.0, 30), 1);
         assert_eq!(frame_count(1.0 - 1e-12, 10), 11);
         assert_eq!(frame_count(0.95, 10), 10);
+    }
+
+    #[test]
+    fn a_finished_episode_says_how_it_ended() {
+        let model = crate::sim::Model::from_xml_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/mjcf/robot.xml"
+        ))
+        .unwrap();
+        let clip = Clip {
+            name: "pid".into(),
+            root: 1,
+            times: vec![0.0, 11.7],
+            poses: Vec::new(),
+            ending: Some(Ending::Recovered {
+                t: 11.72,
+                since: 10.4,
+            }),
+            model,
+        };
+        assert_eq!(
+            caption(&clip, 3.0, false),
+            ("pid".into(), "t = 3.00 s".into())
+        );
+        assert_eq!(
+            caption(&clip, 11.7, true),
+            ("pid\nrecovered".into(), "t = 11.70 s\nat 10.40 s".into())
+        );
     }
 }
