@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs everything shellflip needs on a fresh Debian 12 machine:
-# MuJoCo, libclang and Chromium (apt), rustfmt and clippy (rustup, for
+# MuJoCo, libclang, Chromium, OSMesa and ffmpeg (apt: `render`'s offscreen
+# OpenGL and its video encoder), rustfmt and clippy (rustup, for
 # scripts/lint.sh), libtorch (.libtorch, from the PyPI torch wheel), the Python
 # scripts' .venv (with Gymnasium, Stable-Baselines3, ruff and the `shellflip`
 # Python module), and the Foxglove check's npm packages
@@ -11,11 +12,12 @@ cd "$(dirname "$0")/.."
 
 TORCH_VERSION=2.15.0
 CUDA_WHEELS="nvidia-cuda-runtime==13.2.86 nvidia-cuda-cupti==13.2.86"
-APT_PACKAGES="libmujoco-dev libclang-dev chromium"
+APT_PACKAGES="libmujoco-dev libclang-dev chromium libosmesa6-dev ffmpeg"
 SUDO=""
 [ "$(id -u)" -eq 0 ] || SUDO="sudo"
 
-# 1. MuJoCo 2.2.2, libclang for bindgen, Chromium for the Foxglove app test.
+# 1. MuJoCo 2.2.2, libclang for bindgen, Chromium for the Foxglove app test,
+#    OSMesa and ffmpeg for `shellflip render`.
 missing=""
 for p in $APT_PACKAGES; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

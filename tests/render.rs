@@ -143,6 +143,7 @@ fn a_logged_episode_is_drawn_at_the_asked_size_one_frame_per_step_and_rolling() 
         &"120",
         &"--fps",
         &"10",
+        &"--shadows",
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(stdout.starts_with("wrote "), "{stdout}");
@@ -199,7 +200,6 @@ fn two_logs_side_by_side_the_shorter_holding_its_last_frame() {
         &"72",
         &"--fps",
         &"5",
-        &"--no-shadows",
     ]);
     assert_eq!(code, 0, "{err}");
     let span = |p: &Path| {
@@ -271,7 +271,6 @@ fn a_run_is_the_same_video_for_the_same_seed_and_its_own_length() {
             &"48",
             &"--fps",
             &"4",
-            &"--no-shadows",
         ]);
         assert_eq!(code, 0, "{err}");
     }

@@ -51,9 +51,9 @@ pub struct Args {
     /// robot's shell, or the name of a camera of the model.
     #[arg(long, default_value_t = Settings::default().camera, value_parser = parse_camera)]
     pub camera: Camera,
-    /// Leave MuJoCo's shadows out (faster).
+    /// Draw MuJoCo's shadows (about twice the time a frame takes without).
     #[arg(long)]
-    pub no_shadows: bool,
+    pub shadows: bool,
 }
 
 /// Parses `--camera`: three numbers are the tracking camera, anything else a camera's name.
@@ -87,7 +87,7 @@ pub fn run(args: Args) -> Result<()> {
         height: args.height,
         fps: args.fps,
         camera: args.camera.clone(),
-        shadows: !args.no_shadows,
+        shadows: args.shadows,
     };
     let read = inputs(&args);
     let read: Vec<&Path> = read.iter().map(PathBuf::as_path).collect();

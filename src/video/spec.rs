@@ -110,7 +110,8 @@ pub struct Settings {
     pub fps: u32,
     /// The camera.
     pub camera: Camera,
-    /// Draw MuJoCo's shadows (about half of a software-rendered frame's cost).
+    /// Draw MuJoCo's shadows: they double a software-rendered frame's cost
+    /// (`docs/video.md`), so they are off unless asked for.
     pub shadows: bool,
 }
 
@@ -121,7 +122,7 @@ impl Default for Settings {
             height: 480,
             fps: 30,
             camera: Camera::default(),
-            shadows: true,
+            shadows: false,
         }
     }
 }
