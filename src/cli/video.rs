@@ -201,3 +201,79 @@ fn log_clips(args: &Args) -> Result<Vec<Clip>> {
     }
     Ok(clips)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    /// `shellflip render`'s flags alone.
+    #[derive(clap::Parser)]
+    struct Render {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    #[test]
+    fn every_setting_a_refusal_names_is_a_render_flag() {
+        let longs: Vec<String> = Render::command()
+            .get_arguments()
+            .filter_map(|a| a.get_long())
+            .map(|l| format!("--{l}"))
+            .collect();
+        let ok = Settings::default();
+        let refused = [
+            Settings {
+                width: 0,
+                ..ok.clone()
+            },
+            Settings {
+                height: 5000,
+                ..ok.clone()
+            },
+            Settings {
+                fps: 0,
+                ..ok.clone()
+            },
+            Settings {
+                camera: Camera::Track {
+                    distance: -1.0,
+                    azimuth: 0.0,
+                    elevation: 0.0,
+                },
+                ..ok
+            },
+        ];
+        for s in refused {
+            let err = s.validate(crate::video::Format::Mp4, 1).unwrap_err();
+            for field in err.settings() {
+                let flag = super::super::flags::flag(field);
+                assert!(longs.contains(&flag), "{field}: no {flag}");
+            }
+        }
+        assert!(longs.contains(&"--episode".to_string()));
+    }
+
+    #[test]
+    fn the_camera_is_three_numbers_or_a_name() {
+        let c = parse_camera("2.5, 90, -10").unwrap();
+        assert_eq!(
+            c,
+            Camera::Track {
+                distance: 2.5,
+                azimuth: 90.0,
+                elevation: -10.0
+            }
+        );
+        assert_eq!(
+            parse_camera("front").unwrap(),
+            Camera::Named("front".into())
+        );
+        assert!(parse_camera("1,2").is_err());
+        assert!(parse_camera("").is_err());
+        assert_eq!(
+            parse_camera(&Camera::default().to_string()).unwrap(),
+            Camera::default()
+        );
+    }
+}

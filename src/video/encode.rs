@@ -131,8 +131,7 @@ impl Encoder {
         let last = String::from_utf8_lossy(&stderr)
             .lines()
             .map(str::trim)
-            .filter(|l| !l.is_empty())
-            .last()
+            .rfind(|l| !l.is_empty())
             .unwrap_or("")
             .to_string();
         match status {

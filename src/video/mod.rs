@@ -4,7 +4,7 @@
 //! its controller's name and its clock (`docs/video.md`).
 //!
 //! [`Clip`] is one episode's poses (from a log, [`Clip::from_log`], or from
-//! running a controller, [`Clip::run`]); [`write`] draws the clips frame by
+//! running a controller, [`Clip::run`]); [`write()`] draws the clips frame by
 //! frame at the video's rate of simulated time and pipes the frames to
 //! ffmpeg ([`encode`]), into a temporary file renamed over the target only
 //! when the video is complete.
@@ -22,7 +22,7 @@ use std::ops::ControlFlow;
 use std::path::Path;
 use std::time::Instant;
 
-/// What [`write`] made.
+/// What [`write()`] made.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Written {
     /// Frames in the video.
