@@ -140,7 +140,7 @@ impl Renderer {
             let vis = unsafe { &mut (*(sized.as_ptr() as *mut ffi::mjModel)).vis };
             vis.global.offwidth = width as c_int;
             vis.global.offheight = height as c_int;
-            // Multisampling quadruples the software renderer's work.
+            // Multisampling nearly triples a software-rendered frame.
             vis.quality.offsamples = 0;
             vis.quality.shadowsize = 1024;
         }
