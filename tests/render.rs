@@ -511,3 +511,82 @@ fn every_bad_input_is_refused_on_one_line() {
     );
     assert!(Model::from_xml_file(MJCF).is_ok());
 }
+
+#[test]
+fn a_terrain_log_replays_as_its_run_draws_it_ground_included() {
+    let dir = scratch("terrain");
+    let log = dir.join("terrain.mcap");
+    let (code, _, err) = run(&[
+        &"eval",
+        &MJCF,
+        &"--controller",
+        &"pid",
+        &"--task",
+        &"terrain",
+        &"--seed",
+        &"2",
+        &"--episodes",
+        &"1",
+        &"--threads",
+        &"1",
+        &"--log",
+        &log,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    refused(&dir, &[&log, &"--out", &dir.join("x.mp4")], "needs --model");
+    let (replay, direct) = (dir.join("replay.mp4"), dir.join("run.mp4"));
+    let size: [&dyn AsRef<OsStr>; 4] = [&"--width", &"96", &"--height", &"72"];
+    let (code, _, err) = run(&[
+        &"render", &log, &"--model", &MJCF, &"--out", &replay, size[0], size[1], size[2], size[3],
+    ]);
+    assert_eq!(code, 0, "{err}");
+    // The same episode run directly: `render --seed S` is `eval --seed S`'s first.
+    let (code, _, err) = run(&[
+        &"render",
+        &MJCF,
+        &"--controller",
+        &"pid",
+        &"--task",
+        &"terrain",
+        &"--seed",
+        &"2",
+        &"--out",
+        &direct,
+        size[0],
+        size[1],
+        size[2],
+        size[3],
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (a, b) = (frames(&replay, 96, 72), frames(&direct, 96, 72));
+    assert_eq!(a.len(), b.len());
+    // The log's poses are single precision: the frames agree to within one
+    // level of 255 on average (a few edge pixels move), ground and robot alike.
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| diff(x, y))
+        .fold(0.0, f64::max);
+    assert!(worst < 1.0, "frames differ by up to {worst}");
+    // And the ground is not the flat floor: a frame of the nominal task differs.
+    let flat = dir.join("flat.mp4");
+    let (code, _, err) = run(&[
+        &"render",
+        &MJCF,
+        &"--controller",
+        &"pid",
+        &"--seed",
+        &"2",
+        &"--out",
+        &flat,
+        size[0],
+        size[1],
+        size[2],
+        size[3],
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        diff(&frames(&flat, 96, 72)[0], &a[0]) > 2.0,
+        "the terrain is drawn"
+    );
+}

@@ -100,10 +100,12 @@ impl Clip {
 
     /// Episode `episode` (counted from 0 in file order, as `compare` reads
     /// them) of the log `path`, drawn on the MJCF the log carries, or on
-    /// the MJCF file `model` when given. Refuses (one line) a log that is
-    /// not one, an episode out of range, a log without body poses, a log
-    /// of the terrain task (its ground is drawn per episode and is not in
-    /// the log), and a model whose bodies are not the logged ones.
+    /// the MJCF file `model` when given. A log of the terrain task needs
+    /// `model`: its episode's ground is not in the log, but is drawn again
+    /// from the episode's seed with the environment the log recorded.
+    /// Refuses (one line) a log that is not one, an episode out of range, a
+    /// log without body poses, and a model whose bodies are not the logged
+    /// ones.
     pub fn from_log(path: &Path, episode: usize, model: Option<&Path>) -> Result<Clip> {
         let shown = path.display();
         let bytes = crate::log::reader::read_log_bytes(path)?;
@@ -119,24 +121,20 @@ impl Clip {
                 ),
             ));
         }
-        if run.task() == crate::env::Task::Terrain.name() {
-            return Err(Error::new(format!(
-                "{shown} is a log of the terrain task: its ground, drawn per episode, is not in the log; render the controller's run itself on that task"
-            )));
-        }
-        let model = match model {
-            Some(p) => Model::from_xml_file(p)?,
-            None => {
-                let text = logged_mjcf(&bytes).ok_or_else(|| {
-                    Error::new(format!(
-                        "{shown} carries no MJCF attachment: give the model's file"
-                    ))
-                })?;
-                Model::from_xml_str(&text)
-                    .map_err(|e| Error::from(e).context(format!("the MJCF attached to {shown}")))?
-            }
-        };
         let mut trace = run.traces[episode].clone();
+        let model = if run.task() == crate::env::Task::Terrain.name() {
+            terrain_episode_model(&run, &trace, model).map_err(|e| e.context(&shown))?
+        } else if let Some(p) = model {
+            Model::from_xml_file(p)?
+        } else {
+            let text = logged_mjcf(&bytes).ok_or_else(|| {
+                Error::new(format!(
+                    "{shown} carries no MJCF attachment: give the model's file"
+                ))
+            })?;
+            Model::from_xml_str(&text)
+                .map_err(|e| Error::from(e).context(format!("the MJCF attached to {shown}")))?
+        };
         trace.poses = logged_poses(&bytes, &run.controller, episode, &model)
             .map_err(|e| e.context(&shown))?;
         if trace.poses.is_empty() {
@@ -184,6 +182,38 @@ impl Clip {
             out.extend(q.iter().map(|v| if norm > 0.0 { v / norm } else { *v }));
         }
     }
+}
+
+/// The model of `trace`'s episode of the terrain-task `run`: the terrain
+/// model of the MJCF file `mjcf`, its ground drawn as the episode's reset
+/// drew it (from the environment in the log's parameters and the episode's
+/// seed).
+fn terrain_episode_model(
+    run: &crate::log::Run,
+    trace: &Trace,
+    mjcf: Option<&Path>,
+) -> Result<Model> {
+    let mjcf = mjcf.ok_or_else(|| {
+        Error::invalid(
+            &["model"],
+            "a log of the terrain task needs `model`, the robot's MJCF file: the episode's ground is drawn again from its seed",
+        )
+    })?;
+    let params: serde_json::Value = run
+        .metadata
+        .get(crate::log::format::meta::run::PARAMETERS)
+        .and_then(|p| serde_json::from_str(p).ok())
+        .unwrap_or_default();
+    let cfg: EnvConfig = serde_json::from_value(params["env"].clone()).map_err(|e| {
+        Error::new(format!(
+            "its parameters hold no environment to draw the ground with: {e}"
+        ))
+    })?;
+    let model = crate::env::terrain::task_model(mjcf, &cfg)?;
+    let robot = Robot::new(&model)?;
+    let mut env = Env::new(&model, &robot, cfg)?;
+    env.reset(crate::env::Start::Seed(trace.seed))?;
+    Ok(env.data().physics_model().try_clone()?)
 }
 
 /// The MJCF text attached to a log (the file the run simulated).
