@@ -590,3 +590,70 @@ fn a_terrain_log_replays_as_its_run_draws_it_ground_included() {
         "the terrain is drawn"
     );
 }
+
+#[test]
+fn a_named_camera_of_the_model_films_from_where_the_mjcf_puts_it() {
+    let dir = scratch("camera");
+    let log = log_of(&dir, "bangbang");
+    let xml = std::fs::read_to_string(MJCF).unwrap();
+    let with = |camera: &str| xml.replacen("<worldbody>", &format!("<worldbody>{camera}"), 1);
+    let fixed = dir.join("fixed.xml");
+    std::fs::write(
+        &fixed,
+        with(r#"<camera name="side" pos="0 -5 1" xyaxes="1 0 0 0 0.2 1"/>"#),
+    )
+    .unwrap();
+    let moving = dir.join("moving.xml");
+    std::fs::write(
+        &moving,
+        with(r#"<camera name="chase" mode="trackcom" pos="0 -5 1"/>"#),
+    )
+    .unwrap();
+    let (side, track) = (dir.join("side.gif"), dir.join("track.gif"));
+    let size: [&dyn AsRef<OsStr>; 6] = [&"--width", &"96", &"--height", &"72", &"--fps", &"2"];
+    let (code, _, err) = run(&[
+        &"render",
+        &log,
+        &"--model",
+        &fixed,
+        &"--camera",
+        &"side",
+        &"--out",
+        &side,
+        size[0],
+        size[1],
+        size[2],
+        size[3],
+        size[4],
+        size[5],
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = run(&[
+        &"render", &log, &"--out", &track, size[0], size[1], size[2], size[3], size[4], size[5],
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (a, b) = (frames(&side, 96, 72), frames(&track, 96, 72));
+    assert_eq!(a.len(), b.len());
+    // From 5 m to the side the shell is smaller than from 3 m behind it, and the view differs.
+    assert!(shell_share(&a[0]) > 0.002, "the shell is in the side view");
+    assert!(
+        shell_share(&a[0]) < shell_share(&b[0]),
+        "{} {}",
+        shell_share(&a[0]),
+        shell_share(&b[0])
+    );
+    assert!(diff(&a[0], &b[0]) > 2.0);
+    refused(
+        &dir,
+        &[
+            &log,
+            &"--model",
+            &moving,
+            &"--camera",
+            &"chase",
+            &"--out",
+            &dir.join("x.gif"),
+        ],
+        "only a camera fixed to its body",
+    );
+}
