@@ -657,3 +657,34 @@ fn a_named_camera_of_the_model_films_from_where_the_mjcf_puts_it() {
         "only a camera fixed to its body",
     );
 }
+
+#[test]
+fn the_renderer_refuses_a_state_of_another_model_and_a_camera_it_lacks() {
+    let (model, _) = common::load();
+    let other = Model::from_xml_str(
+        r#"<mujoco><worldbody><body><freejoint/><geom size="0.1"/></body></worldbody></mujoco>"#,
+    )
+    .unwrap();
+    let mut r = shellflip::sim::Renderer::new(&model, 32, 24, false).unwrap();
+    let orbit = shellflip::sim::View::Orbit {
+        lookat: [0.0; 3],
+        distance: 3.0,
+        azimuth: 0.0,
+        elevation: -30.0,
+    };
+    let mut foreign = shellflip::sim::Data::new(&other).unwrap();
+    let err = r.render(&mut foreign, &orbit, ("", "")).unwrap_err();
+    assert!(err.to_string().contains("another model"), "{err}");
+    let mut own = shellflip::sim::Data::new(&model).unwrap();
+    own.forward().unwrap();
+    let err = r
+        .render(&mut own, &shellflip::sim::View::Fixed(0), ("", ""))
+        .unwrap_err();
+    assert!(err.to_string().contains("camera 0 out of range"), "{err}");
+    let image = r.render(&mut own, &orbit, ("a", "b")).unwrap();
+    assert_eq!(image.len(), 32 * 24 * 3);
+    assert!(
+        shell_share(image) > 0.02,
+        "the robot at its model pose is drawn"
+    );
+}

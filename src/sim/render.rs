@@ -107,6 +107,40 @@ pub struct Renderer {
     pixels: Vec<u8>,
     /// The image turned top row first.
     image: Vec<u8>,
+    /// The sizes of the model the context was made for: a state of another
+    /// (meshes, textures or height fields MuJoCo did not upload) is refused.
+    sizes: Sizes,
+}
+
+/// The counts of a model that its scene and rendering context depend on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Sizes {
+    nbody: c_int,
+    ngeom: c_int,
+    nsite: c_int,
+    ncam: c_int,
+    nlight: c_int,
+    nmesh: c_int,
+    nhfield: c_int,
+    ntex: c_int,
+    nskin: c_int,
+}
+
+impl Sizes {
+    fn of(model: &Model) -> Sizes {
+        let r = model.raw();
+        Sizes {
+            nbody: r.nbody,
+            ngeom: r.ngeom,
+            nsite: r.nsite,
+            ncam: r.ncam,
+            nlight: r.nlight,
+            nmesh: r.nmesh,
+            nhfield: r.nhfield,
+            ntex: r.ntex,
+            nskin: r.nskin,
+        }
+    }
 }
 
 /// Side of OSMesa's window buffer (pixels): small, it is never drawn into.
@@ -163,6 +197,7 @@ impl Renderer {
             height,
             pixels: vec![0; width * height * 3],
             image: vec![0; width * height * 3],
+            sizes: Sizes::of(model),
         };
         r.make_current()?;
         // Text about 1/25 of the image's height.
@@ -254,6 +289,19 @@ impl Renderer {
         view: &View,
         text: (&str, &str),
     ) -> Result<&[u8], SimError> {
+        if Sizes::of(data.physics_model()) != self.sizes {
+            return Err(SimError::Invalid(
+                "a state of another model than the renderer was made for".into(),
+            ));
+        }
+        if let View::Fixed(id) = *view {
+            if id >= self.sizes.ncam.max(0) as usize {
+                return Err(SimError::Invalid(format!(
+                    "camera {id} out of range (the model has {})",
+                    self.sizes.ncam
+                )));
+            }
+        }
         self.make_current()?;
         let mut cam: ffi::mjvCamera = Default::default();
         // SAFETY: plain struct, given MuJoCo's defaults.
@@ -295,9 +343,8 @@ impl Renderer {
         let cam = &mut cam as *mut ffi::mjvCamera;
         // SAFETY: the context is current; model and data belong together;
         // the scene and context were made for a model of the same sizes
-        // (the caller's data is of the renderer's model or a copy of it);
-        // the pixel buffer holds width × height × 3 bytes; the strings are
-        // NUL-terminated.
+        // (checked above), a fixed camera's id is in range; the pixel buffer
+        // holds width × height × 3 bytes; the strings are NUL-terminated.
         guard(|| unsafe {
             ffi::mjv_updateScene(
                 m,
