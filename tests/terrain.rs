@@ -932,3 +932,85 @@ fn eval_runs_the_terrain_task_and_refuses_bad_ranges_in_one_line() {
         assert!(err.contains(says), "{err}");
     }
 }
+
+#[test]
+fn eval_runs_on_a_user_height_map_and_refuses_a_bad_one_in_one_line() {
+    let os = std::ffi::OsStr::new;
+    let dir = Scratch::new("cli-map");
+    // Bumps of ±5 cm, 6 m a side, 31 × 31 heights.
+    let n = 31;
+    let values: Vec<f32> = (0..n * n)
+        .map(|k| {
+            let (x, y) = ((k % n) as f32 * 0.2 - 3.0, (k / n) as f32 * 0.2 - 3.0);
+            0.05 * (2.0 * x).sin() * (1.5 * y).cos()
+        })
+        .collect();
+    let map = dir.file("bumps.npy", &npy(&[n, n], &values));
+    let eval = |extra: &[&std::ffi::OsStr]| {
+        let mut args = vec![
+            os("eval"),
+            os(MJCF),
+            os("--controller"),
+            os("bangbang"),
+            os("--episodes"),
+            os("2"),
+            os("--threads"),
+            os("1"),
+            os("--json"),
+        ];
+        args.extend_from_slice(extra);
+        shellflip(&args)
+    };
+    let (code, out, err) = eval(&[
+        os("--terrain"),
+        map.as_os_str(),
+        os("--terrain-size"),
+        os("6"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["task"], "terrain");
+    assert_eq!(v["episodes"], 2);
+    // One map for every episode: no generated ground, so no rows per kind.
+    assert!(v.get("by_terrain").is_none(), "{v}");
+    let ranges = dir.file("r.json", b"{}");
+    let text = dir.file("bumps.txt", b"1 2 3");
+    let broken = dir.file("broken.npy", b"\x93NUMPY garbage");
+    for (extra, says) in [
+        (vec![os("--terrain"), map.as_os_str()], "--terrain-size"),
+        (
+            vec![
+                os("--terrain"),
+                map.as_os_str(),
+                os("--terrain-size"),
+                os("1"),
+            ],
+            "--terrain-size must be",
+        ),
+        (
+            vec![
+                os("--terrain"),
+                broken.as_os_str(),
+                os("--terrain-size"),
+                os("6"),
+            ],
+            "broken.npy",
+        ),
+        (vec![os("--terrain"), text.as_os_str()], "FILE.json"),
+        (
+            vec![
+                os("--terrain"),
+                ranges.as_os_str(),
+                os("--terrain-size"),
+                os("6"),
+            ],
+            "terrain ranges",
+        ),
+        (vec![os("--terrain-size"), os("6")], "need a height map"),
+    ] {
+        let (code, _, err) = eval(&extra);
+        assert_eq!(code, 2, "{extra:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains(says), "{extra:?}: {err}");
+    }
+}

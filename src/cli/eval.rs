@@ -37,9 +37,19 @@ pub struct Args {
     #[arg(long, value_name = "FILE.json")]
     pub randomization: Option<std::path::PathBuf>,
     /// The terrain task (implied) with the terrain ranges of this JSON file
-    /// (keys of `Terrain`, `docs/task.md`; a missing key keeps its default).
-    #[arg(long, value_name = "FILE.json")]
+    /// (keys of `Terrain`, `docs/task.md`; a missing key keeps its default),
+    /// or on a height map of your own: a PNG (grey levels) or a `.npy` array
+    /// of heights in metres, seen from above, with --terrain-size.
+    #[arg(long, value_name = "FILE.json|FILE.png|FILE.npy")]
     pub terrain: Option<std::path::PathBuf>,
+    /// A height map's extent along x and y (m, 2–100 each): `X[,Y]` (one
+    /// number: a square).
+    #[arg(long, value_name = "X[,Y]", value_parser = parse_size)]
+    pub terrain_size: Option<[f64; 2]>,
+    /// A PNG height map: the height of its brightest grey above its darkest
+    /// (m); a `.npy` map: the factor on its heights.
+    #[arg(long, value_name = "M", default_value_t = 1.0)]
+    pub terrain_height: f64,
     /// Also run every episode with a push of F newtons at T s (default 1.0): `F[@T]`.
     #[arg(long, value_parser = parse_push)]
     pub push: Option<Push>,
@@ -150,16 +160,25 @@ pub fn run(args: Args) -> Result<()> {
         Some(path) => Some(crate::env::Randomization::from_file(path)?),
         None => None,
     };
-    let terrain = match &args.terrain {
-        Some(path) => Some(crate::env::terrain::Terrain::from_file(path)?),
-        None => None,
+    let (terrain, map) = terrain_of(&args)?;
+    let (task, mut cfg) = crate::eval::task_env(args.task, randomization, terrain);
+    let model = match &map {
+        // The terrain task's falls, body and sensing on the user's ground,
+        // the same in every episode: nothing is drawn into it.
+        Some(map) => {
+            cfg.terrain = None;
+            crate::env::terrain::model(&args.mjcf, &crate::env::terrain::Source::Map(map.clone()))?
+        }
+        None => crate::env::terrain::task_model(&args.mjcf, &cfg)?,
     };
-    let (task, cfg) = crate::eval::task_env(args.task, randomization, terrain);
+    let (task, cfg) = match map {
+        Some(_) => (Task::Terrain, cfg),
+        None => (task, cfg),
+    };
     if let Some(p) = args.push {
         p.validate(cfg.time_limit_s)
             .map_err(|e| e.rename_settings(str::to_string).context("--push"))?;
     }
-    let model = crate::env::terrain::task_model(&args.mjcf, &cfg)?;
     let robot = Robot::new(&model)?;
     let (policy, mpc) = (args.policy.as_deref(), mpc_config(&args)?);
     let factory = factory_with(args.controller, policy, &model, &robot, mpc)?;
@@ -274,6 +293,73 @@ fn run_info(
 }
 
 /// The flags' values that no library type checks, refused before any work.
+/// `X[,Y]`: two sides, or one for a square.
+fn parse_size(s: &str) -> std::result::Result<[f64; 2], String> {
+    let side = |v: &str| {
+        v.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("'{s}' is not X[,Y] in metres"))
+    };
+    match s.split_once(',') {
+        Some((x, y)) => Ok([side(x)?, side(y)?]),
+        None => side(s).map(|x| [x, x]),
+    }
+}
+
+/// What `--terrain` names: terrain ranges (`.json`) or a height map (`.png`,
+/// `.npy`, with `--terrain-size`), or a one-line error.
+fn terrain_of(
+    args: &Args,
+) -> Result<(
+    Option<crate::env::terrain::Terrain>,
+    Option<crate::env::terrain::HeightMap>,
+)> {
+    let map_flags = args.terrain_size.is_some() || args.terrain_height != 1.0;
+    let Some(path) = &args.terrain else {
+        if map_flags {
+            return Err(Error::new(
+                "--terrain-size and --terrain-height need a height map: --terrain FILE.png or FILE.npy",
+            ));
+        }
+        return Ok((None, None));
+    };
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("json") if map_flags => Err(Error::new(format!(
+            "--terrain-size and --terrain-height are a height map's; {} is terrain ranges",
+            path.display()
+        ))),
+        Some("json") => Ok((Some(crate::env::terrain::Terrain::from_file(path)?), None)),
+        Some("png" | "npy") => {
+            let size_m = args.terrain_size.ok_or_else(|| {
+                Error::new(format!(
+                    "the height map {} needs its size: --terrain-size X[,Y] (m)",
+                    path.display()
+                ))
+            })?;
+            let map = crate::env::terrain::HeightMap {
+                file: path.clone(),
+                size_m,
+                height_m: args.terrain_height,
+            };
+            map.validate().map_err(|e| {
+                Error::new(
+                    e.replace("terrain map size_m", "--terrain-size")
+                        .replace("terrain map height_m", "--terrain-height"),
+                )
+            })?;
+            Ok((None, Some(map)))
+        }
+        _ => Err(Error::new(format!(
+            "--terrain takes terrain ranges (FILE.json) or a height map (FILE.png, FILE.npy), got {}",
+            path.display()
+        ))),
+    }
+}
+
 fn check(args: &Args) -> Result<()> {
     use crate::rundir::MAX_EPISODES;
     if args.episodes == 0 || args.episodes > MAX_EPISODES {
