@@ -10,7 +10,8 @@ before the cut. The layout read here is docs/foxglove.md's:
   ``eval --tolerance worst`` ran, absent otherwise and in older files);
 - ``/{controller}/state``: one JSON message per 50 Hz control step;
 - ``/{controller}/event``: episode_start (seed, a decimal string — older files
-  have a number; push, absent or null when none), push_start, push_end and
+  have a number; push, absent or null when none; ground, the terrain task's, absent
+  on the other tasks), push_start, push_end and
   exactly one terminal event per episode: recovered (since), truncated or unstable;
 - ``/train/episode`` in training files;
 - the attachment ``robot.xml``.
@@ -73,6 +74,9 @@ class Episode:
     states: dict[str, np.ndarray]
     #: The episode's events in the order logged.
     events: list[dict]
+    #: The terrain task's ground of the episode (``kind`` and the parameters it was drawn
+    #: with, docs/task.md), or None on the other tasks and in older files.
+    ground: dict | None = None
 
     @property
     def t(self) -> np.ndarray:
@@ -187,6 +191,7 @@ class _EpisodeBuilder:
             push=self.start.get("push"),
             states=states,
             events=self.events,
+            ground=self.start.get("ground"),
         )
 
 
