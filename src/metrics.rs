@@ -276,7 +276,14 @@ fn by_terrain(controller: &str, traces: &[&Trace]) -> BTreeMap<String, Table2> {
     }
     kinds
         .into_iter()
-        .map(|(kind, traces)| (kind, row(controller, &traces, None)))
+        .map(|(kind, traces)| {
+            let r = Table2 {
+                // Only the terrain task draws grounds.
+                task: "terrain".into(),
+                ..row(controller, &traces, None)
+            };
+            (kind, r)
+        })
         .collect()
 }
 

@@ -1014,3 +1014,46 @@ fn eval_runs_on_a_user_height_map_and_refuses_a_bad_one_in_one_line() {
         assert!(err.contains(says), "{extra:?}: {err}");
     }
 }
+
+#[test]
+fn rows_per_terrain_kind_come_back_from_the_log_alone() {
+    let os = std::ffi::OsStr::new;
+    let dir = Scratch::new("compare");
+    let kinds = dir.file(
+        "k.json",
+        br#"{"kinds": {"rough": 0, "stones": 1, "stairs": 1, "slope": 1}}"#,
+    );
+    let log = dir.0.join("swing.mcap");
+    let (code, out, err) = shellflip(&[
+        os("eval"),
+        os(MJCF),
+        os("--controller"),
+        os("swing"),
+        os("--terrain"),
+        kinds.as_os_str(),
+        os("--episodes"),
+        os("6"),
+        os("--threads"),
+        os("1"),
+        os("--json"),
+        os("--log"),
+        log.as_os_str(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let row: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let by = row["by_terrain"].as_object().unwrap();
+    assert!(by.len() >= 2, "{by:?}");
+    let episodes: u64 = by.values().map(|r| r["episodes"].as_u64().unwrap()).sum();
+    assert_eq!(episodes, 6);
+    assert!(!by.contains_key("rough"));
+    let (code, out, err) = shellflip(&[os("compare"), log.as_os_str(), os("--json")]);
+    assert_eq!(code, 0, "{err}");
+    let rows: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(rows["runs"][0]["by_terrain"], row["by_terrain"]);
+    assert!(by.values().all(|r| r["task"] == "terrain"));
+    // The text table has a line per kind.
+    let (_, text, _) = shellflip(&[os("compare"), log.as_os_str()]);
+    for kind in by.keys() {
+        assert!(text.contains(&format!("  {kind}: %")), "{text}");
+    }
+}

@@ -176,6 +176,28 @@ pub fn print_table(files: &[PathBuf], runs: &[Run], rows: &[Table2]) -> Result<(
             .map(|r| format!("{:.1}", 100.0 * r.success_rate))
             .collect(),
     )?;
+    // The terrain task: success and median time on each kind of ground.
+    let kinds: std::collections::BTreeSet<&String> =
+        rows.iter().flat_map(|r| r.by_terrain.keys()).collect();
+    for kind in kinds {
+        line(
+            &format!("  {kind}: %, median (s)"),
+            rows.iter()
+                .map(|r| {
+                    r.by_terrain.get(kind).map_or_else(
+                        || "-".into(),
+                        |k| {
+                            format!(
+                                "{:.1}, {}",
+                                100.0 * k.success_rate,
+                                num(median(&k.adjustment_time_s), 2)
+                            )
+                        },
+                    )
+                })
+                .collect(),
+        )?;
+    }
     with_paper(
         "adjustment time, median (s)",
         rows.iter().map(|r| median(&r.adjustment_time_s)).collect(),
