@@ -16,7 +16,9 @@ so ``table2.py --json`` prints what ``shellflip compare --json`` prints:
 - effort and smoothness over the unpushed episodes: actuator energy (the sum of the
   steps' ∫Σ|τ·q̇| dt), peak hip torque, and action rate (Σ|a_k − a_(k−1)| over the
   episode's duration, up to its end event);
-- the task of the run (``nominal`` or ``randomized``, from the log's parameters);
+- the task of the run (``nominal``, ``randomized`` or ``terrain``, from the log's parameters),
+  and on the terrain task the row of each kind of ground (``by_terrain``: rough, stones,
+  stairs, slope, from each episode's ground in its ``episode_start``);
 - the worst-case tolerance (``eval --tolerance worst``) from the log's summary, as
   logged: it cannot be recomputed from the episodes;
 - each time as median / mean / 90th percentile (linear interpolation, numpy's default).
@@ -123,8 +125,24 @@ def stats(values: list[float]) -> dict | None:
 
 
 def table2_row(run: Run) -> dict:
-    """One run's row of Table 2, with the keys and order of ``shellflip eval --json``."""
-    plain, pushed = run.plain, run.pushed
+    """One run's row of Table 2, with the keys and order of ``shellflip eval --json``; on the
+    terrain task with ``by_terrain``, the row of each ground kind's episodes alone."""
+    row = episodes_row(run, run.episodes, run.task, run.push_tolerance_n)
+    if run.worst_tolerance is not None:  # absent, not null, as in `compare --json`
+        row["worst_tolerance"] = run.worst_tolerance
+    kinds: dict[str, list[Episode]] = {}
+    for e in run.episodes:
+        if e.ground is not None:
+            kinds.setdefault(e.ground["kind"], []).append(e)
+    if kinds:
+        row["by_terrain"] = {k: episodes_row(run, kinds[k], "terrain", None) for k in sorted(kinds)}
+    return row
+
+
+def episodes_row(run: Run, episodes: list[Episode], task: str, tolerance: float | None) -> dict:
+    """The Table 2 row of some of ``run``'s episodes."""
+    plain = [e for e in episodes if e.push is None]
+    pushed = [e for e in episodes if e.push is not None]
     times = [a for a in map(adjustment_time_s, plain) if a is not None]
     periods = [
         p
@@ -146,25 +164,22 @@ def table2_row(run: Run) -> dict:
     def per_episode(f) -> dict | None:
         return stats([v for v in map(f, plain) if v is not None])
 
-    row = {
+    return {
         "controller": run.controller,
-        "task": run.task,
+        "task": task,
         "episodes": len(plain),
         "success_rate": rate(plain),
-        "unstable_episodes": sum(e.unstable for e in run.episodes),
+        "unstable_episodes": sum(e.unstable for e in episodes),
         "adjustment_time_s": stats(times),
         "swing_periods": stats(periods),
         "push_adjustment_time_s": stats(deltas),
         "push_success_rate": rate(pushed) if pushed else None,
-        "push_tolerance_n": run.push_tolerance_n,
+        "push_tolerance_n": tolerance,
         "push_tolerance_rel": None,
         "actuator_energy_j": per_episode(actuator_energy_j),
         "peak_hip_torque_nm": per_episode(peak_hip_torque_nm),
         "action_rate_per_s": per_episode(action_rate_per_s),
     }
-    if run.worst_tolerance is not None:  # absent, not null, as in `compare --json`
-        row["worst_tolerance"] = run.worst_tolerance
-    return row
 
 
 def table2(runs: list[Run]) -> dict:

@@ -114,6 +114,19 @@ def test_table2_matches_compare_on_a_randomized_log(shellflip, tmp_path):
     assert "actuator energy" in script("table2.py", log).stdout
 
 
+def test_table2_matches_compare_on_a_terrain_log(shellflip, tmp_path):
+    """The rows of each kind of ground agree too."""
+    log = tmp_path / "bangbang.mcap"
+    run([shellflip, "eval", ROOT / "mjcf" / "robot.xml", "--controller", "bangbang", "--task", "terrain",
+         "--episodes", 6, "--seed", 2, "--threads", 1, "--log", log, "--json"])
+    ours = json.loads(script("table2.py", log, "--json").stdout)
+    theirs = json.loads(run([shellflip, "compare", log, "--json"]).stdout)
+    _close(ours, theirs)
+    row = ours["runs"][0]
+    assert row["task"] == "terrain"
+    assert sum(r["episodes"] for r in row["by_terrain"].values()) == 6
+
+
 def test_worst_case_from_a_real_log_equals_eval_and_compare(shellflip, worst_log):
     path, row = worst_log
     assert row["worst_tolerance"]["search"] == {"step_s": 100.0, "resolution_n": 500.0, "max_n": 1000.0}
