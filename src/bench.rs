@@ -100,23 +100,73 @@ pub fn randomized_vs_nominal(
     let mut best = [0.0f64; 2];
     for _ in 0..reps.max(1) {
         for (k, task) in [Task::Nominal, Task::Randomized].into_iter().enumerate() {
-            let mut env = Env::new(model, robot, task.config())?;
-            let mut ctrl = Swing::new(SwingGains::default());
-            let start = Instant::now();
-            let mut steps = 0usize;
-            for i in 0..episodes {
-                let trace = crate::rollout::run_episode(
-                    &mut env,
-                    &mut ctrl,
-                    i,
-                    crate::eval::episode_seed(0, i),
-                )?;
-                steps += trace.samples.len();
-            }
-            best[k] = best[k].max(steps as f64 / start.elapsed().as_secs_f64());
+            best[k] = best[k].max(swing_rate(model, robot, task.config(), episodes, 1)?);
         }
     }
     Ok((best[0], best[1]))
+}
+
+/// Env steps per wall second of the scripted swing over `episodes` whole
+/// episodes of `cfg` on `model` (resets, settling, model copies and the
+/// episode's ground included), one thread, best of `reps` repetitions.
+pub fn swing_rate(
+    model: &Model,
+    robot: &Robot,
+    cfg: crate::env::EnvConfig,
+    episodes: usize,
+    reps: usize,
+) -> Result<f64> {
+    let mut best = 0.0f64;
+    for _ in 0..reps.max(1) {
+        let mut env = Env::new(model, robot, cfg)?;
+        let mut ctrl = Swing::new(SwingGains::default());
+        let start = Instant::now();
+        let mut steps = 0usize;
+        for i in 0..episodes {
+            let trace = crate::rollout::run_episode(
+                &mut env,
+                &mut ctrl,
+                i,
+                crate::eval::episode_seed(0, i),
+            )?;
+            steps += trace.samples.len();
+        }
+        best = best.max(steps as f64 / start.elapsed().as_secs_f64());
+    }
+    Ok(best)
+}
+
+/// [`swing_rate`] on the terrain task (the terrain model of `mjcf`): on its
+/// mix of grounds, then on each kind alone.
+pub fn terrain_rates(
+    mjcf: &std::path::Path,
+    episodes: usize,
+    reps: usize,
+) -> Result<(f64, Vec<(crate::env::terrain::Kind, f64)>)> {
+    use crate::env::terrain::{self, Kind, KindWeights, Terrain};
+    let cfg = Task::Terrain.config();
+    let model = terrain::task_model(mjcf, &cfg)?;
+    let robot = Robot::new(&model)?;
+    let mixed = swing_rate(&model, &robot, cfg, episodes, reps)?;
+    let mut kinds = Vec::new();
+    for kind in Kind::ALL {
+        let w = |k: Kind| if k == kind { 1.0 } else { 0.0 };
+        let only = Terrain {
+            kinds: KindWeights {
+                rough: w(Kind::Rough),
+                stones: w(Kind::Stones),
+                stairs: w(Kind::Stairs),
+                slope: w(Kind::Slope),
+            },
+            ..cfg.terrain.unwrap_or_default()
+        };
+        let cfg = crate::env::EnvConfig {
+            terrain: Some(only),
+            ..cfg
+        };
+        kinds.push((kind, swing_rate(&model, &robot, cfg, episodes, reps)?));
+    }
+    Ok((mixed, kinds))
 }
 
 /// Timings of one eval batch without and with logging.

@@ -53,6 +53,17 @@ pub fn run(args: Args) -> Result<()> {
         randomized / nominal
     )?;
 
+    let (mixed, kinds) = bench::terrain_rates(&args.mjcf, args.log_episodes, 1)?;
+    let each: Vec<String> = kinds
+        .iter()
+        .map(|(k, r)| format!("{} {r:.0} ({:.3})", k.name(), r / nominal))
+        .collect();
+    crate::outln!(
+        "terrain task: {mixed:.0} env steps/s, ratio to nominal {:.3} (goal >= 0.8); each kind alone: {}",
+        mixed / nominal,
+        each.join(", ")
+    )?;
+
     let mjcf_text = std::fs::read_to_string(&args.mjcf)?;
     let log = bench::bench_logging(
         &model,
