@@ -41,6 +41,17 @@ def read_sweep(path: Path) -> dict:
     return sweep
 
 
+def label_success_and_time(ax, times, xlabel: str) -> None:
+    """Axes, limits and grids of a success-rate plot (``ax``) beside a median-time plot."""
+    for a in (ax, times):
+        a.set_xlabel(xlabel)
+        a.grid(alpha=0.3)
+    ax.set_ylabel("recovered (%)")
+    ax.set_ylim(-3, 103)
+    times.set_ylabel("median adjustment time (s)")
+    times.set_ylim(bottom=0)
+
+
 def plot_sweep(sweep: dict, kind: str) -> Figure:
     """Success rate (%, left) and median adjustment time of the recovered episodes (right)
     against the pinned ``kind``, one line per controller."""
@@ -52,13 +63,7 @@ def plot_sweep(sweep: dict, kind: str) -> Figure:
         times.plot(part["values"], medians, marker="o", label=name)
     label = {"slope_deg": "slope across the rolling direction (°, + downhill along +y)",
              "friction": "ground friction coefficient"}[kind]
-    for a in (ax, times):
-        a.set_xlabel(label)
-        a.grid(alpha=0.3)
-    ax.set_ylabel("recovered (%)")
-    ax.set_ylim(-3, 103)
-    times.set_ylabel("median adjustment time (s)")
-    times.set_ylim(bottom=0)
+    label_success_and_time(ax, times, label)
     fig.suptitle(f"randomized task, {kind.split('_')[0]} pinned: {sweep['episodes']} episodes per point "
                  f"(seed {sweep['seed']})", fontsize=10)
     ax.legend(fontsize=8)

@@ -22,6 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
+from plot_randomized import label_success_and_time
 from shellflip_mcap import LogError, Run, read_runs, run_cli
 
 #: Half the side of the generated terrain (m) and its vertices along a side: the generator
@@ -83,13 +84,7 @@ def plot(runs: list[Run], kind: str, bins: int) -> Figure:
             median.append(float(np.median(done)) if done else np.nan)
         ax.plot(centres, rate, marker="o", label=run.label())
         times.plot(centres, median, marker="o", label=run.label())
-    for a in (ax, times):
-        a.set_xlabel(label)
-        a.grid(alpha=0.3)
-    ax.set_ylabel("recovered (%)")
-    ax.set_ylim(-3, 103)
-    times.set_ylabel("median adjustment time (s)")
-    times.set_ylim(bottom=0)
+    label_success_and_time(ax, times, label)
     n = len(per_run[0])
     fig.suptitle(f"terrain task, {kind} episodes ({n} of the first log's), {bins} bins", fontsize=10)
     ax.legend(fontsize=8)

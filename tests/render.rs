@@ -384,41 +384,19 @@ fn every_bad_input_is_refused_on_one_line() {
         &[&log, &"--out", &dir.join("v.avi")],
         "unknown video extension '.avi'",
     );
-    refused(
-        &dir,
-        &[&log, &"--out", &out, &"--width", &"0"],
-        "--width must be from",
-    );
-    refused(
-        &dir,
-        &[&log, &"--out", &out, &"--height", &"100000"],
-        "--height must be from",
-    );
-    refused(
-        &dir,
-        &[&log, &"--out", &out, &"--width", &"321"],
-        "--width must be even",
-    );
-    refused(
-        &dir,
-        &[&log, &"--out", &out, &"--fps", &"0"],
-        "--fps must be from 1",
-    );
-    refused(
-        &dir,
-        &[&log, &"--out", &dir.join("v.gif"), &"--fps", &"60"],
-        "--fps must be from 1 to 50",
-    );
-    refused(
-        &dir,
-        &[&log, &"--out", &out, &"--camera", &"0,0,-30"],
-        "--camera's distance",
-    );
-    refused(
-        &dir,
-        &[&log, &"--out", &out, &"--camera", &"top"],
-        "no camera of that name",
-    );
+    // Each setting out of range: (its flag, a bad value, the output, what the error says).
+    let gif = dir.join("v.gif");
+    for (flag, value, to, words) in [
+        ("--width", "0", &out, "--width must be from"),
+        ("--height", "100000", &out, "--height must be from"),
+        ("--width", "321", &out, "--width must be even"),
+        ("--fps", "0", &out, "--fps must be from 1"),
+        ("--fps", "60", &gif, "--fps must be from 1 to 50"),
+        ("--camera", "0,0,-30", &out, "--camera's distance"),
+        ("--camera", "top", &out, "no camera of that name"),
+    ] {
+        refused(&dir, &[&log, &"--out", to, &flag, &value], words);
+    }
     refused(&dir, &[&MJCF, &"--out", &out], "is an MJCF file");
     refused(
         &dir,
