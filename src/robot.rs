@@ -205,7 +205,7 @@ impl Robot {
         let (mass, inertia) = (model.body_mass(), model.body_inertia());
         let (xipos, ximat) = (data.xipos(), data.ximat());
         let mut i_contact = 0.0;
-        for b in 1..model.nbody() {
+        for b in (1..model.nbody()).filter(|&b| model.body_root(b) == self.shell) {
             // Inertia about world x of body b: Σ_k R_xk² I_k, then the parallel axis.
             let r = &ximat[9 * b..9 * b + 9];
             let own: f64 = (0..3).map(|k| r[k] * r[k] * inertia[3 * b + k]).sum();
@@ -214,15 +214,20 @@ impl Robot {
             i_contact += own + mass[b] * dist2;
         }
         Ok(Rolling {
-            mass: Robot::total_mass(model),
+            mass: self.mass(model),
             com_below_centre: centre[2] - com[2],
             inertia_contact: i_contact,
         })
     }
 
-    /// Total mass as MuJoCo computed it (kg).
-    pub fn total_mass(model: &Model) -> f64 {
-        model.body_mass().iter().sum()
+    /// The robot's mass as MuJoCo computed it (kg): every body of the
+    /// shell's tree (a terrain model's ground is not the robot's).
+    pub fn mass(&self, model: &Model) -> f64 {
+        let mass = model.body_mass();
+        (1..model.nbody())
+            .filter(|&b| model.body_root(b) == self.shell)
+            .map(|b| mass[b])
+            .sum()
     }
 }
 

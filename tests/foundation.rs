@@ -50,7 +50,7 @@ fn open_loop(
 #[test]
 fn mass_height_and_length_match_the_paper() {
     let (model, robot) = load();
-    let mass = Robot::total_mass(&model);
+    let mass = robot.mass(&model);
     assert!((mass - 5.0).abs() <= 0.05, "mass {mass}");
     assert!(
         (robot.standing_height - 0.95).abs() <= 0.02,

@@ -1,6 +1,7 @@
 //! Geoms placed and shaped after compilation: what a terrain model's
 //! per-episode ground needs (`env::terrain` moves its plane and turns its
-//! spare geoms into the episode's steps and stones).
+//! spare geoms into the episode's steps and stones), and which body belongs
+//! to which tree (the robot's, the terrain's).
 
 use super::ffi;
 use super::model::Model;
@@ -46,6 +47,12 @@ impl Model {
         self.array_mut(t, n)[geom] = kind as i32;
         self.array_mut(s, 3 * n)[3 * geom..3 * geom + 3].copy_from_slice(&size);
         self.array_mut(b, n)[geom] = rbound;
+    }
+
+    /// The child of the world that body `body` hangs from (`body_rootid`):
+    /// one for every body of the robot, another for the terrain's.
+    pub fn body_root(&self, body: usize) -> usize {
+        self.array(self.raw().body_rootid, self.nbody())[body] as usize
     }
 
     /// The body geom `geom` is attached to (`geom_bodyid`).
