@@ -384,8 +384,13 @@ fn flat_terrain_holds_the_robot_as_the_floor_does() {
     // (the height field alone weighs tonnes as MuJoCo computes it) is not the
     // robot, whose energy the reward shapes.
     assert_eq!(robot.mass(&model), plain_robot.mass(&plain));
-    let (r, p) = (robot.rolling(&model).unwrap(), plain_robot.rolling(&plain).unwrap());
-    assert!((r.mass - p.mass).abs() < 1e-12 && (r.inertia_contact - p.inertia_contact).abs() < 1e-9);
+    let (r, p) = (
+        robot.rolling(&model).unwrap(),
+        plain_robot.rolling(&plain).unwrap(),
+    );
+    assert!(
+        (r.mass - p.mass).abs() < 1e-12 && (r.inertia_contact - p.inertia_contact).abs() < 1e-9
+    );
     assert!((r.com_below_centre - p.com_below_centre).abs() < 1e-9);
     // Standing and lying inverted, on the terrain's flat plane as on the floor.
     assert!((robot.standing_centre_z - plain_robot.standing_centre_z).abs() < 1e-3);
