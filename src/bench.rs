@@ -1,6 +1,7 @@
 //! `shellflip bench`: speed ratios measured in one run.
 
 use crate::control::swing::{Swing, SwingGains};
+use crate::control::tuning::Tuning;
 use crate::control::{Controller, Factory};
 use crate::env::{Env, EnvConfig, Start, Task};
 use crate::error::Result;
@@ -117,9 +118,10 @@ pub fn swing_rate(
     reps: usize,
 ) -> Result<f64> {
     let mut best = 0.0f64;
+    let gains = SwingGains::tuned(&Tuning::measure(model, robot)?);
     for _ in 0..reps.max(1) {
         let mut env = Env::new(model, robot, cfg)?;
-        let mut ctrl = Swing::new(SwingGains::default());
+        let mut ctrl = Swing::new(gains);
         let start = Instant::now();
         let mut steps = 0usize;
         for i in 0..episodes {
@@ -205,8 +207,9 @@ pub fn bench_logging(
     dir: &Path,
 ) -> Result<LoggingBench> {
     let controller = "swing";
+    let gains = SwingGains::tuned(&Tuning::measure(model, robot)?);
     let factory: Box<Factory<'_>> =
-        Box::new(|| Ok(Box::new(Swing::new(SwingGains::default())) as Box<dyn Controller>));
+        Box::new(move || Ok(Box::new(Swing::new(gains)) as Box<dyn Controller>));
     let batch = Batch {
         model,
         robot,

@@ -1,7 +1,12 @@
 //! What the model is, as MuJoCo computes it: mass, size, joints, actuators,
-//! the shell's geometry and its rocking period (`shellflip inspect`).
+//! the shell's geometry, its rocking period and the controller constants
+//! derived from them (`shellflip inspect`).
 
-use crate::env::{Env, EnvConfig, Start};
+use crate::control::energy::EnergyGains;
+use crate::control::lqr::LqrGains;
+use crate::control::pid::PidGains;
+use crate::control::swing::SwingGains;
+use crate::control::tuning::{measure_period, Tuning};
 use crate::error::Result;
 use crate::robot::Robot;
 use crate::sim::{Model, ObjType};
@@ -36,6 +41,67 @@ pub struct Report {
     pub period_formula_s: f64,
     /// Measured by releasing the inverted robot from 5° with zero action.
     pub period_measured_s: f64,
+    /// What the controllers' constants scale with, and the constants.
+    pub derived: Derived,
+}
+
+/// The classical controllers' constants derived from the model
+/// ([`crate::control::tuning`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct Derived {
+    pub tuning: Tuning,
+    pub pid: PidGains,
+    pub lqr: LqrGains,
+    pub energy: EnergyGains,
+    /// The tail (kick angle, fold, push-up) of PID, LQR, energy and swing.
+    pub finisher: FinisherInfo,
+    /// `bangbang`'s debounce and tail.
+    pub bangbang: SwingInfo,
+}
+
+/// A swing-up's debounce and tail, as `inspect` lists them.
+#[derive(Debug, Clone, Serialize)]
+pub struct SwingInfo {
+    pub min_switch_s: f64,
+    pub finisher: FinisherInfo,
+}
+
+/// The kick/fold/push-up tail's constants.
+#[derive(Debug, Clone, Serialize)]
+pub struct FinisherInfo {
+    pub kick_at_rad: f64,
+    pub upright_at_rad: f64,
+    pub fold_hold_s: f64,
+    pub push_rate_per_s: f64,
+}
+
+impl From<crate::control::finisher::FinisherGains> for FinisherInfo {
+    fn from(f: crate::control::finisher::FinisherGains) -> FinisherInfo {
+        FinisherInfo {
+            kick_at_rad: f.kick_at,
+            upright_at_rad: f.upright_at,
+            fold_hold_s: f.fold_hold_s,
+            push_rate_per_s: f.push_rate,
+        }
+    }
+}
+
+impl Derived {
+    /// Every classical controller's constants for the robot measured as `t`.
+    pub fn new(t: Tuning) -> Derived {
+        let bangbang = SwingGains::bangbang(&t);
+        Derived {
+            pid: PidGains::tuned(&t),
+            lqr: LqrGains::tuned(&t),
+            energy: EnergyGains::tuned(&t),
+            finisher: SwingGains::tuned(&t).finisher.into(),
+            bangbang: SwingInfo {
+                min_switch_s: bangbang.min_switch_s,
+                finisher: bangbang.finisher.into(),
+            },
+            tuning: t,
+        }
+    }
 }
 
 /// Measures everything `inspect` prints.
@@ -68,40 +134,6 @@ pub fn report(model: &Model, robot: &Robot) -> Result<Report> {
         inertia_contact_kgm2: inertia,
         period_formula_s: rolling.period(),
         period_measured_s: measure_period(model, robot, 5f64.to_radians())?,
+        derived: Derived::new(Tuning::measure(model, robot)?),
     })
-}
-
-/// Period of the free rocking (s): mean time between successive positive
-/// peaks of φ after releasing the robot at `roll` with zero action.
-pub fn measure_period(model: &Model, robot: &Robot, roll: f64) -> Result<f64> {
-    let cfg = EnvConfig {
-        time_limit_s: 15.0,
-        ..EnvConfig::default()
-    };
-    let mut env = Env::new(model, robot, cfg)?;
-    let mut prev = env.reset(Start::Pose {
-        roll,
-        roll_rate: 0.0,
-        legs: [0.0; 4],
-    })?;
-    let mut peaks = Vec::new();
-    loop {
-        let step = env.step(0.0)?;
-        // A peak: the rate turns from positive to non-positive with φ > 0.
-        if prev.phi_dot > 0.0 && step.obs.phi_dot <= 0.0 && step.obs.phi > 0.0 {
-            // Interpolate the zero of φ̇ within the step.
-            let frac = prev.phi_dot / (prev.phi_dot - step.obs.phi_dot);
-            peaks.push(step.info.t - env.dt() * (1.0 - frac));
-        }
-        prev = step.obs;
-        if step.terminated || step.truncated {
-            break;
-        }
-    }
-    if peaks.len() < 2 {
-        return Err(crate::error::Error::new(
-            "the robot does not rock: fewer than two peaks of roll in 15 s",
-        ));
-    }
-    Ok((peaks[peaks.len() - 1] - peaks[0]) / (peaks.len() - 1) as f64)
 }

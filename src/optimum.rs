@@ -14,6 +14,7 @@
 //! population around a Gaussian, refit it to the best fifth, repeat.
 
 use crate::control::swing::{Swing, SwingGains};
+use crate::control::tuning::Tuning;
 use crate::control::Controller;
 use crate::env::{Env, EnvConfig, Start};
 use crate::error::{Error, Result};
@@ -112,7 +113,10 @@ impl BangBang {
 /// bang-bang form, and its adjustment time (s).
 pub fn scripted(model: &Model, robot: &Robot) -> Result<(BangBang, f64)> {
     let mut env = Env::new(model, robot, EnvConfig::default())?;
-    let mut ctrl = Swing::named("bangbang", SwingGains::bangbang());
+    let mut ctrl = Swing::named(
+        "bangbang",
+        SwingGains::bangbang(&Tuning::measure(model, robot)?),
+    );
     ctrl.reset();
     let mut obs = env.reset(Start::Pose {
         roll: 0.0,

@@ -3,6 +3,7 @@
 //! thread. It sits above `train` because a DDPG policy is loaded from a run
 //! directory's config and checkpoint.
 
+use crate::control::tuning::Tuning;
 use crate::control::{energy, lqr, mpc, pid, swing, Controller, Factory};
 use crate::error::{Error, Result};
 use crate::robot::Robot;
@@ -99,16 +100,21 @@ pub fn factory_with<'a>(
             format!("`policy` is only for `controller` ddpg, not '{name}'"),
         ));
     }
+    // The classical controllers' constants, measured on this model.
+    let tuned = || Tuning::measure(model, robot);
     match kind {
-        ControllerKind::Swing => Ok(Box::new(|| {
-            Ok(Box::new(swing::Swing::new(swing::SwingGains::default())) as Box<dyn Controller>)
-        })),
-        ControllerKind::Bangbang => Ok(Box::new(|| {
-            Ok(Box::new(swing::Swing::named(
-                "bangbang",
-                swing::SwingGains::bangbang(),
-            )) as Box<dyn Controller>)
-        })),
+        ControllerKind::Swing => {
+            let gains = swing::SwingGains::tuned(&tuned()?);
+            Ok(Box::new(move || {
+                Ok(Box::new(swing::Swing::new(gains)) as Box<dyn Controller>)
+            }))
+        }
+        ControllerKind::Bangbang => {
+            let gains = swing::SwingGains::bangbang(&tuned()?);
+            Ok(Box::new(move || {
+                Ok(Box::new(swing::Swing::named("bangbang", gains)) as Box<dyn Controller>)
+            }))
+        }
         ControllerKind::Mpc => {
             mpc.validate()?;
             Ok(Box::new(move || {
@@ -120,23 +126,24 @@ pub fn factory_with<'a>(
                 )?) as Box<dyn Controller + 'a>)
             }))
         }
-        ControllerKind::Pid => Ok(Box::new(|| {
-            Ok(Box::new(pid::Pid::new(pid::PidGains::default())) as Box<dyn Controller>)
-        })),
+        ControllerKind::Pid => {
+            let gains = pid::PidGains::tuned(&tuned()?);
+            Ok(Box::new(move || {
+                Ok(Box::new(pid::Pid::new(gains)) as Box<dyn Controller>)
+            }))
+        }
         ControllerKind::Energy => {
+            let gains = energy::EnergyGains::tuned(&tuned()?);
             let rolling = robot.rolling(model)?;
             Ok(Box::new(move || {
-                Ok(
-                    Box::new(energy::Energy::new(energy::EnergyGains::default(), rolling))
-                        as Box<dyn Controller>,
-                )
+                Ok(Box::new(energy::Energy::new(gains, rolling)) as Box<dyn Controller>)
             }))
         }
         ControllerKind::Lqr => {
             let substeps =
                 crate::env::Env::new(model, robot, crate::env::EnvConfig::default())?.substeps();
             let rocking = lqr::linearize_rocking(model, robot, substeps)?;
-            let ctrl = lqr::Lqr::new(lqr::LqrGains::default(), &rocking)?;
+            let ctrl = lqr::Lqr::new(lqr::LqrGains::tuned(&tuned()?), &rocking)?;
             Ok(Box::new(move || {
                 Ok(Box::new(ctrl.clone()) as Box<dyn Controller>)
             }))

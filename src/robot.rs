@@ -5,6 +5,8 @@
 
 use crate::sim::{Data, GeomKind, Model, ObjType, SimError};
 
+pub mod contract;
+
 /// Leg names in model order: front-left, front-right, hind-left, hind-right.
 pub const LEGS: [&str; 4] = ["fl", "fr", "hl", "hr"];
 
@@ -57,7 +59,19 @@ pub struct Robot {
 
 impl Robot {
     /// Resolves every named part of the robot in `model` and measures its geometry.
+    /// A model that breaks the [`contract`] fails with its first problem and
+    /// the count of the others.
     pub fn new(model: &Model) -> Result<Robot, SimError> {
+        let problems = contract::violations(model);
+        if let Some(first) = problems.first() {
+            return Err(SimError::Invalid(match problems.len() {
+                1 => first.clone(),
+                n => format!(
+                    "{first} (and {} more problems with the robot contract: `shellflip inspect` lists them all)",
+                    n - 1
+                ),
+            }));
+        }
         let id = |kind, name: &str| model.require(kind, name);
         let per_leg = |kind, prefix: &str| -> Result<[usize; 4], SimError> {
             let mut out = [0; 4];
@@ -81,16 +95,6 @@ impl Robot {
             }
             out
         };
-        check_model(model, root, &hips, &knees, gyro_sensor)?;
-        for leg in LEGS {
-            let sensor = id(ObjType::Sensor, &format!("foot_{leg}_touch"))?;
-            if model.sensor_span(sensor).1 != 1 {
-                return Err(SimError::Invalid(format!(
-                    "sensor 'foot_{leg}_touch' must be a touch sensor (1 value), it has {}",
-                    model.sensor_span(sensor).1
-                )));
-            }
-        }
         let shell_geom = id(ObjType::Geom, "shell")?;
         let GeomKind::Mesh(mesh) = model.geom(shell_geom).kind else {
             return Err(SimError::Missing {
@@ -98,16 +102,6 @@ impl Robot {
                 name: "shell".into(),
             });
         };
-        if model.geom(shell_geom).body != shell {
-            return Err(SimError::Invalid(
-                "geom 'shell' must belong to body 'shell'".into(),
-            ));
-        }
-        if model.mesh_vertices(mesh).len() < 3 {
-            return Err(SimError::Invalid(
-                "mesh of geom 'shell' has no vertices".into(),
-            ));
-        }
         // MuJoCo re-centres meshes on their own frame and stores that frame as
         // the geom's pos/quat: bring the vertices back into the shell's frame.
         let g = model.geom(shell_geom);
@@ -229,54 +223,6 @@ impl Robot {
             .map(|b| mass[b])
             .sum()
     }
-}
-
-/// Smallest and largest physics timestep accepted (s): below, measuring the
-/// model alone takes minutes of steps; above, contacts are not resolved.
-pub const TIMESTEP_RANGE: (f64, f64) = (1e-4, 0.05);
-
-/// Checks the model properties [`Robot`] and the environment index with:
-/// the timestep, a free root joint, hinge hips and knees, a 3-axis gyro.
-fn check_model(
-    model: &Model,
-    root: usize,
-    hips: &[usize; 4],
-    knees: &[usize; 4],
-    gyro: usize,
-) -> Result<(), SimError> {
-    let (lo, hi) = TIMESTEP_RANGE;
-    let dt = model.timestep();
-    if !(dt.is_finite() && (lo..=hi).contains(&dt)) {
-        return Err(SimError::Invalid(format!(
-            "the model's timestep {dt} s is outside [{lo}, {hi}] s"
-        )));
-    }
-    if !model.jnt_is_free(root) {
-        return Err(SimError::Invalid(
-            "joint 'root' must be a free joint".into(),
-        ));
-    }
-    for (j, leg) in hips.iter().zip(LEGS) {
-        if !model.jnt_is_hinge(*j) {
-            return Err(SimError::Invalid(format!(
-                "joint 'hip_{leg}' must be a hinge"
-            )));
-        }
-    }
-    for (j, leg) in knees.iter().zip(LEGS) {
-        if !model.jnt_is_hinge(*j) {
-            return Err(SimError::Invalid(format!(
-                "joint 'knee_{leg}' must be a hinge"
-            )));
-        }
-    }
-    let dim = model.sensor_span(gyro).1;
-    if dim != 3 {
-        return Err(SimError::Invalid(format!(
-            "sensor 'body_gyro' must be a gyro (3 values), it has {dim}"
-        )));
-    }
-    Ok(())
 }
 
 /// Rotates `v` by the unit quaternion `q` (w, x, y, z).

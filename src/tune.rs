@@ -5,19 +5,21 @@
 //! angle, the debounce, the fold hold and the push-up rate over seeded
 //! episodes, and ranks them by success rate, then median adjustment time.
 
-use crate::control::finisher::FinisherGains;
+use crate::control::finisher::{FinisherGains, UPRIGHT_AT};
 use crate::control::swing::{Swing, SwingGains};
+use crate::control::tuning::Tuning;
 use crate::control::Controller;
 use crate::error::Result;
 use crate::eval::Batch;
 use crate::metrics::table2;
 
-/// The default grid of the sweep: kick angles (rad), debounce times (s), fold
-/// holds (s) and push-up rates (fraction of the fold undone per second).
-pub const KICK_AT: [f64; 5] = [0.3, 0.4, 0.5, 0.6, 0.8];
-pub const MIN_SWITCH_S: [f64; 3] = [0.2, 0.3, 0.4];
-pub const FOLD_HOLD_S: [f64; 3] = [0.0, 0.1, 0.3];
-pub const PUSH_RATE: [f64; 3] = [1.0, 1.5, 2.0];
+/// The grid that tuned `bangbang` on robot.xml: kick angles (rad), debounce
+/// times (s), fold holds (s) and push-up rates (fraction of the fold undone
+/// per second). [`Grid::tuned`] scales it to another robot.
+const KICK_AT: [f64; 5] = [0.3, 0.4, 0.5, 0.6, 0.8];
+const MIN_SWITCH_S: [f64; 3] = [0.2, 0.3, 0.4];
+const FOLD_HOLD_S: [f64; 3] = [0.0, 0.1, 0.3];
+const PUSH_RATE: [f64; 3] = [1.0, 1.5, 2.0];
 
 /// The values of each gain the sweep combines.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,13 +30,15 @@ pub struct Grid {
     pub push_rate: Vec<f64>,
 }
 
-impl Default for Grid {
-    fn default() -> Self {
+impl Grid {
+    /// robot.xml's grid scaled to the robot measured as `t`: angles with its
+    /// edge angle, times with its rocking period ([`Tuning`]).
+    pub fn tuned(t: &Tuning) -> Grid {
         Grid {
-            kick_at: KICK_AT.to_vec(),
-            min_switch_s: MIN_SWITCH_S.to_vec(),
-            fold_hold_s: FOLD_HOLD_S.to_vec(),
-            push_rate: PUSH_RATE.to_vec(),
+            kick_at: KICK_AT.map(|x| t.angle(x)).to_vec(),
+            min_switch_s: MIN_SWITCH_S.map(|x| t.time(x)).to_vec(),
+            fold_hold_s: FOLD_HOLD_S.map(|x| t.time(x)).to_vec(),
+            push_rate: PUSH_RATE.map(|x| t.rate(x)).to_vec(),
         }
     }
 }
@@ -53,7 +57,7 @@ pub struct Point {
 }
 
 impl Point {
-    /// The gains of this point (full effort; the edge threshold is the default's).
+    /// The gains of this point (full effort; over the edge at [`UPRIGHT_AT`]).
     pub fn gains(&self) -> SwingGains {
         SwingGains {
             gain: 1.0,
@@ -62,7 +66,7 @@ impl Point {
                 kick_at: self.kick_at,
                 fold_hold_s: self.fold_hold_s,
                 push_rate: self.push_rate,
-                ..FinisherGains::default()
+                upright_at: UPRIGHT_AT,
             },
         }
     }

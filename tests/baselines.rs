@@ -2,6 +2,7 @@
 //! push, LQR's gain stabilizes its linearization, and `eval` behaves.
 
 use shellflip::control::lqr::{linearize_rocking, Lqr, LqrGains};
+use shellflip::control::tuning::REFERENCE;
 use shellflip::env::{EnvConfig, Push};
 use shellflip::eval::{evaluate, Batch, EvalPlan};
 use shellflip::registry::factory;
@@ -53,7 +54,7 @@ fn lqr_gain_stabilizes_the_linearized_rocking() {
         .map(|e| e.norm())
         .fold(0.0, f64::max);
     assert!(open > 0.95, "open-loop spectral radius {open}");
-    let lqr = Lqr::new(LqrGains::default(), &rocking).unwrap();
+    let lqr = Lqr::new(LqrGains::tuned(&REFERENCE), &rocking).unwrap();
     let closed = rocking.a - rocking.b * lqr.k();
     let rho = closed
         .complex_eigenvalues()

@@ -3,10 +3,10 @@
 
 use shellflip::control::finisher::FinisherGains;
 use shellflip::control::swing::{Swing, SwingGains};
+use shellflip::control::tuning::{measure_period, REFERENCE};
 use shellflip::control::Controller;
 use shellflip::env::{Env, EnvConfig, EnvError, Observation, Start};
 use shellflip::error::{Error, ErrorKind};
-use shellflip::inspect::measure_period;
 use shellflip::metrics::swing_periods;
 use shellflip::robot::Robot;
 use shellflip::rollout::run_episode;
@@ -142,7 +142,7 @@ fn the_scripted_swing_flips_it_by_resonance_and_it_stands() {
     let (model, robot) = load();
     let period = measure_period(&model, &robot, 5f64.to_radians()).unwrap();
     let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
-    let mut swing = Swing::new(SwingGains::default());
+    let mut swing = Swing::new(SwingGains::tuned(&REFERENCE));
     for seed in 0..5 {
         let trace = run_episode(&mut env, &mut swing, 0, seed).unwrap();
         let flip = edge_time(&trace, &robot);
@@ -200,7 +200,7 @@ fn full_effort_swing_reaches_the_edge_within_one_period() {
 fn an_episode_can_start_from_a_recorded_state() {
     let (model, robot) = load();
     let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
-    let mut swing = Swing::new(SwingGains::default());
+    let mut swing = Swing::new(SwingGains::tuned(&REFERENCE));
     let mut obs = env.reset(Start::Seed(3)).unwrap();
     let mut mid_flip = None;
     for _ in 0..1000 {
@@ -334,7 +334,7 @@ fn blown_up_physics_truncates_cleanly() {
     let model = Model::from_xml_str(&xml).unwrap();
     let robot = Robot::new(&model).unwrap();
     let mut env = Env::new(&model, &robot, EnvConfig::default()).unwrap();
-    let mut ctrl = Swing::new(SwingGains::default());
+    let mut ctrl = Swing::new(SwingGains::tuned(&REFERENCE));
     let trace = run_episode(&mut env, &mut ctrl, 0, 0).unwrap();
     assert!(
         trace.unstable(),

@@ -4,6 +4,7 @@
 //! gravity moves the robot as a tilted floor does.
 
 use shellflip::control::swing::{Swing, SwingGains};
+use shellflip::control::tuning::REFERENCE;
 use shellflip::env::{Env, EnvConfig, Episode, Randomization, Start, Task};
 use shellflip::eval::{episode_seed, Batch};
 use shellflip::registry::factory;
@@ -140,7 +141,7 @@ fn the_same_seed_gives_the_same_episode_and_another_seed_another() {
     let (model, robot) = load();
     let cfg = Task::Randomized.config();
     let episode = |env: &mut Env<'_>, seed| {
-        let mut ctrl = Swing::new(SwingGains::default());
+        let mut ctrl = Swing::new(SwingGains::tuned(&REFERENCE));
         run_episode(env, &mut ctrl, 0, seed).unwrap()
     };
     let mut a = Env::new(&model, &robot, cfg).unwrap();
@@ -162,7 +163,7 @@ fn the_same_seed_gives_the_same_episode_and_another_seed_another() {
 #[test]
 fn a_nominal_episode_after_randomized_ones_equals_a_fresh_one() {
     let (model, robot) = load();
-    let mut ctrl = Swing::new(SwingGains::default());
+    let mut ctrl = Swing::new(SwingGains::tuned(&REFERENCE));
     let nominal = |env: &mut Env<'_>, ctrl: &mut Swing| {
         // The nominal task's start, through a reset that takes the nominal model.
         use shellflip::control::Controller;
@@ -200,7 +201,7 @@ fn a_nominal_episode_after_randomized_ones_equals_a_fresh_one() {
     assert_eq!(nominal(&mut used, &mut ctrl), want);
     assert!(used.episode().is_none());
     // And the nominal task's own reset equals a fresh environment's after randomized episodes.
-    let mut ctrl2 = Swing::new(SwingGains::default());
+    let mut ctrl2 = Swing::new(SwingGains::tuned(&REFERENCE));
     let mut fresh = Env::new(&model, &robot, EnvConfig::default()).unwrap();
     let want = run_episode(&mut fresh, &mut ctrl2, 0, 77).unwrap();
     let mut nominal_env = Env::new(&model, &robot, EnvConfig::default()).unwrap();

@@ -724,7 +724,7 @@ fn bad_models_and_absurd_numbers_are_one_line_errors() {
                 gyro,
                 r#"<jointpos name="body_gyro" joint="hip_fl"/>"#,
             ),
-            "'body_gyro' must be a gyro (3 values), it has 1",
+            "sensor 'body_gyro' must be a gyro (3 values), it is a sensor of another type with 1 value",
         ),
         (
             variant("dt0.xml", r#"timestep="0.002""#, r#"timestep="0""#),

@@ -1,7 +1,9 @@
-//! `shellflip inspect`: what the model is, as MuJoCo computed it ([`crate::inspect`]).
+//! `shellflip inspect`: what the model is, as MuJoCo computed it
+//! ([`crate::inspect`]), or every way it breaks the robot contract
+//! ([`crate::robot::contract`]).
 
-use crate::error::Result;
-use crate::robot::Robot;
+use crate::error::{Error, Result};
+use crate::robot::{contract, Robot};
 use crate::sim::Model;
 use std::path::PathBuf;
 
@@ -18,6 +20,24 @@ pub struct Args {
 /// Runs `shellflip inspect`.
 pub fn run(args: Args) -> Result<()> {
     let model = Model::from_xml_file(&args.mjcf)?;
+    let problems = contract::violations(&model);
+    if !problems.is_empty() {
+        if args.json {
+            let v = serde_json::json!({ "contract_violations": problems });
+            crate::outln!("{}", serde_json::to_string_pretty(&v)?)?;
+        } else {
+            for p in &problems {
+                crate::outln!("{p}")?;
+            }
+        }
+        let n = problems.len();
+        let places = if n == 1 { "place" } else { "places" };
+        return Err(Error::new(format!(
+            "{} breaks the robot contract (docs/robot.md) in {n} {places}, listed on stdout; the first: {}",
+            args.mjcf.display(),
+            problems[0]
+        )));
+    }
     let robot = Robot::new(&model)?;
     let r = crate::inspect::report(&model, &robot)?;
     if args.json {
@@ -81,6 +101,61 @@ fn print_report(mjcf: &std::path::Path, r: &crate::inspect::Report) -> Result<()
                     r.period_measured_s, r.period_formula_s
                 ),
             ),
+        ],
+    )?;
+    let d = &r.derived;
+    let t = &d.tuning;
+    let tail = |f: &crate::inspect::FinisherInfo| {
+        format!(
+            "kick at {:.2} rad, fold {:.2} s, push-up {:.2} /s",
+            f.kick_at_rad, f.fold_hold_s, f.push_rate_per_s
+        )
+    };
+    crate::outln!("derived constants (docs/robot.md)")?;
+    print(
+        width,
+        &[
+            (
+                "  scales",
+                format!(
+                    "period {:.2} s (omega {:.3} rad/s), edge {:.3} rad, edge energy {:.2} J",
+                    t.period_s,
+                    t.omega(),
+                    t.edge_angle,
+                    t.edge_energy_j
+                ),
+            ),
+            (
+                "  tail",
+                format!(
+                    "{}; debounce {:.2} s",
+                    tail(&d.finisher),
+                    d.pid.min_switch_s
+                ),
+            ),
+            (
+                "  bangbang",
+                format!(
+                    "{}; debounce {:.2} s",
+                    tail(&d.bangbang.finisher),
+                    d.bangbang.min_switch_s
+                ),
+            ),
+            (
+                "  pid",
+                format!(
+                    "target amplitude {:.2} rad, ki {:.2}",
+                    d.pid.target_amplitude, d.pid.ki
+                ),
+            ),
+            (
+                "  energy",
+                format!(
+                    "target {:.2} rad, k {:.2} /J",
+                    d.energy.target_angle, d.energy.k
+                ),
+            ),
+            ("  lqr", format!("margin {:.2} rad", d.lqr.margin)),
         ],
     )?;
     Ok(())

@@ -1,11 +1,12 @@
 //! `shellflip tune`: the sweep that tuned `bangbang` ([`crate::tune`]).
 
+use crate::control::tuning::Tuning;
 use crate::env::EnvConfig;
 use crate::error::{Error, Result};
 use crate::eval::{default_threads, Batch};
 use crate::robot::Robot;
 use crate::sim::Model;
-use crate::tune::{sweep, Grid, FOLD_HOLD_S, KICK_AT, MIN_SWITCH_S, PUSH_RATE};
+use crate::tune::{sweep, Grid};
 
 /// Arguments of `shellflip tune`.
 #[derive(clap::Args, Debug)]
@@ -21,17 +22,21 @@ pub struct Args {
     /// Worker threads (default: all cores); results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Kick angles to try (rad, comma-separated).
-    #[arg(long, value_delimiter = ',', default_values_t = KICK_AT)]
+    /// Kick angles to try (rad, comma-separated; default: 0.3, 0.4, 0.5, 0.6,
+    /// 0.8 on robot.xml, scaled by the model's edge angle).
+    #[arg(long, value_delimiter = ',')]
     pub kick_at: Vec<f64>,
-    /// Debounce times of the roll-rate sign to try (s).
-    #[arg(long, value_delimiter = ',', default_values_t = MIN_SWITCH_S)]
+    /// Debounce times of the roll-rate sign to try (s; default: 0.2, 0.3, 0.4
+    /// on robot.xml, scaled by the model's rocking period).
+    #[arg(long, value_delimiter = ',')]
     pub min_switch: Vec<f64>,
-    /// Fold holds to try (s).
-    #[arg(long, value_delimiter = ',', default_values_t = FOLD_HOLD_S)]
+    /// Fold holds to try (s; default: 0, 0.1, 0.3 on robot.xml, scaled by the
+    /// rocking period).
+    #[arg(long, value_delimiter = ',')]
     pub fold_hold: Vec<f64>,
-    /// Push-up rates to try (fraction of the fold undone per second).
-    #[arg(long, value_delimiter = ',', default_values_t = PUSH_RATE)]
+    /// Push-up rates to try (fraction of the fold undone per second; default:
+    /// 1, 1.5, 2 on robot.xml, scaled by the rocking frequency).
+    #[arg(long, value_delimiter = ',')]
     pub push_rate: Vec<f64>,
     /// Rows of the ranking to print.
     #[arg(long, default_value_t = 10)]
@@ -55,13 +60,15 @@ pub fn run(args: Args) -> Result<()> {
         threads: args.threads.unwrap_or_else(default_threads),
         record_poses: false,
     };
+    let tuned = Grid::tuned(&Tuning::measure(&model, &robot)?);
+    let or = |given: Vec<f64>, tuned: Vec<f64>| if given.is_empty() { tuned } else { given };
     let grid = Grid {
-        kick_at: args.kick_at,
-        min_switch_s: args.min_switch,
-        fold_hold_s: args.fold_hold,
-        push_rate: args.push_rate,
+        kick_at: or(args.kick_at, tuned.kick_at),
+        min_switch_s: or(args.min_switch, tuned.min_switch_s),
+        fold_hold_s: or(args.fold_hold, tuned.fold_hold_s),
+        push_rate: or(args.push_rate, tuned.push_rate),
     };
-    let bad = |v: &[f64]| v.is_empty() || v.iter().any(|x| !x.is_finite() || *x < 0.0);
+    let bad = |v: &[f64]| v.iter().any(|x| !x.is_finite() || *x < 0.0);
     if bad(&grid.kick_at)
         || bad(&grid.min_switch_s)
         || bad(&grid.fold_hold_s)

@@ -8,6 +8,7 @@
 //! the paper lacks; the shared tail stands the robot up.
 
 use super::finisher::{Finisher, FinisherGains, RateSign};
+use super::tuning::Tuning;
 use super::Controller;
 use crate::env::Observation;
 use crate::robot::Rolling;
@@ -27,14 +28,16 @@ pub struct EnergyGains {
     pub finisher: FinisherGains,
 }
 
-impl Default for EnergyGains {
-    fn default() -> Self {
+impl EnergyGains {
+    /// The gains for the robot measured as `t` (robot.xml's, scaled: [`Tuning`]):
+    /// the target 1.4 rad just past the edge, 0.2 of effort per joule missing.
+    pub fn tuned(t: &Tuning) -> EnergyGains {
         EnergyGains {
-            target_angle: 1.4,
-            k: 0.2,
+            target_angle: t.angle(1.4),
+            k: t.per_joule(0.2),
             max_effort: 0.6,
-            min_switch_s: 0.3,
-            finisher: FinisherGains::default(),
+            min_switch_s: t.time(0.3),
+            finisher: FinisherGains::tuned(t),
         }
     }
 }

@@ -6,6 +6,7 @@
 //! ground so they do not prop the body), held folded until the body is over the
 //! edge and near upright, then slowly pushed back to straight legs to stand.
 
+use super::tuning::Tuning;
 use crate::env::Observation;
 
 /// The tail of every swing-up: kick at the edge, fold, push up.
@@ -21,16 +22,23 @@ pub struct FinisherGains {
     pub push_rate: f64,
 }
 
-impl Default for FinisherGains {
-    fn default() -> Self {
+impl FinisherGains {
+    /// The tail of PID, LQR, energy and swing for the robot measured as `t`:
+    /// the kick at 1.0 rad, a 0.5 s fold and a push-up at 0.5 per second on
+    /// robot.xml, scaled ([`Tuning`]). Upright is near π on every robot, so
+    /// `upright_at` is not scaled.
+    pub fn tuned(t: &Tuning) -> FinisherGains {
         FinisherGains {
-            kick_at: 1.0,
-            upright_at: 2.6,
-            fold_hold_s: 0.5,
-            push_rate: 0.5,
+            kick_at: t.angle(1.0),
+            upright_at: UPRIGHT_AT,
+            fold_hold_s: t.time(0.5),
+            push_rate: t.rate(0.5),
         }
     }
 }
+
+/// |φ| (rad) past which the body counts as over the edge, on every robot.
+pub const UPRIGHT_AT: f64 = 2.6;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {

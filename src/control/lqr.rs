@@ -21,6 +21,7 @@
 //! shared kick/fold/push-up tail.
 
 use super::finisher::{Finisher, FinisherGains};
+use super::tuning::Tuning;
 use super::Controller;
 use crate::env::Observation;
 use crate::error::{Error, Result};
@@ -155,17 +156,19 @@ pub struct LqrGains {
     pub finisher: FinisherGains,
 }
 
-impl Default for LqrGains {
-    fn default() -> Self {
+impl LqrGains {
+    /// The gains for the robot measured as `t` (robot.xml's, scaled: [`Tuning`]):
+    /// the reference 0.3 rad above the amplitude, ω from the measured period.
+    pub fn tuned(t: &Tuning) -> LqrGains {
         LqrGains {
             q: [1.0, 10.0],
             r: 1.0,
-            margin: 0.3,
-            omega: std::f64::consts::TAU / 2.9,
+            margin: t.angle(0.3),
+            omega: t.omega(),
             max_effort: 0.5,
             process_noise: [1e-6, 1e-4],
             measurement_noise: 1e-6,
-            finisher: FinisherGains::default(),
+            finisher: FinisherGains::tuned(t),
         }
     }
 }

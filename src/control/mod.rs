@@ -11,6 +11,7 @@ pub mod lqr;
 pub mod mpc;
 pub mod pid;
 pub mod swing;
+pub mod tuning;
 
 /// A feedback controller for the recovery task.
 pub trait Controller {

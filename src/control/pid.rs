@@ -11,6 +11,7 @@
 //! kick/fold/push-up tail stands the robot up.
 
 use super::finisher::{Finisher, FinisherGains, RateSign};
+use super::tuning::Tuning;
 use super::Controller;
 use crate::env::Observation;
 
@@ -27,7 +28,7 @@ pub struct PidGains {
     pub kd: f64,
     /// Largest swing effort (fraction of full action).
     pub max_effort: f64,
-    /// Rocking frequency ω used for the amplitude (rad/s): 2π / 2.9 s.
+    /// Rocking frequency ω used for the amplitude (rad/s): 2π / the measured period.
     pub omega: f64,
     /// Debounce of the roll-rate sign (s).
     pub min_switch_s: f64,
@@ -35,17 +36,20 @@ pub struct PidGains {
     pub finisher: FinisherGains,
 }
 
-impl Default for PidGains {
-    fn default() -> Self {
+impl PidGains {
+    /// The gains for the robot measured as `t` (robot.xml's, scaled: [`Tuning`]):
+    /// the target amplitude 1.4 rad just past the edge, the integral gain
+    /// per rad·s and the debounce with the rocking period.
+    pub fn tuned(t: &Tuning) -> PidGains {
         PidGains {
-            target_amplitude: 1.4,
+            target_amplitude: t.angle(1.4),
             kp: 0.15,
-            ki: 0.05,
+            ki: t.rate(0.05),
             kd: 0.0,
             max_effort: 0.6,
-            omega: std::f64::consts::TAU / 2.9,
-            min_switch_s: 0.3,
-            finisher: FinisherGains::default(),
+            omega: t.omega(),
+            min_switch_s: t.time(0.3),
+            finisher: FinisherGains::tuned(t),
         }
     }
 }
@@ -122,7 +126,7 @@ mod tests {
 
     #[test]
     fn the_integral_does_not_wind_up_at_either_end_of_the_output() {
-        let g = PidGains::default();
+        let g = PidGains::tuned(&crate::control::tuning::REFERENCE);
         let dt = 0.02;
         let mut pid = Pid::new(g);
         // Ten seconds above the target amplitude: the output is held at 0.

@@ -5,7 +5,8 @@
 //! kick and a quick push-up ([`SwingGains::bangbang`]) the same law is
 //! `bangbang`, the strongest simple classical controller we found.
 
-use super::finisher::{Finisher, FinisherGains, RateSign};
+use super::finisher::{Finisher, FinisherGains, RateSign, UPRIGHT_AT};
+use super::tuning::Tuning;
 use super::Controller;
 use crate::env::Observation;
 
@@ -19,29 +20,29 @@ pub struct SwingGains {
     pub finisher: FinisherGains,
 }
 
-impl Default for SwingGains {
-    fn default() -> Self {
+impl SwingGains {
+    /// The scripted swing for the robot measured as `t`: 0.3 of full effort,
+    /// debounced by 0.3 s on robot.xml (scaled: [`Tuning`]), the shared tail.
+    pub fn tuned(t: &Tuning) -> SwingGains {
         SwingGains {
             gain: 0.3,
-            min_switch_s: 0.3,
-            finisher: FinisherGains::default(),
+            min_switch_s: t.time(0.3),
+            finisher: FinisherGains::tuned(t),
         }
     }
-}
 
-impl SwingGains {
     /// `bangbang`: full effort in phase with the roll rate, the kick at 0.3 rad,
-    /// a short fold and a fast push-up — the best point of the sweep of
-    /// `shellflip tune` (`docs/controllers.md`).
-    pub fn bangbang() -> SwingGains {
+    /// a 0.1 s fold and a push-up at 1.0 per second on robot.xml (scaled) —
+    /// the best point of the sweep of `shellflip tune` (`docs/controllers.md`).
+    pub fn bangbang(t: &Tuning) -> SwingGains {
         SwingGains {
             gain: 1.0,
-            min_switch_s: 0.3,
+            min_switch_s: t.time(0.3),
             finisher: FinisherGains {
-                kick_at: 0.3,
-                upright_at: 2.6,
-                fold_hold_s: 0.1,
-                push_rate: 1.0,
+                kick_at: t.angle(0.3),
+                upright_at: UPRIGHT_AT,
+                fold_hold_s: t.time(0.1),
+                push_rate: t.rate(1.0),
             },
         }
     }

@@ -16,7 +16,7 @@ mod solids;
 pub use data::{Contact, Data};
 pub use error::SimError;
 pub use linearize::{transition_fd, Linearization};
-pub use model::{GeomInfo, GeomKind, Model, ObjType};
+pub use model::{GeomInfo, GeomKind, Model, ObjType, SensorKind};
 pub use render::{camera_id, Renderer, View};
 pub use solids::Solid;
 

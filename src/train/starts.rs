@@ -4,6 +4,7 @@
 
 use super::config::Schedule;
 use crate::control::swing::{Swing, SwingGains};
+use crate::control::tuning::Tuning;
 use crate::control::Controller;
 use crate::env::{Env, Observation, Snapshot, Start as EnvStart};
 use crate::error::{Error, Result};
@@ -98,7 +99,10 @@ impl StartSampler {
 /// the states are used; the learner never sees the swing's actions. The
 /// episodes run through evaluation's loop ([`crate::rollout::run_episode`]).
 pub fn reference_states(env: &mut Env<'_>, seed: u64, episodes: usize) -> Result<Vec<Reference>> {
-    let mut swing = Swing::new(SwingGains::default());
+    let mut swing = Swing::new(SwingGains::tuned(&Tuning::measure(
+        env.model(),
+        env.robot(),
+    )?));
     let mut recorder = Snapshots {
         ctrl: &mut swing,
         states: Vec::new(),
