@@ -1,0 +1,313 @@
+"""Every file, test, function and type that README.md and docs/*.md name exists in the tree.
+
+A doc that names `tests/ddpg.rs::resumed_run_ends_with_the_same_weights`, `train::start` or
+`scripts/plot_tolerance.py` tells a reader where to look; after a rename it sends them nowhere.
+This reads the docs' inline code spans and link targets (no build, no binary) and checks, by
+reading the sources:
+
+- paths: a span starting with `src/`, `scripts/`, `tests/`, `docs/`, `mjcf/`, `python/` or `.ci/`
+  (up to `::`, a space or a placeholder), a bare `name.rs` / `name.py` somewhere under the tree,
+  and every relative link target (with its `#anchor`, a heading of the target page);
+- tests: `tests/X.rs::name` and `test_x.py::test_name` (a `fn`/`def` in that file), and a bare
+  snake_case name of four words or more: a test, a function, a field or a JSON key, defined
+  (`fn`, `def`, a field) in `src/`, `tests/`, `scripts/` or `python/`; counted as a test where the
+  doc calls it one (the word "test" just before it, or a table column headed "Test");
+- Rust items: `module::name` paths (`train::start`, `ddpg::Agent::episode`, `Env::reset`) and
+  `name()` calls: the last name is defined (`fn`, `struct`, `enum`, a variant, a field, …) in the
+  module the path names, or anywhere in `src/` when its first name is not a module.
+
+Run with `-s` to see what was checked.
+"""
+
+from __future__ import annotations
+
+import re
+from functools import cache
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+
+PATH_PREFIXES = ("src/", "scripts/", "tests/", "docs/", "mjcf/", "python/", ".ci/")
+# Paths the tree does not hold on purpose: made by setup or by a command.
+GENERATED = ("scripts/foxglove/node_modules",)
+# Crates and libraries outside this repository, whose paths a doc may name.
+EXTERNAL = set("std core alloc clap tch serde serde_json mcap foxglove indicatif prost nalgebra ctrlc sha2".split())
+SNAKE = re.compile(r"[a-z][a-z0-9]*(?:_[a-z0-9]+)+")
+IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
+RUST_PATH = re.compile(rf"(?:{IDENT}::)+{IDENT}")
+
+CODE_SPAN = re.compile(r"(?<!`)(`+)(?!`)(.+?)(?<!`)\1(?!`)")
+LINK = re.compile(r"\]\(([^)\s]+)\)")
+FENCE = re.compile(r"^(```|~~~)")
+
+
+def _text_without_fences(doc: Path) -> list[tuple[int, str]]:
+    """The doc's lines outside fenced code blocks, numbered from 1."""
+    lines, fenced = [], False
+    for number, line in enumerate(doc.read_text(encoding="utf-8").splitlines(), 1):
+        if FENCE.match(line.strip()):
+            fenced = not fenced
+            continue
+        if not fenced:
+            lines.append((number, line))
+    return lines
+
+
+def _spans(doc: Path):
+    """(line number, span text, text before it on the line and the paragraph, table column header)."""
+    header: list[str] | None = None
+    paragraph = ""
+    for number, line in _text_without_fences(doc):
+        if not line.strip():
+            paragraph, header = "", None
+            continue
+        column_of = None
+        if line.lstrip().startswith("|"):
+            cells = line.strip().strip("|").split("|")
+            if header is None:
+                header = [c.strip() for c in cells]
+            elif all(set(c.strip()) <= set("-: ") for c in cells):
+                pass
+            else:
+                column_of = _columns(line)
+        for m in CODE_SPAN.finditer(line):
+            before = CODE_SPAN.sub("`…`", paragraph + " " + line[: m.start()])
+            column = None
+            if column_of is not None and header is not None:
+                index = column_of(m.start())
+                column = header[index] if index < len(header) else None
+            yield number, m.group(2).strip(), before, column
+        paragraph = (paragraph + " " + line)[-400:]
+
+
+def _columns(line: str):
+    """A function from a character offset of a table row to its column index (escaped pipes kept)."""
+    bars = [i for i, c in enumerate(line) if c == "|" and (i == 0 or line[i - 1] != "\\")]
+    first = bars[0] if bars else 0
+    return lambda offset: sum(1 for b in bars if first < b < offset) if offset > first else 0
+
+
+@cache
+def _files(*roots: str, suffix: str) -> tuple[Path, ...]:
+    found = []
+    for root in roots:
+        found.extend(sorted((ROOT / root).rglob(f"*{suffix}")))
+    return tuple(p for p in found if "node_modules" not in p.parts)
+
+
+@cache
+def _read(path: Path) -> str:
+    return path.read_text(encoding="utf-8", errors="replace")
+
+
+def _defines(paths, name: str) -> bool:
+    """Whether a Rust or Python file among `paths` defines `name` (item, variant, field, def)."""
+    n = re.escape(name)
+    # A variant (`Seed,`, `Map(…)`, `Invalid {`) or a field (`pub gamma: f64`, `updates: u64`);
+    # a snake_case name only as a field, so that a line calling `name(…)` does not count.
+    member = r"(?:[:,({=]|$)" if name[0].isupper() else r":(?!:)"
+    pattern = re.compile(
+        rf"\b(?:fn|struct|enum|trait|type|const|static|mod|union|def|class)\s+{n}\b"
+        rf"|macro_rules!\s*{n}\b"
+        rf"|^\s*(?:pub(?:\([a-z]+\))?\s+)?{n}\s*{member}"
+        rf"|[\"']{n}[\"']\s*:",
+        re.M,
+    )
+    return any(pattern.search(_read(p)) for p in paths)
+
+
+# ---- paths -------------------------------------------------------------------------------------
+
+
+def _path_token(span: str) -> str | None:
+    token = re.split(r"\s|::|\[|<|\{|…|\|", span, maxsplit=1)[0].rstrip(",.:;)")
+    if token.startswith(PATH_PREFIXES) or token == ".ci/run":
+        return token
+    return None
+
+
+def _path_exists(token: str) -> bool:
+    if token.startswith(GENERATED):
+        return True
+    return (ROOT / token).exists()
+
+
+def _bare_file(span: str) -> str | None:
+    """`name.rs` / `name.py` / `dir/name.rs` written without a root folder."""
+    if re.fullmatch(r"[a-z0-9_]+(?:/[a-z0-9_]+)*\.(?:rs|py)", span) and not span.startswith(PATH_PREFIXES):
+        return span
+    return None
+
+
+def _bare_file_exists(name: str) -> bool:
+    suffix = Path(name).suffix
+    roots = ("src", "tests", "python", "build.rs") if suffix == ".rs" else ("scripts", "python")
+    if name == "build.rs":
+        return (ROOT / name).exists()
+    return any(str(p.relative_to(ROOT)).endswith("/" + name) for p in _files(*roots, suffix=suffix))
+
+
+# ---- links -------------------------------------------------------------------------------------
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation dropped, spaces to hyphens."""
+    text = re.sub(r"[`*_]", "", heading.strip().lower())
+    text = re.sub(r"[^\w\- ]", "", text)
+    return text.replace(" ", "-")
+
+
+def _anchors(doc: Path) -> set[str]:
+    return {_slug(line.lstrip("#")) for _, line in _text_without_fences(doc) if line.startswith("#")}
+
+
+def _links(doc: Path):
+    for number, line in _text_without_fences(doc):
+        for m in LINK.finditer(line):
+            target = m.group(1)
+            if re.match(r"[a-z]+:", target):
+                continue
+            yield number, target
+
+
+# ---- names -------------------------------------------------------------------------------------
+
+
+def _called_a_test(before: str, column: str | None) -> bool:
+    if column is not None:
+        return column.strip().lower() == "test"
+    return re.search(r"\btest(?:ed|s)?\b[^.;]*$", before[-200:], re.I) is not None
+
+
+def _test_defined(name: str) -> bool:
+    return _defines(_files("src", "tests", suffix=".rs"), name) or _defines(
+        _files("scripts", "python", suffix=".py"), name
+    )
+
+
+@cache
+def _module_dir(segments: tuple[str, ...]) -> tuple[list[Path], int]:
+    """The files of the longest module path `segments` starts with under src/, and its length."""
+    base, used = ROOT / "src", 0
+    files: list[Path] = []
+    for seg in segments:
+        if (base / seg).is_dir():
+            base, used = base / seg, used + 1
+            files = sorted(base.rglob("*.rs"))
+        elif (base / f"{seg}.rs").is_file():
+            files, used = [base / f"{seg}.rs"], used + 1
+            break
+        else:
+            break
+    return files, used
+
+
+def _rust_item_exists(path: str) -> bool:
+    segments = [s for s in path.split("::") if s]
+    if segments[0] in ("crate", "shellflip"):
+        segments = segments[1:]
+    files, used = _module_dir(tuple(segments))
+    if used == len(segments):
+        return True  # the path is a module itself
+    if used == 0:
+        # `Env::reset`, `lqr::dare`: a type or a nested module; search every source.
+        files = list(_files("src", "python/src", suffix=".rs"))
+        module = [p for p in files if p.stem == segments[0] or p.parent.name == segments[0]]
+        if module and segments[0][0].islower():
+            files = module
+    return _defines(files, segments[-1])
+
+
+def _rust_paths(span: str):
+    """The `a::b::c` paths of a span, outside string literals and generic arguments."""
+    for m in RUST_PATH.finditer(span):
+        path = m.group(0)
+        first = path.split("::")[0]
+        if first in EXTERNAL:
+            continue
+        yield path
+
+
+def _call(span: str) -> str | None:
+    m = re.fullmatch(rf"({IDENT}(?:::{IDENT})*)\(\)", span)
+    return m.group(1) if m else None
+
+
+# ---- the collection ----------------------------------------------------------------------------
+
+
+@cache
+def _collect():
+    checked = {"paths": [], "links": [], "tests": [], "items": []}
+    missing = {"paths": [], "links": [], "tests": [], "items": []}
+
+    def check(kind, where, name, ok):
+        checked[kind].append((where, name))
+        if not ok:
+            missing[kind].append(f"{where}: `{name}`")
+
+    for doc in DOCS:
+        rel = doc.relative_to(ROOT)
+        for number, span, before, column in _spans(doc):
+            where = f"{rel}:{number}"
+            token = _path_token(span)
+            if token:
+                check("paths", where, token, _path_exists(token))
+                test = re.fullmatch(r"((?:tests|scripts/tests)/[\w/]+\.(?:rs|py))::(\w+)", span)
+                if test and (ROOT / test.group(1)).exists():
+                    check("tests", where, span, _defines([ROOT / test.group(1)], test.group(2)))
+                continue
+            bare = _bare_file(span)
+            if bare:
+                check("paths", where, bare, _bare_file_exists(bare))
+                continue
+            py_test = re.fullmatch(r"(test_\w+\.py)::(test_\w+)", span)
+            if py_test:
+                file = ROOT / "scripts" / "tests" / py_test.group(1)
+                check("tests", where, span, file.exists() and _defines([file], py_test.group(2)))
+                continue
+            if SNAKE.fullmatch(span) and span.count("_") >= 3:
+                # A long snake_case name is a test, a function, a field or a key: defined somewhere.
+                kind = "tests" if _called_a_test(before, column) else "items"
+                check(kind, where, span, _test_defined(span))
+                continue
+            call = _call(span)
+            if call and "::" not in call:
+                if SNAKE.fullmatch(call) or re.fullmatch(r"[a-z]+", call):
+                    check("items", where, call + "()", _test_defined(call))
+                continue
+            for path in _rust_paths(span):
+                check("items", where, path, _rust_item_exists(path))
+        for number, target in _links(doc):
+            where = f"{rel}:{number}"
+            file, _, anchor = target.partition("#")
+            dest = (doc.parent / file).resolve() if file else doc
+            ok = dest.exists() and (not anchor or dest.suffix != ".md" or anchor in _anchors(dest))
+            check("links", where, target, ok)
+    return checked, missing
+
+
+def _report(kind: str, what: str) -> str:
+    checked, missing = _collect()
+    names = {name for _, name in checked[kind]}
+    line = f"{len(checked[kind])} {what} named in {len(DOCS)} docs ({len(names)} distinct)"
+    print(f"\n{kind}: {line}; missing: {len(missing[kind])}")
+    assert not missing[kind], f"{line}; these do not exist:\n" + "\n".join(missing[kind])
+    return line
+
+
+def test_every_path_a_doc_names_exists():
+    _report("paths", "repository paths")
+
+
+def test_every_link_between_docs_resolves():
+    _report("links", "relative links")
+
+
+def test_every_test_a_doc_names_exists():
+    _report("tests", "test names")
+
+
+def test_every_rust_item_a_doc_names_exists():
+    _report("items", "module paths and calls")
