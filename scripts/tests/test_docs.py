@@ -2,19 +2,21 @@
 
 A doc that names `tests/ddpg.rs::resumed_run_ends_with_the_same_weights`, `train::start` or
 `scripts/plot_tolerance.py` tells a reader where to look; after a rename it sends them nowhere.
-This reads the docs' inline code spans and link targets (no build, no binary) and checks, by
-reading the sources:
+This reads the docs' inline code spans, fenced blocks and link targets (no build, no binary) and
+checks, by reading the sources:
 
-- paths: a span starting with `src/`, `scripts/`, `tests/`, `docs/`, `mjcf/`, `python/` or `.ci/`
-  (up to `::`, a space or a placeholder), a bare `name.rs` / `name.py` somewhere under the tree,
-  and every relative link target (with its `#anchor`, a heading of the target page);
+- paths: a span (in a fenced block, a word) starting with `src/`, `scripts/`, `tests/`, `docs/`,
+  `mjcf/`, `python/` or `.ci/` (up to `::`, a space or a placeholder); a bare `name.rs` or
+  `name.py` somewhere under the tree; every relative link target, with its `#anchor` a heading
+  of the target page;
 - tests: `tests/X.rs::name` and `test_x.py::test_name` (a `fn`/`def` in that file), and a bare
   snake_case name of four words or more: a test, a function, a field or a JSON key, defined
   (`fn`, `def`, a field) in `src/`, `tests/`, `scripts/` or `python/`; counted as a test where the
   doc calls it one (the word "test" just before it, or a table column headed "Test");
-- Rust items: `module::name` paths (`train::start`, `ddpg::Agent::episode`, `Env::reset`) and
-  `name()` calls: the last name is defined (`fn`, `struct`, `enum`, a variant, a field, …) in the
-  module the path names, or anywhere in `src/` when its first name is not a module.
+- Rust items: `module::name` paths in spans and fenced blocks (`train::start`,
+  `ddpg::Agent::episode`, `Env::reset`) and `name()` calls: the last name is defined (`fn`,
+  `struct`, `enum`, a variant, a field, …) in the module the path names, or anywhere in `src/`
+  when its first name is not a module.
 
 Run with `-s` to see what was checked.
 """
@@ -52,6 +54,16 @@ def _text_without_fences(doc: Path) -> list[tuple[int, str]]:
         if not fenced:
             lines.append((number, line))
     return lines
+
+
+def _fenced(doc: Path) -> list[tuple[int, str]]:
+    """The lines inside fenced code blocks (commands, diagrams, example output), numbered from 1."""
+    inside = {n for n, _ in _text_without_fences(doc)}
+    lines = doc.read_text(encoding="utf-8").splitlines()
+    return [(n, line) for n, line in enumerate(lines, 1) if n not in inside and not FENCE.match(line.strip())]
+
+
+FENCED_PATH = re.compile(r"(?<![\w/.-])(?:src|scripts|tests|docs|mjcf|python|\.ci)/[\w./-]*")
 
 
 def _spans(doc: Path):
@@ -103,6 +115,11 @@ def _read(path: Path) -> str:
 
 def _defines(paths, name: str) -> bool:
     """Whether a Rust or Python file among `paths` defines `name` (item, variant, field, def)."""
+    return _defines_in(tuple(paths), name)
+
+
+@cache
+def _defines_in(paths: tuple[Path, ...], name: str) -> bool:
     n = re.escape(name)
     # A variant (`Seed,`, `Map(…)`, `Invalid {`) or a field (`pub gamma: f64`, `updates: u64`);
     # a snake_case name only as a field, so that a line calling `name(…)` does not count.
@@ -114,7 +131,7 @@ def _defines(paths, name: str) -> bool:
         rf"|[\"']{n}[\"']\s*:",
         re.M,
     )
-    return any(pattern.search(_read(p)) for p in paths)
+    return any(name in _read(p) and pattern.search(_read(p)) for p in paths)
 
 
 # ---- paths -------------------------------------------------------------------------------------
@@ -278,6 +295,13 @@ def _collect():
                     check("items", where, call + "()", _test_defined(call))
                 continue
             for path in _rust_paths(span):
+                check("items", where, path, _rust_item_exists(path))
+        for number, line in _fenced(doc):
+            where = f"{rel}:{number}"
+            for m in FENCED_PATH.finditer(line):
+                token = m.group(0).rstrip(".,")
+                check("paths", where, token, _path_exists(token))
+            for path in _rust_paths(line):
                 check("items", where, path, _rust_item_exists(path))
         for number, target in _links(doc):
             where = f"{rel}:{number}"
