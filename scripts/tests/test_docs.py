@@ -18,6 +18,9 @@ checks, by reading the sources:
   `struct`, `enum`, a variant, a field, …) in the module the path names, or anywhere in `src/`
   when its first name is not a module.
 
+And every table is one table: a header, its `|---|` row, and rows of as many cells (a paragraph
+inside a table, or an unescaped `|` in a cell, breaks it).
+
 Run with `-s` to see what was checked.
 """
 
@@ -254,10 +257,34 @@ def _call(span: str) -> str | None:
 # ---- the collection ----------------------------------------------------------------------------
 
 
+def _tables(doc: Path):
+    """(first line, problem or None) of each table: a header, a `|---|` row, rows of as many cells."""
+
+    def is_row(line: str) -> bool:
+        return line.lstrip().startswith("|") and line.rstrip().endswith("|")
+
+    block: list[tuple[int, str]] = []
+    for number, line in [*_text_without_fences(doc), (0, "")]:
+        if is_row(line) and (not block or number == block[-1][0] + 1):
+            block.append((number, line))
+            continue
+        if block:
+            cells = [len(re.findall(r"(?<!\\)\|", row)) for _, row in block]
+            separator = len(block) > 1 and re.fullmatch(r"[\s|:-]+", block[1][1]) is not None
+            bad = [n for (n, _), c in zip(block, cells) if c != cells[0]]
+            problem = None
+            if not separator:
+                problem = "no |---| row under the first row (a table cut by a paragraph?)"
+            elif bad:
+                problem = f"rows {bad} have another number of cells than the header (an unescaped |?)"
+            yield block[0][0], problem
+        block = [(number, line)] if is_row(line) else []
+
+
 @cache
 def _collect():
-    checked = {"paths": [], "links": [], "tests": [], "items": []}
-    missing = {"paths": [], "links": [], "tests": [], "items": []}
+    checked = {"paths": [], "links": [], "tests": [], "items": [], "tables": []}
+    missing = {"paths": [], "links": [], "tests": [], "items": [], "tables": []}
 
     def check(kind, where, name, ok):
         checked[kind].append((where, name))
@@ -303,6 +330,8 @@ def _collect():
                 check("paths", where, token, _path_exists(token))
             for path in _rust_paths(line):
                 check("items", where, path, _rust_item_exists(path))
+        for number, problem in _tables(doc):
+            check("tables", f"{rel}:{number}", problem or "table", problem is None)
         for number, target in _links(doc):
             where = f"{rel}:{number}"
             file, _, anchor = target.partition("#")
@@ -315,14 +344,14 @@ def _collect():
 def _report(kind: str, what: str) -> str:
     checked, missing = _collect()
     names = {name for _, name in checked[kind]}
-    line = f"{len(checked[kind])} {what} named in {len(DOCS)} docs ({len(names)} distinct)"
+    line = f"{len(checked[kind])} {what} in {len(DOCS)} docs ({len(names)} distinct)"
     print(f"\n{kind}: {line}; missing: {len(missing[kind])}")
     assert not missing[kind], f"{line}; these do not exist:\n" + "\n".join(missing[kind])
     return line
 
 
 def test_every_path_a_doc_names_exists():
-    _report("paths", "repository paths")
+    _report("paths", "repository paths named")
 
 
 def test_every_link_between_docs_resolves():
@@ -330,8 +359,12 @@ def test_every_link_between_docs_resolves():
 
 
 def test_every_test_a_doc_names_exists():
-    _report("tests", "test names")
+    _report("tests", "test names named")
 
 
 def test_every_rust_item_a_doc_names_exists():
-    _report("items", "module paths and calls")
+    _report("items", "module paths and calls named")
+
+
+def test_every_table_is_whole():
+    _report("tables", "tables checked")
