@@ -16,7 +16,8 @@ checks, by reading the sources:
 - Rust items: `module::name` paths in spans and fenced blocks (`train::start`,
   `ddpg::Agent::episode`, `Env::reset`) and `name()` calls: the last name is defined (`fn`,
   `struct`, `enum`, a variant, a field, …) in the module the path names, or anywhere in `src/`
-  when its first name is not a module.
+  when its first name is not a module; `shellflip.NAME` (exported by the Python package, or an
+  MCAP schema the writer names) and `script.NAME` (a `def`/`class` of `scripts/script.py`).
 
 And every table is one table: a header, its `|---|` row, and rows of as many cells (a paragraph
 inside a table, or an unescaped `|` in a cell, breaks it).
@@ -249,6 +250,26 @@ def _rust_paths(span: str):
         yield path
 
 
+def _python_name(span: str) -> tuple[str, str] | None:
+    """`shellflip.NAME…` (the Python module) or `script.NAME…` (a module of scripts/)."""
+    m = re.match(rf"({IDENT})\.({IDENT})\b", span)
+    if not m or re.fullmatch(r"\w+\.(?:json|md|png|gif|mp4|mcap|npz|onnx|py|log|txt)", span):
+        return None  # a file name
+    if m.group(1) == "shellflip" or (ROOT / "scripts" / f"{m.group(1)}.py").is_file():
+        return m.group(1), m.group(2)
+    return None
+
+
+def _python_name_exists(module: str, name: str) -> bool:
+    if module == "shellflip":
+        # What the package exports, or an MCAP schema or record of that name (`shellflip.State`).
+        exported = re.search(r"__all__ = \[(.*?)\]", _read(ROOT / "python/shellflip/__init__.py"), re.S)
+        names = set(re.findall(r'"(\w+)"', exported.group(1))) if exported else set()
+        written = any(f'"shellflip.{name}"' in _read(p) for p in _files("src", suffix=".rs"))
+        return name in names or written
+    return _defines([ROOT / "scripts" / f"{module}.py"], name)
+
+
 def _call(span: str) -> str | None:
     m = re.fullmatch(rf"({IDENT}(?:::{IDENT})*)\(\)", span)
     return m.group(1) if m else None
@@ -315,6 +336,10 @@ def _collect():
                 # A long snake_case name is a test, a function, a field or a key: defined somewhere.
                 kind = "tests" if _called_a_test(before, column) else "items"
                 check(kind, where, span, _test_defined(span))
+                continue
+            python = _python_name(span)
+            if python:
+                check("items", where, ".".join(python), _python_name_exists(*python))
                 continue
             call = _call(span)
             if call and "::" not in call:
