@@ -70,31 +70,50 @@ def _fenced(doc: Path) -> list[tuple[int, str]]:
 FENCED_PATH = re.compile(r"(?<![\w/.-])(?:src|scripts|tests|docs|mjcf|python|\.ci)/[\w./-]*")
 
 
+def _units(doc: Path):
+    """The doc outside fences as table rows (one line each) and paragraphs (lines joined by spaces,
+    so that a code span may run over a line break): (first line number, text, offsets of its lines)."""
+    unit: list[tuple[int, str]] = []
+    for number, line in [*_text_without_fences(doc), (0, "")]:
+        row = line.lstrip().startswith("|")
+        if unit and (not line.strip() or row or number != unit[-1][0] + 1):
+            starts, text = [], ""
+            for n, part in unit:
+                starts.append((len(text), n))
+                text += part + " "
+            yield starts, text
+            unit = []
+        if row:
+            yield [(0, number)], line
+        elif line.strip():
+            unit.append((number, line))
+
+
 def _spans(doc: Path):
-    """(line number, span text, text before it on the line and the paragraph, table column header)."""
+    """(line number, span text, text before it in its paragraph, table column header)."""
     header: list[str] | None = None
-    paragraph = ""
-    for number, line in _text_without_fences(doc):
-        if not line.strip():
-            paragraph, header = "", None
-            continue
+    last_row = -1
+    for starts, text in _units(doc):
         column_of = None
-        if line.lstrip().startswith("|"):
-            cells = line.strip().strip("|").split("|")
+        if text.lstrip().startswith("|"):
+            cells = text.strip().strip("|").split("|")
+            if starts[0][1] != last_row + 1:
+                header = None
+            last_row = starts[0][1]
             if header is None:
                 header = [c.strip() for c in cells]
-            elif all(set(c.strip()) <= set("-: ") for c in cells):
-                pass
-            else:
-                column_of = _columns(line)
-        for m in CODE_SPAN.finditer(line):
-            before = CODE_SPAN.sub("`…`", paragraph + " " + line[: m.start()])
+            elif not all(set(c.strip()) <= set("-: ") for c in cells):
+                column_of = _columns(text)
+        else:
+            header = None
+        for m in CODE_SPAN.finditer(text):
+            number = max(n for offset, n in starts if offset <= m.start())
+            before = CODE_SPAN.sub("`…`", text[: m.start()])
             column = None
             if column_of is not None and header is not None:
                 index = column_of(m.start())
                 column = header[index] if index < len(header) else None
             yield number, m.group(2).strip(), before, column
-        paragraph = (paragraph + " " + line)[-400:]
 
 
 def _columns(line: str):
