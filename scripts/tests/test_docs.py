@@ -17,7 +17,8 @@ checks, by reading the sources:
   `ddpg::Agent::episode`, `Env::reset`) and `name()` calls: the last name is defined (`fn`,
   `struct`, `enum`, a variant, a field, …) in the module the path names, or anywhere in `src/`
   when its first name is not a module; `shellflip.NAME` (exported by the Python package, or an
-  MCAP schema the writer names) and `script.NAME` (a `def`/`class` of `scripts/script.py`).
+  MCAP schema the writer names) and `script.NAME` (a `def`/`class` of `scripts/script.py`); a
+  call written with its arguments (`eval::run(batch, name, …)`) has as many as the function.
 
 And every table is one table: a header, its `|---|` row, and rows of as many cells (a paragraph
 inside a table, or an unescaped `|` in a cell, breaks it).
@@ -243,20 +244,63 @@ def _module_dir(segments: tuple[str, ...]) -> tuple[list[Path], int]:
     return files, used
 
 
-def _rust_item_exists(path: str) -> bool:
+def _rust_files(path: str) -> list[Path] | None:
+    """The sources that must define the last name of `path`; None when the path is a module."""
     segments = [s for s in path.split("::") if s]
     if segments[0] in ("crate", "shellflip"):
         segments = segments[1:]
     files, used = _module_dir(tuple(segments))
     if used == len(segments):
-        return True  # the path is a module itself
+        return None
     if used == 0:
         # `Env::reset`, `lqr::dare`: a type or a nested module; search every source.
         files = list(_files("src", "python/src", suffix=".rs"))
         module = [p for p in files if p.stem == segments[0] or p.parent.name == segments[0]]
         if module and segments[0][0].islower():
             files = module
-    return _defines(files, segments[-1])
+    return files
+
+
+def _rust_item_exists(path: str) -> bool:
+    files = _rust_files(path)
+    return files is None or _defines(files, path.split("::")[-1])
+
+
+def _top_level_parts(text: str) -> list[str]:
+    """`text` split at the commas outside brackets, empty parts dropped."""
+    parts, depth, current = [], 0, ""
+    for c in text:
+        depth += c in "([{<"
+        depth -= c in ")]}>"
+        if c == "," and depth == 0:
+            parts.append(current)
+            current = ""
+        else:
+            current += c
+    return [p.strip() for p in [*parts, current] if p.strip()]
+
+
+def _arities(files, name: str) -> set[int]:
+    """The parameter counts (without `self`) of every `fn name(…)` in `files`."""
+    found = set()
+    for p in files:
+        text = _read(p)
+        for m in re.finditer(rf"\bfn\s+{re.escape(name)}\s*(?:<[^>]*>)?\(", text):
+            depth, i = 1, m.end()
+            while depth and i < len(text):
+                depth += text[i] == "("
+                depth -= text[i] == ")"
+                i += 1
+            params = [q for q in _top_level_parts(text[m.end() : i - 1]) if not re.fullmatch(r"&?(?:mut\s+)?self", q)]
+            found.add(len(params))
+    return found
+
+
+def _call_arity_matches(path: str, args: str) -> bool:
+    """Whether `path(args)`, as a doc writes the call, has as many arguments as the function."""
+    files = _rust_files(path)
+    arities = _arities(files or [], path.split("::")[-1])
+    return not arities or len(_top_level_parts(args)) in arities
 
 
 def _rust_paths(span: str):
@@ -367,6 +411,9 @@ def _collect():
                 continue
             for path in _rust_paths(span):
                 check("items", where, path, _rust_item_exists(path))
+            written = re.fullmatch(rf"((?:{IDENT}::)+{IDENT})\((.*)\)", span)
+            if written and _rust_item_exists(written.group(1)):
+                check("items", where, span, _call_arity_matches(written.group(1), written.group(2)))
         for number, line in _fenced(doc):
             where = f"{rel}:{number}"
             for m in FENCED_PATH.finditer(line):
