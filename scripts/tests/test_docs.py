@@ -8,7 +8,8 @@ checks, by reading the sources:
 - paths: a span (in a fenced block, a word) starting with `src/`, `scripts/`, `tests/`, `docs/`,
   `mjcf/`, `python/` or `.ci/` (up to `::`, a space or a placeholder); a bare `name.rs` or
   `name.py` somewhere under the tree; every relative link target, with its `#anchor` a heading
-  of the target page;
+  of the target page, and a section named after a link (`[task.md](task.md), "The terrain task"`)
+  a heading of that page;
 - tests: `tests/X.rs::name` and `test_x.py::test_name` (a `fn`/`def` in that file), and a bare
   snake_case name of four words or more: a test, a function, a field or a JSON key, defined
   (`fn`, `def`, a field) in `src/`, `tests/`, `scripts/` or `python/`; counted as a test where the
@@ -201,6 +202,25 @@ def _slug(heading: str) -> str:
 
 def _anchors(doc: Path) -> set[str]:
     return {_slug(line.lstrip("#")) for _, line in _text_without_fences(doc) if line.startswith("#")}
+
+
+def _headings(doc: Path) -> list[str]:
+    return [
+        re.sub(r"[`*]", "", line.lstrip("#")).strip() for _, line in _text_without_fences(doc) if line.startswith("#")
+    ]
+
+
+SECTION_REF = re.compile(r"(?:\]\(([\w./-]+\.md)(?:#[\w-]*)?\)|`((?:docs/)?[\w-]+\.md)`),? \"([^\"]+)\"")
+
+
+def _section_refs(doc: Path):
+    """(line, page, title) of each `[page](page.md), "Section"` a doc writes."""
+    for starts, text in _units(doc):
+        for m in SECTION_REF.finditer(text):
+            number = max(n for offset, n in starts if offset <= m.start())
+            page = m.group(1) or m.group(2)
+            target = ROOT / page if page.startswith("docs/") else doc.parent / page
+            yield number, target, m.group(3)
 
 
 def _links(doc: Path):
@@ -421,6 +441,9 @@ def _collect():
                 check("paths", where, token, _path_exists(token))
             for path in _rust_paths(line):
                 check("items", where, path, _rust_item_exists(path))
+        for number, target, title in _section_refs(doc):
+            ok = target.exists() and any(h.startswith(title) for h in _headings(target))
+            check("links", f"{rel}:{number}", f'{target.name}, "{title}"', ok)
         for number, problem in _tables(doc):
             check("tables", f"{rel}:{number}", problem or "table", problem is None)
         for number, target in _links(doc):
