@@ -9,7 +9,7 @@ checks, by reading the sources:
   `mjcf/`, `python/` or `.ci/` (up to `::`, a space or a placeholder); a bare `name.rs` or
   `name.py` somewhere under the tree; every relative link target, with its `#anchor` a heading
   of the target page, and a section named after a link (`[task.md](task.md), "The terrain task"`)
-  a heading of that page;
+  a heading of that page; and every page of docs/ is linked from README.md;
 - tests: `tests/X.rs::name` and `test_x.py::test_name` (a `fn`/`def` in that file), and a bare
   snake_case name of four words or more: a test, a function, a field or a JSON key, defined
   (`fn`, `def`, a field) in `src/`, `tests/`, `scripts/` or `python/`; counted as a test where the
@@ -452,6 +452,10 @@ def _collect():
             dest = (doc.parent / file).resolve() if file else doc
             ok = dest.exists() and (not anchor or dest.suffix != ".md" or anchor in _anchors(dest))
             check("links", where, target, ok)
+    readme = {target.partition("#")[0] for _, target in _links(ROOT / "README.md")}
+    for doc in DOCS[1:]:
+        page = str(doc.relative_to(ROOT))
+        check("links", "README.md", f"a link to {page}", page in readme)
     return checked, missing
 
 
