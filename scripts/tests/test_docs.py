@@ -74,7 +74,7 @@ FENCED_PATH = re.compile(r"(?<![\w/.-])(?:src|scripts|tests|docs|mjcf|python|\.c
 
 def _units(doc: Path):
     """The doc outside fences as table rows (one line each) and paragraphs (lines joined by spaces,
-    so that a code span may run over a line break): (first line number, text, offsets of its lines)."""
+    so that a code span may run over a line break): ([(offset in text, line number)], text)."""
     unit: list[tuple[int, str]] = []
     for number, line in [*_text_without_fences(doc), (0, "")]:
         row = line.lstrip().startswith("|")
@@ -183,19 +183,20 @@ def _bare_file(span: str) -> str | None:
 
 
 def _bare_file_exists(name: str) -> bool:
+    """A file of that name (or that tail of a path) at the top, or under the sources of its kind."""
     suffix = Path(name).suffix
-    roots = ("src", "tests", "python", "build.rs") if suffix == ".rs" else ("scripts", "python")
-    if name == "build.rs":
-        return (ROOT / name).exists()
-    return any(str(p.relative_to(ROOT)).endswith("/" + name) for p in _files(*roots, suffix=suffix))
+    roots = ("src", "tests", "python") if suffix == ".rs" else ("scripts", "python")
+    return (ROOT / name).is_file() or any(
+        str(p.relative_to(ROOT)).endswith("/" + name) for p in _files(*roots, suffix=suffix)
+    )
 
 
 # ---- links -------------------------------------------------------------------------------------
 
 
 def _slug(heading: str) -> str:
-    """GitHub's anchor of a heading: lower case, punctuation dropped, spaces to hyphens."""
-    text = re.sub(r"[`*_]", "", heading.strip().lower())
+    """GitHub's anchor of a heading: lower case, punctuation but `-` and `_` dropped, spaces to `-`."""
+    text = re.sub(r"[`*]", "", heading.strip().lower())
     text = re.sub(r"[^\w\- ]", "", text)
     return text.replace(" ", "-")
 
@@ -236,6 +237,7 @@ def _links(doc: Path):
 
 
 def _called_a_test(before: str, column: str | None) -> bool:
+    """Whether a name is in a table's "Test" column, or follows "test"/"tested" in its sentence."""
     if column is not None:
         return column.strip().lower() == "test"
     return re.search(r"\btest(?:ed|s)?\b[^.;]*$", before[-200:], re.I) is not None
@@ -311,7 +313,11 @@ def _arities(files, name: str) -> set[int]:
                 depth += text[i] == "("
                 depth -= text[i] == ")"
                 i += 1
-            params = [q for q in _top_level_parts(text[m.end() : i - 1]) if not re.fullmatch(r"&?(?:mut\s+)?self", q)]
+            params = [
+                q
+                for q in _top_level_parts(text[m.end() : i - 1])
+                if not re.fullmatch(r"&?(?:'\w+\s+)?(?:mut\s+)?self", q)
+            ]
             found.add(len(params))
     return found
 
@@ -324,7 +330,7 @@ def _call_arity_matches(path: str, args: str) -> bool:
 
 
 def _rust_paths(span: str):
-    """The `a::b::c` paths of a span, outside string literals and generic arguments."""
+    """The `a::b::c` paths of a span or line, but those of other crates (`std::…`, `clap::…`)."""
     for m in RUST_PATH.finditer(span):
         path = m.group(0)
         first = path.split("::")[0]
