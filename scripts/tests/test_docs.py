@@ -110,7 +110,7 @@ def _spans(doc: Path):
             header = None
         for m in CODE_SPAN.finditer(text):
             number = max(n for offset, n in starts if offset <= m.start())
-            before = CODE_SPAN.sub("`…`", text[: m.start()])
+            before = text[: m.start()]
             column = None
             if column_of is not None and header is not None:
                 index = column_of(m.start())
@@ -240,7 +240,19 @@ def _called_a_test(before: str, column: str | None) -> bool:
     """Whether a name is in a table's "Test" column, or follows "test"/"tested" in its sentence."""
     if column is not None:
         return column.strip().lower() == "test"
-    return re.search(r"\btest(?:ed|s)?\b[^.;]*$", before[-200:], re.I) is not None
+    words = CODE_SPAN.sub("`…`", before)[-200:]  # prose only: a `.` inside a span ends no sentence
+    return re.search(r"\btest(?:ed|s)?\b[^.;]*$", words, re.I) is not None
+
+
+def _test_file_named(before: str) -> Path | None:
+    """The test file (`tests/X.rs`, `test_x.py`) named in the same table cell or sentence, before."""
+    cell = re.split(r"(?<!\\)\||\.\s", CODE_SPAN.sub(lambda m: m.group(0).replace(". ", "  "), before))[-1]
+    files = re.findall(r"`((?:scripts/)?tests/[\w/]+\.(?:rs|py)|test_\w+\.py)(?:::\w+)?`", cell)
+    if not files:
+        return None
+    name = files[-1]
+    path = ROOT / name if "/" in name else ROOT / "scripts" / "tests" / name
+    return path if path.is_file() else None
 
 
 def _test_defined(name: str) -> bool:
@@ -422,9 +434,12 @@ def _collect():
                 check("tests", where, span, file.exists() and _defines([file], py_test.group(2)))
                 continue
             if SNAKE.fullmatch(span) and span.count("_") >= 3:
-                # A long snake_case name is a test, a function, a field or a key: defined somewhere.
+                # A long snake_case name is a test, a function, a field or a key: defined somewhere,
+                # and in the test file its sentence (or table cell) names, if it names one.
                 kind = "tests" if _called_a_test(before, column) else "items"
-                check(kind, where, span, _test_defined(span))
+                file = _test_file_named(before)
+                ok = _defines([file], span) if file else _test_defined(span)
+                check(kind, where, f"{file.relative_to(ROOT)}: {span}" if file else span, ok)
                 continue
             python = _python_name(span)
             if python:
