@@ -40,7 +40,9 @@ PATH_PREFIXES = ("src/", "scripts/", "tests/", "docs/", "mjcf/", "python/", ".ci
 # Paths the tree does not hold on purpose: made by setup or by a command.
 GENERATED = ("scripts/foxglove/node_modules",)
 # Crates and libraries outside this repository, whose paths a doc may name.
-EXTERNAL = set("std core alloc clap tch serde serde_json mcap foxglove indicatif prost nalgebra ctrlc sha2".split())
+EXTERNAL = set(
+    "std core alloc clap tch nn serde serde_json mcap foxglove indicatif prost nalgebra ctrlc sha2 bindgen".split()
+)
 SNAKE = re.compile(r"[a-z][a-z0-9]*(?:_[a-z0-9]+)+")
 IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
 RUST_PATH = re.compile(rf"(?:{IDENT}::)+{IDENT}")
