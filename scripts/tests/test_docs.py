@@ -288,12 +288,16 @@ def _rust_files(path: str) -> list[Path] | None:
     files, used = _module_dir(tuple(segments))
     if used == len(segments):
         return None
-    if used == 0:
-        # `Env::reset`, `lqr::dare`: a type or a nested module; search every source.
-        files = list(_files("src", "python/src", suffix=".rs"))
-        module = [p for p in files if p.stem == segments[0] or p.parent.name == segments[0]]
-        if module and segments[0][0].islower():
-            files = module
+    if used == 0 or segments[used][0].isupper():
+        # `Env::reset`, `eval::Batch`, `lqr::dare`: a type (the files that define it or have an
+        # `impl` of it, in the module named if any) or a nested module (its file).
+        files = files or list(_files("src", "python/src", suffix=".rs"))
+        first = segments[used]
+        if first[0].isupper():
+            owner = re.compile(rf"\b(?:struct|enum|trait|type|union)\s+{first}\b|\bimpl\b[^{{;]*\b{first}\b")
+            files = [p for p in files if first in _read(p) and owner.search(_read(p))]
+        else:
+            files = [p for p in files if p.stem == first or p.parent.name == first] or files
     return files
 
 
