@@ -16,10 +16,11 @@ checks, by reading the sources:
   doc calls it one (the word "test" just before it, or a table column headed "Test");
 - Rust items: `module::name` paths in spans and fenced blocks (`train::start`,
   `ddpg::Agent::episode`, `Env::reset`) and `name()` calls: the last name is defined (`fn`,
-  `struct`, `enum`, a variant, a field, …) in the module the path names, or anywhere in `src/`
-  when its first name is not a module; `shellflip.NAME` (exported by the Python package, or an
-  MCAP schema the writer names) and `script.NAME` (a `def`/`class` of `scripts/script.py`); a
-  call written with its arguments (`eval::run(batch, name, …)`) has as many as the function.
+  `struct`, `enum`, a variant, a field, …) in the module the path names and, after a type
+  (`Trainer::episode`), in the files that define or implement that type; `shellflip.NAME`
+  (exported by the Python package, or an MCAP schema the writer names) and `script.NAME` (a
+  `def`/`class` of `scripts/script.py`); a call written with its arguments (`eval::run(batch,
+  name, …)`) has as many as the function.
 
 And every table is one table: a header, its `|---|` row, and rows of as many cells (a paragraph
 inside a table, or an unescaped `|` in a cell, breaks it).
