@@ -412,6 +412,7 @@ def _tables(doc: Path):
 
 @cache
 def _collect():
+    """Every name the docs give, by kind, as (where, name) checked and "where: name" missing."""
     checked = {"paths": [], "links": [], "tests": [], "items": [], "tables": []}
     missing = {"paths": [], "links": [], "tests": [], "items": [], "tables": []}
 
