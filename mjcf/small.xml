@@ -19,20 +19,25 @@
       <geom type="capsule" size="0.012" rgba="0.25 0.25 0.3 1"/>
     </default>
     <default class="foot">
-      <geom type="sphere" size="0.011" density="1300" friction="1.2 0.005 0.0001" rgba="0.1 0.1 0.1 1"/>
+      <geom type="sphere" size="0.011" density="1300"
+            friction="1.2 0.005 0.0001" rgba="0.1 0.1 0.1 1"/>
     </default>
     <default class="hip">
-      <joint type="hinge" axis="1 0 0" range="-1.6 1.6" limited="true" damping="0.39" armature="0.002"/>
+      <joint type="hinge" axis="1 0 0" range="-1.6 1.6" limited="true"
+             damping="0.39" armature="0.002"/>
     </default>
     <default class="knee">
-      <joint type="hinge" axis="1 0 0" range="-0.2 2.6" limited="true" damping="0.13" armature="0.002"/>
+      <joint type="hinge" axis="1 0 0" range="-0.2 2.6" limited="true"
+             damping="0.13" armature="0.002"/>
     </default>
     <default class="hip_servo">
-      <general ctrllimited="true" ctrlrange="-1.45 1.45" forcelimited="true" forcerange="-3.8 3.8"
+      <general ctrllimited="true" ctrlrange="-1.45 1.45"
+               forcelimited="true" forcerange="-3.8 3.8"
                gaintype="fixed" biastype="affine" gainprm="12.7" biasprm="0 -12.7 -0.13"/>
     </default>
     <default class="knee_servo">
-      <general ctrllimited="true" ctrlrange="-0.2 2.6" forcelimited="true" forcerange="-6.4 6.4"
+      <general ctrllimited="true" ctrlrange="-0.2 2.6"
+               forcelimited="true" forcerange="-6.4 6.4"
                gaintype="fixed" biastype="affine" gainprm="64" biasprm="0 -64 -0.39"/>
     </default>
   </default>
@@ -50,7 +55,8 @@
         <geom name="thigh_fl" class="limb" fromto="0 0 0 0 0 -0.12" mass="0.07"/>
         <body name="shin_fl" pos="0 0 -0.12">
           <joint name="knee_fl" class="knee"/>
-          <geom name="shin_fl" class="limb" fromto="0 0 0 0 0 -0.12" size="0.01" mass="0.035"/>
+          <geom name="shin_fl" class="limb" fromto="0 0 0 0 0 -0.12"
+                size="0.01" mass="0.035"/>
           <geom name="foot_fl" class="foot" pos="0 0 -0.12"/>
           <site name="foot_fl" pos="0 0 -0.12" size="0.0137"/>
         </body>
@@ -60,7 +66,8 @@
         <geom name="thigh_fr" class="limb" fromto="0 0 0 0 0 -0.12" mass="0.07"/>
         <body name="shin_fr" pos="0 0 -0.12">
           <joint name="knee_fr" class="knee"/>
-          <geom name="shin_fr" class="limb" fromto="0 0 0 0 0 -0.12" size="0.01" mass="0.035"/>
+          <geom name="shin_fr" class="limb" fromto="0 0 0 0 0 -0.12"
+                size="0.01" mass="0.035"/>
           <geom name="foot_fr" class="foot" pos="0 0 -0.12"/>
           <site name="foot_fr" pos="0 0 -0.12" size="0.0137"/>
         </body>
@@ -70,7 +77,8 @@
         <geom name="thigh_hl" class="limb" fromto="0 0 0 0 0 -0.12" mass="0.07"/>
         <body name="shin_hl" pos="0 0 -0.12">
           <joint name="knee_hl" class="knee"/>
-          <geom name="shin_hl" class="limb" fromto="0 0 0 0 0 -0.12" size="0.01" mass="0.035"/>
+          <geom name="shin_hl" class="limb" fromto="0 0 0 0 0 -0.12"
+                size="0.01" mass="0.035"/>
           <geom name="foot_hl" class="foot" pos="0 0 -0.12"/>
           <site name="foot_hl" pos="0 0 -0.12" size="0.0137"/>
         </body>
@@ -80,7 +88,8 @@
         <geom name="thigh_hr" class="limb" fromto="0 0 0 0 0 -0.12" mass="0.07"/>
         <body name="shin_hr" pos="0 0 -0.12">
           <joint name="knee_hr" class="knee"/>
-          <geom name="shin_hr" class="limb" fromto="0 0 0 0 0 -0.12" size="0.01" mass="0.035"/>
+          <geom name="shin_hr" class="limb" fromto="0 0 0 0 0 -0.12"
+                size="0.01" mass="0.035"/>
           <geom name="foot_hr" class="foot" pos="0 0 -0.12"/>
           <site name="foot_hr" pos="0 0 -0.12" size="0.0137"/>
         </body>

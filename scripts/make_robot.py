@@ -155,7 +155,8 @@ def leg(p: Params, name: str, x: float, y: float, z: float) -> str:
         <geom name="thigh_{name}" class="limb" fromto="0 0 0 0 0 -{p.thigh:g}" mass="{p.thigh_mass:g}"/>
         <body name="shin_{name}" pos="0 0 -{p.thigh:g}">
           <joint name="knee_{name}" class="knee"/>
-          <geom name="shin_{name}" class="limb" fromto="0 0 0 0 0 -{p.shank:g}" size="{p.shank_radius:g}" mass="{p.shank_mass:g}"/>
+          <geom name="shin_{name}" class="limb" fromto="0 0 0 0 0 -{p.shank:g}"
+                size="{p.shank_radius:g}" mass="{p.shank_mass:g}"/>
           <geom name="foot_{name}" class="foot" pos="0 0 -{p.shank:g}"/>
           <site name="foot_{name}" pos="0 0 -{p.shank:g}" size="{1.25 * p.foot_radius:.4f}"/>
         </body>
@@ -179,13 +180,10 @@ def mjcf(p: Params) -> str:
         for name, (sx, sy) in zip(LEGS, [(1, 1), (1, -1), (-1, 1), (-1, -1)])
     )
     actuators = "".join(
-        f'    <general name="{j}_{n}" class="{j}_servo" joint="{j}_{n}"/>\n'
-        for j in ("hip", "knee")
-        for n in LEGS
+        f'    <general name="{j}_{n}" class="{j}_servo" joint="{j}_{n}"/>\n' for j in ("hip", "knee") for n in LEGS
     )
     joint_sensors = "".join(
-        f'    <jointpos name="{j}_{n}_pos" joint="{j}_{n}"/>\n'
-        f'    <jointvel name="{j}_{n}_vel" joint="{j}_{n}"/>\n'
+        f'    <jointpos name="{j}_{n}_pos" joint="{j}_{n}"/>\n    <jointvel name="{j}_{n}_vel" joint="{j}_{n}"/>\n'
         for n in LEGS
         for j in ("hip", "knee")
     )
@@ -212,20 +210,25 @@ def mjcf(p: Params) -> str:
       <geom type="capsule" size="{p.thigh_radius:g}" rgba="0.25 0.25 0.3 1"/>
     </default>
     <default class="foot">
-      <geom type="sphere" size="{p.foot_radius:g}" density="{FOOT_DENSITY:g}" friction="1.2 0.005 0.0001" rgba="0.1 0.1 0.1 1"/>
+      <geom type="sphere" size="{p.foot_radius:g}" density="{FOOT_DENSITY:g}"
+            friction="1.2 0.005 0.0001" rgba="0.1 0.1 0.1 1"/>
     </default>
     <default class="hip">
-      <joint type="hinge" axis="1 0 0" range="-1.6 1.6" limited="true" damping="{p.hip_damping:g}" armature="{p.armature:g}"/>
+      <joint type="hinge" axis="1 0 0" range="-1.6 1.6" limited="true"
+             damping="{p.hip_damping:g}" armature="{p.armature:g}"/>
     </default>
     <default class="knee">
-      <joint type="hinge" axis="1 0 0" range="-0.2 2.6" limited="true" damping="{p.knee_damping:g}" armature="{p.armature:g}"/>
+      <joint type="hinge" axis="1 0 0" range="-0.2 2.6" limited="true"
+             damping="{p.knee_damping:g}" armature="{p.armature:g}"/>
     </default>
     <default class="hip_servo">
-      <general ctrllimited="true" ctrlrange="-{p.hip_target:g} {p.hip_target:g}" forcelimited="true" forcerange="-{p.hip_torque:g} {p.hip_torque:g}"
+      <general ctrllimited="true" ctrlrange="-{p.hip_target:g} {p.hip_target:g}"
+               forcelimited="true" forcerange="-{p.hip_torque:g} {p.hip_torque:g}"
                gaintype="fixed" biastype="affine" gainprm="{p.hip_kp:g}" biasprm="0 -{p.hip_kp:g} -{p.hip_kv:g}"/>
     </default>
     <default class="knee_servo">
-      <general ctrllimited="true" ctrlrange="-0.2 2.6" forcelimited="true" forcerange="-{p.knee_torque:g} {p.knee_torque:g}"
+      <general ctrllimited="true" ctrlrange="-0.2 2.6"
+               forcelimited="true" forcerange="-{p.knee_torque:g} {p.knee_torque:g}"
                gaintype="fixed" biastype="affine" gainprm="{p.knee_kp:g}" biasprm="0 -{p.knee_kp:g} -{p.knee_kv:g}"/>
     </default>
   </default>

@@ -325,7 +325,7 @@ fn blown_up_physics_truncates_cleanly() {
         )
         .replace(
             r#"forcelimited="true" forcerange="-18 18""#,
-            r#"forcelimited="false""#,
+            r#"forcelimited="true" forcerange="-1e12 1e12""#,
         )
         .replace(
             r#"gainprm="60" biasprm="0 -60 -1""#,
@@ -426,7 +426,16 @@ fn inspect_reports_the_model_and_refuses_bad_files() {
     for (path, needle) in cases {
         let (code, stdout, stderr) = inspect(&path);
         assert_eq!(code, 2, "{}: {stderr}", path.display());
-        assert!(stdout.is_empty());
+        // A model that loads but breaks the robot contract has its problems
+        // listed on stdout (`tests/robots.rs`); one that does not load, none.
+        if needle.starts_with("no joint") {
+            assert_eq!(
+                stdout,
+                "model has no joint named 'hip_fr'\nmodel has no actuator named 'hip_fr'\n"
+            );
+        } else {
+            assert!(stdout.is_empty());
+        }
         assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
         assert!(
             stderr.starts_with("error: ") && stderr.contains(needle),

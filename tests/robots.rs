@@ -11,7 +11,7 @@ use shellflip::robot::Robot;
 use shellflip::sim::Model;
 
 mod common;
-use common::{shellflip, MJCF};
+use common::{load, shellflip, MJCF};
 
 /// The second robot.
 const SMALL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/small.xml");
@@ -119,8 +119,7 @@ fn inspect_lists_every_contract_violation_at_once() {
 /// they were derived).
 #[test]
 fn robot_xml_derives_exactly_the_constants_it_was_tuned_with() {
-    let model = Model::from_xml_file(MJCF).unwrap();
-    let robot = Robot::new(&model).unwrap();
+    let (model, robot) = load();
     let t = Tuning::measure(&model, &robot).unwrap();
     assert_eq!(t.period_s, 2.9);
     assert!(
@@ -201,4 +200,49 @@ fn every_classical_controller_recovers_the_second_robot() {
     }
     let lqr = success(SMALL, "lqr");
     assert!(lqr >= 0.85, "lqr: {lqr}");
+}
+
+/// Like robot.xml, the second robot needs resonance: a constant full action
+/// of either sign, or one full swing for half a rocking period, leaves it
+/// far from its edge.
+#[test]
+fn one_maximal_push_does_not_flip_the_second_robot() {
+    use shellflip::env::{Env, EnvConfig, Start};
+    let model = Model::from_xml_file(SMALL).unwrap();
+    let robot = Robot::new(&model).unwrap();
+    let half_period = Tuning::measure(&model, &robot).unwrap().period_s / 2.0;
+    let cfg = EnvConfig {
+        time_limit_s: 5.0,
+        ..EnvConfig::default()
+    };
+    let mut env = Env::new(&model, &robot, cfg).unwrap();
+    let policies: [(&str, &dyn Fn(f64) -> f64); 3] = [
+        ("+1", &|_| 1.0),
+        ("-1", &|_| -1.0),
+        ("half period", &|t| if t < half_period { 1.0 } else { 0.0 }),
+    ];
+    for (name, policy) in policies {
+        env.reset(Start::Pose {
+            roll: 0.0,
+            roll_rate: 0.0,
+            legs: [0.0; 4],
+        })
+        .unwrap();
+        let (mut t, mut max_phi) = (0.0, 0.0f64);
+        loop {
+            let step = env.step(policy(t)).unwrap();
+            t = step.info.t;
+            max_phi = max_phi.max(step.obs.phi.abs());
+            assert!(!step.terminated, "{name}: recovered");
+            if step.truncated {
+                break;
+            }
+        }
+        assert!(
+            max_phi < 0.5 * robot.edge_angle,
+            "{name}: {max_phi} rad of an edge at {}",
+            robot.edge_angle
+        );
+        eprintln!("{name}: largest |phi| {:.1} deg", max_phi.to_degrees());
+    }
 }

@@ -271,8 +271,10 @@ def _module_dir(segments: tuple[str, ...]) -> tuple[list[Path], int]:
     files: list[Path] = []
     for seg in segments:
         if (base / seg).is_dir():
+            # A folder module, with its `seg.rs` beside it if it is written that way.
+            own = [base / f"{seg}.rs"] if (base / f"{seg}.rs").is_file() else []
             base, used = base / seg, used + 1
-            files = sorted(base.rglob("*.rs"))
+            files = own + sorted(base.rglob("*.rs"))
         elif (base / f"{seg}.rs").is_file():
             files, used = [base / f"{seg}.rs"], used + 1
             break
