@@ -511,13 +511,19 @@ fn a_terrain_log_replays_as_its_run_draws_it_ground_included() {
         &log,
     ]);
     assert_eq!(code, 0, "{err}");
-    refused(&dir, &[&log, &"--out", &dir.join("x.mp4")], "needs --model");
     let (replay, direct) = (dir.join("replay.mp4"), dir.join("run.mp4"));
+    let attached = dir.join("attached.mp4");
     let size: [&dyn AsRef<OsStr>; 4] = [&"--width", &"96", &"--height", &"72"];
     let (code, _, err) = run(&[
         &"render", &log, &"--model", &MJCF, &"--out", &replay, size[0], size[1], size[2], size[3],
     ]);
     assert_eq!(code, 0, "{err}");
+    // Without `--model` the ground is drawn on the MJCF the log carries: the same frames.
+    let (code, _, err) = run(&[
+        &"render", &log, &"--out", &attached, size[0], size[1], size[2], size[3],
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(frames(&attached, 96, 72) == frames(&replay, 96, 72));
     // The same episode run directly: `render --seed S` is `eval --seed S`'s first.
     let (code, _, err) = run(&[
         &"render",

@@ -100,8 +100,8 @@ impl Clip {
 
     /// Episode `episode` (counted from 0 in file order, as `compare` reads
     /// them) of the log `path`, drawn on the MJCF the log carries, or on
-    /// the MJCF file `model` when given. A log of the terrain task needs
-    /// `model`: its episode's ground is not in the log, but is drawn again
+    /// the MJCF file `model` when given. On the terrain task the episode's
+    /// ground is not in the log, but is drawn again
     /// from the episode's seed with the environment the log recorded.
     /// Refuses (one line) a log that is not one, an episode out of range, a
     /// log without body poses, and a model whose bodies are not the logged
@@ -122,18 +122,25 @@ impl Clip {
             ));
         }
         let mut trace = run.traces[episode].clone();
-        let model = if run.task() == crate::env::Task::Terrain.name() {
-            terrain_episode_model(&run, &trace, model).map_err(|e| e.context(&shown))?
-        } else if let Some(p) = model {
-            Model::from_xml_file(p)?
-        } else {
-            let text = logged_mjcf(&bytes).ok_or_else(|| {
+        // The MJCF: the file given, or else the one attached to the log.
+        let mjcf = match model {
+            Some(p) => Mjcf::File(p),
+            None => Mjcf::Attached(logged_mjcf(&bytes).ok_or_else(|| {
                 Error::new(format!(
                     "{shown} carries no MJCF attachment: give the model's file"
                 ))
-            })?;
-            Model::from_xml_str(&text)
-                .map_err(|e| Error::from(e).context(format!("the MJCF attached to {shown}")))?
+            })?),
+        };
+        let attached = || format!("the MJCF attached to {shown}");
+        let model = if run.task() == crate::env::Task::Terrain.name() {
+            terrain_episode_model(&run, &trace, &mjcf, path).map_err(|e| e.context(&shown))?
+        } else {
+            match &mjcf {
+                Mjcf::File(p) => Model::from_xml_file(p)?,
+                Mjcf::Attached(text) => {
+                    Model::from_xml_str(text).map_err(|e| Error::from(e).context(attached()))?
+                }
+            }
         };
         trace.poses = logged_poses(&bytes, &run.controller, episode, &model)
             .map_err(|e| e.context(&shown))?;
@@ -184,21 +191,24 @@ impl Clip {
     }
 }
 
-/// The model of `trace`'s episode of the terrain-task `run`: the terrain
-/// model of the MJCF file `mjcf`, its ground drawn as the episode's reset
-/// drew it (from the environment in the log's parameters and the episode's
-/// seed).
+/// Where a logged episode's MJCF comes from.
+enum Mjcf<'a> {
+    /// The file the user named.
+    File(&'a Path),
+    /// The text attached to the log (the file the run simulated).
+    Attached(String),
+}
+
+/// The model of `trace`'s episode of the terrain-task `run` (logged in
+/// `log`): the terrain model of `mjcf`, its ground drawn as the episode's
+/// reset drew it (from the environment in the log's parameters and the
+/// episode's seed).
 fn terrain_episode_model(
     run: &crate::log::Run,
     trace: &Trace,
-    mjcf: Option<&Path>,
+    mjcf: &Mjcf<'_>,
+    log: &Path,
 ) -> Result<Model> {
-    let mjcf = mjcf.ok_or_else(|| {
-        Error::invalid(
-            &["model"],
-            "a log of the terrain task needs `model`, the robot's MJCF file: the episode's ground is drawn again from its seed",
-        )
-    })?;
     let params: serde_json::Value = run
         .metadata
         .get(crate::log::format::meta::run::PARAMETERS)
@@ -209,7 +219,13 @@ fn terrain_episode_model(
             "its parameters hold no environment to draw the ground with: {e}"
         ))
     })?;
-    let model = crate::env::terrain::task_model(mjcf, &cfg)?;
+    let model = match mjcf {
+        Mjcf::File(p) => crate::env::terrain::task_model(p, &cfg)?,
+        Mjcf::Attached(text) => {
+            crate::env::terrain::model_from_text(text, log, &crate::env::terrain::Source::Generated)
+                .map_err(|e| e.context("the MJCF attached to the log"))?
+        }
+    };
     let robot = Robot::new(&model)?;
     let mut env = Env::new(&model, &robot, cfg)?;
     env.reset(crate::env::Start::Seed(trace.seed))?;

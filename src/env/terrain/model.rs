@@ -95,7 +95,13 @@ fn worldbody(xml: &str) -> Option<(usize, usize)> {
 /// [`Ground::write`](super::Ground::write) turns on what it uses).
 pub fn model(mjcf: &Path, source: &Source) -> Result<Model> {
     let xml = crate::files::read_text(mjcf, "the model", crate::files::MAX_MJCF_BYTES)?;
-    let shown = mjcf.display();
+    model_from_text(&xml, mjcf, source)
+}
+
+/// [`model`] of the MJCF text `xml` (a log's attachment, say), whose relative
+/// asset paths are taken from `at`'s directory and which errors name as `at`.
+pub fn model_from_text(xml: &str, at: &Path, source: &Source) -> Result<Model> {
+    let (mjcf, shown) = (at, at.display());
     let (open, close) = worldbody(&xml)
         .ok_or_else(|| Error::new(format!("{shown}: no <worldbody> to put the terrain in")))?;
     let mut npy = None;
