@@ -274,6 +274,7 @@ pub fn run(
         simulated / started.elapsed().as_secs_f64() / at_once
     });
     if let Some(search) = worst {
+        search.validate()?;
         row.worst_tolerance = worst_tolerance(batch, factory, plan.seed, search)?;
     }
     row.task = task.name().to_string();
@@ -340,6 +341,54 @@ fn largest_tolerated(
         }
     }
     Ok(lo as f64 * resolution)
+}
+
+/// Finest push-time step of the worst-case search (s): at most 2 000 push
+/// times in a 20 s episode.
+pub const TOLERANCE_MIN_STEP_S: f64 = 0.01;
+/// Finest force resolution of the worst-case search (N).
+pub const TOLERANCE_MIN_RESOLUTION_N: f64 = 0.01;
+
+impl WorstSearch {
+    /// The search within its bounds: `step_s` at least
+    /// [`TOLERANCE_MIN_STEP_S`], `resolution_n` from
+    /// [`TOLERANCE_MIN_RESOLUTION_N`] to `max_n`, `max_n` positive and at
+    /// most [`TOLERANCE_MAX_N`] (all finite), so the push times and the
+    /// bisection's steps stay few.
+    pub fn validate(&self) -> Result<()> {
+        use crate::error::Error;
+        if !(self.step_s.is_finite() && self.step_s >= TOLERANCE_MIN_STEP_S) {
+            return Err(Error::invalid(
+                &["step_s"],
+                format!(
+                    "`step_s` must be at least {TOLERANCE_MIN_STEP_S} s, got {}",
+                    self.step_s
+                ),
+            ));
+        }
+        if !(self.max_n.is_finite() && self.max_n > 0.0 && self.max_n <= TOLERANCE_MAX_N) {
+            return Err(Error::invalid(
+                &["max_n"],
+                format!(
+                    "`max_n` must be positive and at most {TOLERANCE_MAX_N} N, got {}",
+                    self.max_n
+                ),
+            ));
+        }
+        if !(self.resolution_n.is_finite()
+            && self.resolution_n >= TOLERANCE_MIN_RESOLUTION_N
+            && self.resolution_n <= self.max_n)
+        {
+            return Err(Error::invalid(
+                &["resolution_n"],
+                format!(
+                    "`resolution_n` must be from {TOLERANCE_MIN_RESOLUTION_N} N to {} N, got {}",
+                    self.max_n, self.resolution_n
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The search's defaults: every 0.25 s, 5 N resolution, up to [`TOLERANCE_MAX_N`].

@@ -10,7 +10,10 @@
 //!   device and inode, whatever the path says);
 //! - the bytes go to a temporary file next to the target (`NAME.PID.tmp`, or
 //!   the log's `NAME.partial`), renamed over the target only when complete;
-//!   a temporary file is removed when writing fails.
+//!   a temporary file is removed when writing fails. Whatever already lies
+//!   under the temporary name (a stale file, a symbolic link planted there)
+//!   is removed, never followed, and the temporary is created afresh
+//!   ([`create_fresh`]).
 
 use crate::error::{io_cause, Error, Result};
 use std::io::{Read, Write};
@@ -111,6 +114,40 @@ pub fn read_text(path: &Path, what: &str, limit: u64) -> Result<String> {
     })
 }
 
+/// The JSON object in the text file `path` (at most `limit` bytes), `what`
+/// naming it in errors: anything else at the top — an array, which serde
+/// would read into a struct field by field in order, a number, a string —
+/// is refused, so a settings file is read by its keys only.
+pub fn read_json_object(path: &Path, what: &str, limit: u64) -> Result<serde_json::Value> {
+    let text = read_text(path, what, limit)?;
+    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
+        Error::new(format!(
+            "cannot read {what} {}: not JSON: {e}",
+            path.display()
+        ))
+    })?;
+    if !value.is_object() {
+        return Err(Error::new(format!(
+            "cannot read {what} {}: it must be a JSON object of named keys, not {}",
+            path.display(),
+            json_kind(&value)
+        )));
+    }
+    Ok(value)
+}
+
+/// What kind of JSON value `v` is, for messages.
+fn json_kind(v: &serde_json::Value) -> &'static str {
+    match v {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "an array",
+        serde_json::Value::Object(_) => "an object",
+    }
+}
+
 /// The same file (device and inode), both existing.
 fn same_file(a: &Path, b: &Path) -> bool {
     match (std::fs::metadata(a), std::fs::metadata(b)) {
@@ -151,6 +188,31 @@ pub fn output_target(path: &Path, what: &str, inputs: &[&Path]) -> Result<PathBu
     Ok(target)
 }
 
+/// Creates the temporary file `path` afresh: an entry already there that is
+/// not a directory (a file left by a killed run, a symbolic link to anything)
+/// is removed first without following it, then the file is created
+/// exclusively (`O_EXCL`: a link planted in between is refused, not followed).
+pub fn create_fresh(path: &Path) -> std::io::Result<std::fs::File> {
+    if let Ok(m) = std::fs::symlink_metadata(path) {
+        if !m.is_dir() {
+            std::fs::remove_file(path)?;
+        }
+    }
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+}
+
+/// Removes `path` when it is a stale temporary (a file or a symbolic link,
+/// never followed), so that whoever writes it next creates it afresh.
+fn remove_stale(path: &Path) -> std::io::Result<()> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if !m.is_dir() => std::fs::remove_file(path),
+        _ => Ok(()),
+    }
+}
+
 /// The temporary file next to `target` for this process: `NAME.PID.tmp`.
 pub fn temp_path(target: &Path) -> PathBuf {
     let mut name = target.file_name().unwrap_or_default().to_os_string();
@@ -164,11 +226,14 @@ pub fn temp_path(target: &Path) -> PathBuf {
 /// error names `target` and the cause.
 pub fn write_via_temp(target: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     let tmp = temp_path(target);
-    let result = fill(&tmp).and_then(|_| {
-        let sync = std::fs::File::open(&tmp).and_then(|f| f.sync_all());
-        sync.and_then(|_| std::fs::rename(&tmp, target))
-            .map_err(|e| Error::new(io_cause(&e)))
-    });
+    let result = remove_stale(&tmp)
+        .map_err(|e| Error::new(io_cause(&e)))
+        .and_then(|_| fill(&tmp))
+        .and_then(|_| {
+            let sync = std::fs::File::open(&tmp).and_then(|f| f.sync_all());
+            sync.and_then(|_| std::fs::rename(&tmp, target))
+                .map_err(|e| Error::new(io_cause(&e)))
+        });
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
         return Err(e.context(format!("cannot write {}", target.display())));
@@ -179,7 +244,7 @@ pub fn write_via_temp(target: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> 
 /// [`write_via_temp`] of `bytes`.
 pub fn write_bytes(target: &Path, bytes: &[u8]) -> Result<()> {
     write_via_temp(target, |tmp| {
-        let mut f = std::fs::File::create(tmp).map_err(|e| Error::new(io_cause(&e)))?;
+        let mut f = create_fresh(tmp).map_err(|e| Error::new(io_cause(&e)))?;
         f.write_all(bytes).map_err(|e| Error::new(io_cause(&e)))
     })
 }

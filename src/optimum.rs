@@ -180,6 +180,49 @@ pub struct Cem {
     pub threads: usize,
 }
 
+/// Most sequences per iteration of a search.
+pub const MAX_POPULATION: usize = 10_000;
+/// Most iterations of a search.
+pub const MAX_ITERATIONS: usize = 10_000;
+/// Largest initial standard deviation of the durations (s).
+pub const MAX_SIGMA_S: f64 = 10.0;
+
+impl Cem {
+    /// The sizes within their bounds: `population` 5 to [`MAX_POPULATION`],
+    /// `iterations` 1 to [`MAX_ITERATIONS`], `sigma_s` positive and at most
+    /// [`MAX_SIGMA_S`], `threads` 1 to [`crate::rundir::MAX_THREADS`].
+    pub fn validate(&self) -> Result<()> {
+        if !(5..=MAX_POPULATION).contains(&self.population) {
+            return Err(Error::invalid(
+                &["population"],
+                format!(
+                    "`population` must be in 5..={MAX_POPULATION}, got {}",
+                    self.population
+                ),
+            ));
+        }
+        if !(1..=MAX_ITERATIONS).contains(&self.iterations) {
+            return Err(Error::invalid(
+                &["iterations"],
+                format!(
+                    "`iterations` must be in 1..={MAX_ITERATIONS}, got {}",
+                    self.iterations
+                ),
+            ));
+        }
+        if !(self.sigma_s.is_finite() && self.sigma_s > 0.0 && self.sigma_s <= MAX_SIGMA_S) {
+            return Err(Error::invalid(
+                &["sigma_s"],
+                format!(
+                    "`sigma_s` must be positive and at most {MAX_SIGMA_S} s, got {}",
+                    self.sigma_s
+                ),
+            ));
+        }
+        crate::rundir::check_threads(self.threads, "threads")
+    }
+}
+
 /// The search's answer.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Optimum {
@@ -198,12 +241,7 @@ pub fn search(
     cem: &Cem,
     cap_s: f64,
 ) -> Result<Optimum> {
-    if cem.population < 5 || cem.iterations == 0 {
-        return Err(Error::invalid(
-            &["population", "iterations"],
-            "the search needs `population` ≥ 5 and `iterations` ≥ 1",
-        ));
-    }
+    cem.validate()?;
     let threads = cem.threads.clamp(1, cem.population);
     let mut envs = (0..threads)
         .map(|_| Env::new(model, robot, EnvConfig::default()))
@@ -261,6 +299,7 @@ pub fn convergence(
     cem: &Cem,
     cap_s: f64,
 ) -> Result<(Optimum, Optimum)> {
+    cem.validate()?;
     let wide = Cem {
         population: 2 * cem.population,
         ..*cem

@@ -8,9 +8,10 @@
 use crate::control::finisher::FinisherGains;
 use crate::control::swing::{Swing, SwingGains};
 use crate::control::Controller;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::eval::Batch;
 use crate::metrics::table2;
+use crate::rundir::{check_threads, MAX_EPISODES};
 
 /// The default grid of the sweep: kick angles (rad), debounce times (s), fold
 /// holds (s) and push-up rates (fraction of the fold undone per second).
@@ -36,6 +37,42 @@ impl Default for Grid {
             fold_hold_s: FOLD_HOLD_S.to_vec(),
             push_rate: PUSH_RATE.to_vec(),
         }
+    }
+}
+
+/// Most points (combinations) of one sweep.
+pub const MAX_POINTS: usize = 10_000;
+/// Largest value of any gain of the grid (rad, s, or per second).
+pub const MAX_GAIN: f64 = 100.0;
+
+impl Grid {
+    /// Every list non-empty, every value finite, from 0 to [`MAX_GAIN`], and
+    /// at most [`MAX_POINTS`] combinations.
+    pub fn validate(&self) -> Result<()> {
+        let lists: [(&'static str, &[f64]); 4] = [
+            ("kick_at", &self.kick_at),
+            ("min_switch_s", &self.min_switch_s),
+            ("fold_hold_s", &self.fold_hold_s),
+            ("push_rate", &self.push_rate),
+        ];
+        for (name, values) in lists {
+            if values.is_empty() || values.iter().any(|v| !(0.0..=MAX_GAIN).contains(v)) {
+                return Err(Error::invalid(
+                    &[name],
+                    format!("`{name}` takes one or more values from 0 to {MAX_GAIN}"),
+                ));
+            }
+        }
+        let points = lists
+            .iter()
+            .try_fold(1usize, |n, (_, v)| n.checked_mul(v.len()))
+            .unwrap_or(usize::MAX);
+        if points > MAX_POINTS {
+            return Err(Error::new(format!(
+                "the grid has {points} points; at most {MAX_POINTS} are run"
+            )));
+        }
+        Ok(())
     }
 }
 
@@ -70,6 +107,14 @@ impl Point {
 
 /// Runs the whole grid, `episodes` seeded episodes per point; best first.
 pub fn sweep(batch: &Batch<'_>, grid: &Grid, seed: u64, episodes: usize) -> Result<Vec<Point>> {
+    grid.validate()?;
+    if !(1..=MAX_EPISODES).contains(&episodes) {
+        return Err(Error::invalid(
+            &["episodes"],
+            format!("`episodes` must be in 1..={MAX_EPISODES}, got {episodes}"),
+        ));
+    }
+    check_threads(batch.threads, "threads")?;
     let mut points = Vec::new();
     for &kick_at in &grid.kick_at {
         for &min_switch_s in &grid.min_switch_s {

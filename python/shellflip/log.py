@@ -48,9 +48,15 @@ class McapLog:
     def __enter__(self) -> "McapLog":
         return self
 
+    def abandon(self) -> None:
+        """Gives the log up: its ``.partial`` file is removed, nothing is written."""
+        self._log.abandon()
+
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is None:
             self.finish()
+        else:
+            self.abandon()
 
 
 def evaluate(policy: Callable[[np.ndarray], Any], mjcf: str | Path, *, episodes: int = 20,
@@ -69,6 +75,19 @@ def evaluate(policy: Callable[[np.ndarray], Any], mjcf: str | Path, *, episodes:
         raise _core.ShellflipError("episodes must be at least 1")
     env = RecoveryEnv(mjcf, config=config)
     out = McapLog(log, mjcf, controller, seed, parameters) if log is not None else None
+    try:
+        results = _run_episodes(policy, env, episodes, seed, push, out)
+    except BaseException:
+        if out is not None:
+            out.abandon()
+        raise
+    if out is not None:
+        out.finish()
+    return results
+
+
+def _run_episodes(policy, env, episodes, seed, push, out) -> list[dict]:
+    """The episodes of :func:`evaluate`, each appended to ``out`` when given."""
     results = []
     pushes = [None] if push is None else [None, push]
     for p in pushes:
@@ -89,6 +108,4 @@ def evaluate(policy: Callable[[np.ndarray], Any], mjcf: str | Path, *, episodes:
             })
             if out is not None:
                 out.add(env)
-    if out is not None:
-        out.finish()
     return results

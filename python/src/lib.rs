@@ -89,6 +89,13 @@ fn merge(base: &mut Value, user: &Value, path: &str) -> Result<(), Error> {
         let name = format!("{path}{k}");
         match b.get_mut(k) {
             Some(slot) if slot.is_object() && v.is_object() => merge(slot, v, &format!("{name}."))?,
+            // A settings object (or an absent one: the push, the ranges) is
+            // given by its keys, never as an array read field by field.
+            Some(slot) if (slot.is_object() || slot.is_null()) && v.is_array() => {
+                return Err(Error::new(format!(
+                    "env config key '{name}' must be an object of named keys, not an array"
+                )))
+            }
             Some(slot) => *slot = v.clone(),
             None => return Err(Error::new(format!("unknown env config key '{name}'"))),
         }
@@ -232,9 +239,6 @@ impl PyEnv {
         legs: [f64; 4],
         seed: u64,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-        if !(roll.is_finite() && roll_rate.is_finite() && legs.iter().all(|l| l.is_finite())) {
-            return Err(ShellflipError::new_err("start state must be finite"));
-        }
         let sim = self
             .sim
             .get_mut()
@@ -383,12 +387,17 @@ impl PyLog {
         }
         let parameters: Value = serde_json::from_str(parameters_json)
             .map_err(|e| ShellflipError::new_err(format!("parameters are not valid JSON: {e}")))?;
-        // The binary's output rule: never over the model (an input), a device or a directory.
-        let path = shellflip::files::output_target(&path, "log", &[std::path::Path::new(mjcf)])
+        // The binary's output rule, `.partial` name included: never over the
+        // model (an input), a device or a directory.
+        let path = shellflip::log::check_output(&path, "log", &[std::path::Path::new(mjcf)])
             .map_err(py_err)?;
         let world = World::load(mjcf, &EnvConfig::default()).map_err(py_err)?;
-        let mjcf_text = std::fs::read_to_string(mjcf)
-            .map_err(|e| py_err(Error::new(format!("cannot read {mjcf}: {e}"))))?;
+        let mjcf_text = shellflip::files::read_text(
+            std::path::Path::new(mjcf),
+            "the model",
+            shellflip::files::MAX_MJCF_BYTES,
+        )
+        .map_err(py_err)?;
         let info = RunInfo {
             controller: controller.to_string(),
             seed,
@@ -439,6 +448,21 @@ impl PyLog {
         })?;
         let row = table2(&self.controller, &self.traces, None);
         writer.finish(&row).map_err(py_err)
+    }
+
+    /// Gives the log up (after an exception): its `.partial` file is removed
+    /// and nothing is written under its name.
+    fn abandon(&mut self) {
+        if let Some(writer) = self.writer.take() {
+            writer.abandon();
+        }
+    }
+}
+
+impl Drop for PyLog {
+    /// A log dropped unfinished leaves no `.partial` file behind.
+    fn drop(&mut self) {
+        self.abandon();
     }
 }
 

@@ -263,10 +263,14 @@ fn log_target(args: &Args) -> Result<Option<PathBuf>> {
     let Some(path) = &args.log else {
         return Ok(None);
     };
+    // Every file the command reads: the model, the run directory's files,
+    // the randomization ranges and the terrain file.
     let mut inputs = vec![args.mjcf.clone()];
     if let Some(dir) = &args.policy {
         inputs.extend(crate::rundir::run_files(dir));
     }
+    inputs.extend(args.randomization.iter().cloned());
+    inputs.extend(args.terrain.iter().cloned());
     let inputs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
     crate::log::check_output(path, "--log", &inputs).map(Some)
 }
@@ -371,17 +375,20 @@ fn check(args: &Args) -> Result<()> {
     if let Some(n) = args.threads {
         crate::rundir::check_threads(n, "threads")?;
     }
-    if !(args.tolerance_step.is_finite() && args.tolerance_step > 0.0) {
-        return Err(Error::new(
-            "--tolerance-step must be a positive number of seconds",
-        ));
+    // The worst-case search's one validation, its fields named as the flags.
+    WorstSearch {
+        step_s: args.tolerance_step,
+        resolution_n: args.tolerance_resolution,
+        ..WorstSearch::default()
     }
-    if !(args.tolerance_resolution.is_finite() && args.tolerance_resolution > 0.0) {
-        return Err(Error::new(
-            "--tolerance-resolution must be a positive number of newtons",
-        ));
-    }
-    Ok(())
+    .validate()
+    .map_err(|e| {
+        e.rename_settings(|s| match s {
+            "step_s" => "--tolerance-step".to_string(),
+            "resolution_n" => "--tolerance-resolution".to_string(),
+            other => other.to_string(),
+        })
+    })
 }
 
 /// The evaluation's log (a file, the live stream or both) while the batch

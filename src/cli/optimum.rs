@@ -1,6 +1,6 @@
 //! `shellflip optimum`: the offline time-optimal bang-bang sequence ([`crate::optimum`]).
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::optimum::{convergence, scripted, search, Cem, Optimum};
 use crate::robot::Robot;
 use crate::sim::Model;
@@ -36,12 +36,6 @@ pub struct Args {
 
 /// Runs `shellflip optimum`.
 pub fn run(args: Args) -> Result<()> {
-    if !(args.sigma.is_finite() && args.sigma > 0.0) {
-        return Err(Error::new("--sigma must be a positive number of seconds"));
-    }
-    let model = Model::from_xml_file(&args.mjcf)?;
-    let robot = Robot::new(&model)?;
-    let (start, scripted_s) = scripted(&model, &robot)?;
     let cem = Cem {
         population: args.population,
         iterations: args.iterations,
@@ -49,6 +43,16 @@ pub fn run(args: Args) -> Result<()> {
         seed: args.seed,
         threads: args.threads.unwrap_or_else(crate::eval::default_threads),
     };
+    // Checked before any work; the field `sigma_s` is the flag `--sigma`.
+    cem.validate().map_err(|e| {
+        e.rename_settings(|s| match s {
+            "sigma_s" => "--sigma".to_string(),
+            other => super::flags::flag(other),
+        })
+    })?;
+    let model = Model::from_xml_file(&args.mjcf)?;
+    let robot = Robot::new(&model)?;
+    let (start, scripted_s) = scripted(&model, &robot)?;
     let cap = 2.0 * scripted_s;
     let base = search(&model, &robot, &start, &cem, cap)?;
     let checks = if args.check {
@@ -69,12 +73,11 @@ pub fn run(args: Args) -> Result<()> {
             v["double_iterations"] =
                 serde_json::json!({"optimum": long, "relative_change": change(long)});
         }
-        println!("{v}");
-        return Ok(());
+        return crate::outln!("{v}");
     }
-    println!("scripted bangbang, nominal start   {scripted_s:.2} s");
+    crate::outln!("scripted bangbang, nominal start   {scripted_s:.2} s")?;
     let show = |label: &str, o: &Optimum| {
-        println!(
+        crate::outln!(
             "{label:<35}{:.2} s  segments {:?} s, ramp {:.2} s",
             o.time_s,
             o.plan
@@ -83,23 +86,23 @@ pub fn run(args: Args) -> Result<()> {
                 .map(|d| (d * 100.0).round() / 100.0)
                 .collect::<Vec<_>>(),
             o.plan.ramp_s
-        );
+        )
     };
     show(
         &format!("optimum ({} × {})", cem.population, cem.iterations),
         &base,
-    );
+    )?;
     if let Some((wide, long)) = &checks {
         show(
             &format!("2 × population ({})", wide_label(&cem, true)),
             wide,
-        );
-        println!("{:<35}{:.2} %", "  change", 100.0 * change(wide));
+        )?;
+        crate::outln!("{:<35}{:.2} %", "  change", 100.0 * change(wide))?;
         show(
             &format!("2 × iterations ({})", wide_label(&cem, false)),
             long,
-        );
-        println!("{:<35}{:.2} %", "  change", 100.0 * change(long));
+        )?;
+        crate::outln!("{:<35}{:.2} %", "  change", 100.0 * change(long))?;
     }
     Ok(())
 }

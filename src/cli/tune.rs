@@ -4,6 +4,7 @@ use crate::env::EnvConfig;
 use crate::error::{Error, Result};
 use crate::eval::{default_threads, Batch};
 use crate::robot::Robot;
+use crate::rundir::{check_threads, MAX_EPISODES};
 use crate::sim::Model;
 use crate::tune::{sweep, Grid, FOLD_HOLD_S, KICK_AT, MIN_SWITCH_S, PUSH_RATE};
 
@@ -43,48 +44,51 @@ pub struct Args {
 
 /// Runs `shellflip tune`.
 pub fn run(args: Args) -> Result<()> {
-    if args.episodes == 0 {
-        return Err(Error::new("--episodes must be at least 1"));
-    }
-    let model = Model::from_xml_file(&args.mjcf)?;
-    let robot = Robot::new(&model)?;
-    let batch = Batch {
-        model: &model,
-        robot: &robot,
-        cfg: EnvConfig::default(),
-        threads: args.threads.unwrap_or_else(default_threads),
-        record_poses: false,
-    };
     let grid = Grid {
         kick_at: args.kick_at,
         min_switch_s: args.min_switch,
         fold_hold_s: args.fold_hold,
         push_rate: args.push_rate,
     };
-    let bad = |v: &[f64]| v.is_empty() || v.iter().any(|x| !x.is_finite() || *x < 0.0);
-    if bad(&grid.kick_at)
-        || bad(&grid.min_switch_s)
-        || bad(&grid.fold_hold_s)
-        || bad(&grid.push_rate)
-    {
-        return Err(Error::new(
-            "--kick-at, --min-switch, --fold-hold and --push-rate take finite values ≥ 0",
-        ));
+    let threads = args.threads.unwrap_or_else(default_threads);
+    // The sweep's own checks, before the model is loaded; fields named as the flags.
+    let named = |e: crate::error::Error| {
+        e.rename_settings(|s| match s {
+            "min_switch_s" => "--min-switch".to_string(),
+            "fold_hold_s" => "--fold-hold".to_string(),
+            other => super::flags::flag(other),
+        })
+    };
+    grid.validate().map_err(named)?;
+    if !(1..=MAX_EPISODES).contains(&args.episodes) {
+        return Err(Error::new(format!(
+            "--episodes must be in 1..={MAX_EPISODES}, got {}",
+            args.episodes
+        )));
     }
-    let points = sweep(&batch, &grid, args.seed, args.episodes)?;
+    check_threads(threads, "threads").map_err(named)?;
+    let model = Model::from_xml_file(&args.mjcf)?;
+    let robot = Robot::new(&model)?;
+    let batch = Batch {
+        model: &model,
+        robot: &robot,
+        cfg: EnvConfig::default(),
+        threads,
+        record_poses: false,
+    };
+    let points = sweep(&batch, &grid, args.seed, args.episodes).map_err(named)?;
     if args.json {
-        println!("{}", serde_json::to_string(&points)?);
-        return Ok(());
+        return crate::outln!("{}", serde_json::to_string(&points)?);
     }
-    println!(
+    crate::outln!(
         "{} points × {} episodes (seed {}), best first:",
         points.len(),
         args.episodes,
         args.seed
-    );
-    println!("kick_at  min_switch  fold_hold  push_rate  success  median    periods");
+    )?;
+    crate::outln!("kick_at  min_switch  fold_hold  push_rate  success  median    periods")?;
     for p in points.iter().take(args.top) {
-        println!(
+        crate::outln!(
             "{:<9.2}{:<12.2}{:<11.2}{:<11.2}{:<9.2}{:<10}{}",
             p.kick_at,
             p.min_switch_s,
@@ -93,7 +97,7 @@ pub fn run(args: Args) -> Result<()> {
             p.success_rate,
             p.median_s.map_or("-".into(), |m| format!("{m:.2} s")),
             p.swing_periods.map_or("-".into(), |m| format!("{m:.1}")),
-        );
+        )?;
     }
     Ok(())
 }

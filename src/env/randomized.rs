@@ -135,12 +135,12 @@ impl Randomization {
     /// Reads ranges from the JSON object in file `path` (a missing key keeps
     /// its default, an unknown key is an error), checked by [`Randomization::validate`].
     pub fn from_file(path: &std::path::Path) -> crate::error::Result<Randomization> {
-        let text = crate::files::read_text(
+        let value = crate::files::read_json_object(
             path,
             "the randomization ranges",
             crate::files::MAX_CONFIG_BYTES,
         )?;
-        let r: Randomization = serde_json::from_str(&text).map_err(|e| {
+        let r: Randomization = serde_json::from_value(value).map_err(|e| {
             crate::error::Error::new(format!("{}: not randomization ranges: {e}", path.display()))
         })?;
         r.validate()

@@ -45,6 +45,34 @@ pub enum Start<'a> {
     Keyframe(usize),
 }
 
+/// Largest roll of a [`Start::Pose`] (rad): half a turn either way.
+pub const MAX_START_ROLL: f64 = std::f64::consts::PI;
+/// Largest roll rate of a [`Start::Pose`] (rad/s).
+pub const MAX_START_ROLL_RATE: f64 = 50.0;
+
+/// A [`Start::Pose`] the episode can begin from: `roll` within
+/// ±[`MAX_START_ROLL`], `roll_rate` within ±[`MAX_START_ROLL_RATE`], each
+/// hip within the servo's range ±`hip_max` (all finite).
+fn check_pose(roll: f64, roll_rate: f64, legs: [f64; 4], hip_max: f64) -> Result<(), SimError> {
+    let within = |v: f64, max: f64| v.is_finite() && v.abs() <= max;
+    if !within(roll, MAX_START_ROLL) {
+        return Err(SimError::Invalid(format!(
+            "start roll must be within ±{MAX_START_ROLL:.4} rad, got {roll}"
+        )));
+    }
+    if !within(roll_rate, MAX_START_ROLL_RATE) {
+        return Err(SimError::Invalid(format!(
+            "start roll_rate must be within ±{MAX_START_ROLL_RATE} rad/s, got {roll_rate}"
+        )));
+    }
+    if let Some(l) = legs.iter().find(|&&l| !within(l, hip_max)) {
+        return Err(SimError::Invalid(format!(
+            "start legs must be within the hips' range ±{hip_max} rad, got {l}"
+        )));
+    }
+    Ok(())
+}
+
 impl<'m> Env<'m> {
     /// Starts an episode at time 0 from `start`: controls, forces, the
     /// recovered clock and the warning baseline reset, the first
@@ -72,6 +100,7 @@ impl<'m> Env<'m> {
                 roll_rate,
                 legs,
             } => {
+                check_pose(roll, roll_rate, legs, self.robot.hip_target_max)?;
                 self.nominal_world();
                 self.pose(roll, roll_rate, legs)?;
                 self.begin()

@@ -524,7 +524,8 @@ fn is_terminal(e: &crate::rollout::Event) -> bool {
 /// Creates `partial` (the temporary name of `path`) with the header, the
 /// metadata and the attachment.
 fn open_file(path: &Path, partial: &Path, info: &RunInfo, edge_angle: f64) -> Result<FileOut> {
-    let file = File::create(partial).map_err(|e| Error::new(crate::error::io_cause(&e)))?;
+    let file =
+        crate::files::create_fresh(partial).map_err(|e| Error::new(crate::error::io_cause(&e)))?;
     let options = WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         .compression_level(ZSTD_LEVEL)

@@ -118,10 +118,14 @@ impl Schedule {
                 "`wide_start_fraction` and `reference_start_fraction` must be in [0, 1] and sum to at most 1",
             );
         }
-        if !(self.action_rate_penalty.is_finite() && self.action_rate_penalty >= 0.0) {
+        // The env's reward weight `action_rate`: the bound of every reward weight.
+        let max = crate::env::reward::MAX_WEIGHT;
+        if !(self.action_rate_penalty.is_finite()
+            && (0.0..=max).contains(&self.action_rate_penalty))
+        {
             return bad(
                 &["action_rate_penalty"],
-                "`action_rate_penalty` must be finite and at least 0",
+                &format!("`action_rate_penalty` must be from 0 to {max}"),
             );
         }
         if !(0.0..=1.0).contains(&self.restart_min_success) {
@@ -277,10 +281,9 @@ impl Config {
 /// `config.json` of the run in `dir`, parsed (not yet validated against a model).
 pub fn read_config(dir: &Path) -> Result<Config> {
     let path = dir.join(crate::rundir::CONFIG);
-    let text = crate::files::read_text(&path, "the run's config", crate::files::MAX_CONFIG_BYTES)?;
-    serde_json::from_str(&text)
-        .and_then(Config::from_json)
-        .map_err(|e| Error::new(format!("parsing {}: {e}", path.display())))
+    let value =
+        crate::files::read_json_object(&path, "the run's config", crate::files::MAX_CONFIG_BYTES)?;
+    Config::from_json(value).map_err(|e| Error::new(format!("parsing {}: {e}", path.display())))
 }
 
 /// A [`Config`] kept in JSON by earlier versions too (the checkpoint's

@@ -231,9 +231,12 @@ impl Terrain {
     /// Reads ranges from the JSON object in file `path` (a missing key keeps
     /// its default, an unknown key is an error), checked by [`Terrain::validate`].
     pub fn from_file(path: &Path) -> Result<Terrain> {
-        let text =
-            crate::files::read_text(path, "the terrain ranges", crate::files::MAX_CONFIG_BYTES)?;
-        let t: Terrain = serde_json::from_str(&text)
+        let value = crate::files::read_json_object(
+            path,
+            "the terrain ranges",
+            crate::files::MAX_CONFIG_BYTES,
+        )?;
+        let t: Terrain = serde_json::from_value(value)
             .map_err(|e| Error::new(format!("{}: not terrain ranges: {e}", path.display())))?;
         t.validate()
             .map_err(|e| Error::new(format!("{}: {e}", path.display())))?;
