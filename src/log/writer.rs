@@ -98,6 +98,31 @@ struct TerrainScene {
     controller: String,
 }
 
+/// What an earlier log in `bytes` offers a resumed training run: `None` when
+/// it is not a training log (no `/train/episode` channel: an `eval` log left
+/// in the run directory, garbage), else the complete rollouts of
+/// `controller` it holds (the episodes whose terminal event it has), in the
+/// order [`LogWriter::copy_from`] copies them.
+pub fn training_rollouts(bytes: &[u8], controller: &str) -> Option<usize> {
+    let event = topic::event(controller);
+    let (mut training, mut events, mut ended) = (false, None, 0);
+    for record in records(bytes) {
+        let Ok(record) = record else { break };
+        match record {
+            mcap::records::Record::Channel(c) if c.topic == topic::TRAIN => training = true,
+            mcap::records::Record::Channel(c) if c.topic == event => events = Some(c.id),
+            mcap::records::Record::Message { header, data }
+                if Some(header.channel_id) == events
+                    && serde_json::from_slice::<EventMsg>(&data).is_ok_and(|m| m.terminal()) =>
+            {
+                ended += 1
+            }
+            _ => {}
+        }
+    }
+    training.then_some(ended)
+}
+
 /// `path` with `.partial` appended.
 pub fn partial_path(path: &Path) -> PathBuf {
     let mut name = path.as_os_str().to_os_string();

@@ -243,7 +243,22 @@ pub fn resume_with(
                     ),
                 ));
             }
-            (agent, progress, richest_log(&run)?)
+            let old_log = richest_log(&run)?;
+            // The validation rollouts the checkpoint has seen live only in
+            // the log: one deleted, damaged or cut would lose them for good.
+            if let Some((seen, _)) = progress.log_rollouts {
+                let held = old_log
+                    .as_deref()
+                    .and_then(|b| crate::log::writer::training_rollouts(b, CONTROLLER))
+                    .unwrap_or(0);
+                if held < seen {
+                    return Err(Error::new(format!(
+                        "{} holds {held} of the {seen} validation rollouts the checkpoint has seen (deleted, damaged or cut); resuming would lose them: restore it, or start a new run",
+                        run.train_log().display()
+                    )));
+                }
+            }
+            (agent, progress, old_log)
         }
     };
     if extended {
@@ -259,8 +274,13 @@ pub fn resume_with(
     )
 }
 
+/// The controller name a training log is written under.
+const CONTROLLER: &str = "ddpg";
+
 /// The bytes of the run's earlier training log that hold the most messages:
-/// `train.mcap`, or the `.partial` a killed process left (which may be newer).
+/// `train.mcap`, or the `.partial` a killed process left (which may be
+/// newer). A file that is not a training log (an `eval --log` left in the
+/// directory, garbage) is never one of them.
 fn richest_log(run: &RunDir) -> Result<Option<Vec<u8>>> {
     let done = run.train_log();
     let partial = crate::log::writer::partial_path(&done);
@@ -270,6 +290,9 @@ fn richest_log(run: &RunDir) -> Result<Option<Vec<u8>>> {
             continue;
         }
         let bytes = crate::log::reader::read_log_bytes(&path)?;
+        if crate::log::writer::training_rollouts(&bytes, CONTROLLER).is_none() {
+            continue;
+        }
         let n = crate::log::reader::records(&bytes)
             .map_while(|r| r.ok())
             .filter(|r| matches!(r, mcap::records::Record::Message { .. }))
