@@ -32,6 +32,8 @@ import json
 import os
 import re
 import shutil
+import signal
+import socket
 import subprocess
 import sys
 import time
@@ -47,6 +49,10 @@ SOLVED = 0.95
 #: Bootstrap resamples of the interval estimates, and their seed (same input, same interval).
 BOOTSTRAP_REPS = 5000
 BOOTSTRAP_SEED = 0
+#: Most seeds of one sweep (a range is checked before it is expanded).
+MAX_SEEDS = 10_000
+#: Seconds to wait for a Ray cluster's address to answer before giving up.
+CONNECT_TIMEOUT_S = 5.0
 
 
 class BadInput(Exception):
@@ -63,6 +69,10 @@ def parse_seeds(text: str) -> list[int]:
         lo, hi = int(m.group(1)), int(m.group(2) or m.group(1))
         if hi < lo:
             raise BadInput(f"--seeds: empty range {part.strip()!r}")
+        if hi >= 2**64:
+            raise BadInput(f"--seeds: {hi} is not a seed (at most 2^64 - 1)")
+        if len(seeds) + (hi - lo + 1) > MAX_SEEDS:
+            raise BadInput(f"--seeds: more than {MAX_SEEDS} seeds in one sweep")
         seeds.update(range(lo, hi + 1))
     return sorted(seeds)
 
@@ -106,10 +116,12 @@ def run_state(run_dir: Path) -> str:
 
 def run_settings(run_dir: Path) -> dict:
     """The `train` settings of the run in `run_dir`: its config.json's learner
-    hyperparameters (`hyper`) and schedule (`schedule`; inside `hyper` in runs
-    of earlier versions) in one dict, keyed by flag name with `_`."""
+    hyperparameters (`hyper`), schedule (`schedule`; inside `hyper` in runs
+    of earlier versions) and the run's own flags at the top (`final_episodes`,
+    ...) in one dict, keyed by flag name with `_`."""
     config = json.loads((run_dir / "config.json").read_text())
-    return {**config["hyper"], **config.get("schedule", {})}
+    top = {k: v for k, v in config.items() if not isinstance(v, (dict, list))}
+    return {**top, **config["hyper"], **config.get("schedule", {})}
 
 
 def check_config(run_dir: Path, sets: list[tuple[str, str]]) -> None:
@@ -137,7 +149,8 @@ def train_command(binary: Path, mjcf: Path, seed: int, run_dir: Path,
     cmd = [str(binary), "train", str(mjcf), "--seed", str(seed), "--out", str(run_dir),
            "--threads", "1"]
     for flag, value in sets:
-        cmd += [f"--{flag}", value]
+        # One argument: a value such as -1 is not read as a flag of its own.
+        cmd.append(f"--{flag}={value}")
     return cmd
 
 
@@ -166,8 +179,21 @@ def failure_reason(result: dict) -> str:
     return f"exited {rc}: {result['last_line']}".rstrip(": ")
 
 
+def check_address(address: str) -> None:
+    """Fails at once if `address` (HOST:PORT of a Ray cluster) does not answer
+    within CONNECT_TIMEOUT_S, instead of Ray retrying it for minutes."""
+    host, sep, port = address.rpartition(":")
+    if not sep or not port.isdigit():
+        return  # `auto`, `ray://…`: Ray's own forms, left to Ray
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT_S).close()
+    except (OSError, ValueError) as e:
+        raise BadInput(f"--address {address}: no Ray cluster answers there ({e})") from None
+
+
 def launch(tasks: list[tuple[int, list[str], Path]], address: str | None) -> dict[int, dict]:
-    """Runs the trainings as Ray tasks (one CPU each); returns each seed's result or failure."""
+    """Runs the trainings as Ray tasks (one CPU each); returns each seed's result or failure.
+    Interrupted (Ctrl-C), it returns the results so far; the unfinished seeds stay resumable."""
     import ray
 
     warnings.filterwarnings("ignore", category=FutureWarning)
@@ -193,6 +219,12 @@ def launch(tasks: list[tuple[int, list[str], Path]], address: str | None) -> dic
                     results[seed] = {"returncode": None, "wall_s": None,
                                      "last_line": f"Ray task lost: {first}", "node": None}
                 print(f"sweep: seed {seed}: {describe(results[seed])}", file=sys.stderr)
+    except KeyboardInterrupt:
+        for seed in pending.values():
+            results[seed] = {"returncode": None, "wall_s": None,
+                             "last_line": "interrupted (resumable: run the sweep again)",
+                             "node": None}
+        print("sweep: interrupted; the summary holds the seeds finished so far", file=sys.stderr)
     finally:
         ray.shutdown()
     return results
@@ -391,6 +423,8 @@ def main(argv: list[str] | None = None) -> int:
         args = ap.parse_args(argv)
         seeds = parse_seeds(args.seeds)
         sets = parse_sets(args.set)
+        if args.address:
+            check_address(args.address)
         if args.steps is not None:
             if args.steps < 1:
                 raise BadInput("--steps must be at least 1")
@@ -400,7 +434,13 @@ def main(argv: list[str] | None = None) -> int:
         if not args.binary.is_file() or not os.access(args.binary, os.X_OK):
             raise BadInput(f"{args.binary}: no shellflip binary (run `cargo build --release`)")
         out = args.out
-        out.mkdir(parents=True, exist_ok=True)
+        if out.exists() and not out.is_dir():
+            raise BadInput(f"--out {out}: not a directory")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise BadInput(f"--out {out}: {e.strerror}") from None
+
         mjcf, binary = args.mjcf.resolve(), args.binary.resolve()
         tasks = []
         for s in seeds:
@@ -483,4 +523,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
+    # SIGTERM as Ctrl-C: the sweep stops, summarizes and exits.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     sys.exit(main())

@@ -118,6 +118,10 @@ def test_sweep_aggregates_are_rliable_iqm_with_a_bootstrap_interval():
     (["--set", "noise-std"], ["--set", "FLAG=VALUE"]),
     (["--set", "seed=3"], ["seed"]),
     (["--steps", "0"], ["--steps"]),
+    # Refused before any range is expanded (no memory spent on it).
+    (["--seeds", "0-999999999"], ["--seeds", "more than 10000"]),
+    # Refused at once, not retried by Ray for minutes.
+    (["--address", "127.0.0.1:1"], ["--address 127.0.0.1:1", "no Ray cluster answers"]),
 ])
 def test_sweep_bad_input_is_one_line(tmp_path, args, words):
     proc = script("sweep.py", MJCF, "--out", tmp_path / "s", *args, check=False)
@@ -138,3 +142,27 @@ def test_sweep_refuses_a_finished_run_of_another_configuration(shellflip, tmp_pa
     proc = script("sweep.py", MJCF, "--seeds", "0", "--out", tmp_path / "s", "--steps", "1000",
                   "--binary", shellflip, check=False)
     assert proc.returncode == 2 and "steps=250000, not 1000" in proc.stderr, proc.stderr
+
+
+def test_sweep_out_naming_a_file_is_one_line(tmp_path):
+    f = tmp_path / "f"
+    f.write_text("kept")
+    proc = script("sweep.py", MJCF, "--out", f, "--seeds", "0", check=False)
+    assert proc.returncode == 2 and proc.stderr.strip() == f"error: --out {f}: not a directory"
+    assert f.read_text() == "kept"
+
+
+def test_sweep_reads_every_train_flag_back_and_passes_values_as_one_argument(tmp_path):
+    """A run's top-level settings (final_episodes) are hyperparameters too when
+    rerunning; `--set gamma=-1` reaches train as one argument, `--gamma=-1`."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import sweep
+    run_dir = tmp_path / "seed_0"
+    run_dir.mkdir()
+    (run_dir / "config.json").write_text(json.dumps(
+        {"seed": 0, "final_episodes": 5, "hyper": {"gamma": 0.99}, "schedule": {"steps": 1000}}))
+    sweep.check_config(run_dir, [("final-episodes", "5"), ("gamma", "0.99"), ("steps", "1000")])
+    with pytest.raises(sweep.BadInput, match="final-episodes=5, not 7"):
+        sweep.check_config(run_dir, [("final-episodes", "7")])
+    cmd = sweep.train_command(Path("b"), Path("m.xml"), 0, run_dir, [("gamma", "-1")], False)
+    assert cmd[-1] == "--gamma=-1" and "-1" not in cmd
