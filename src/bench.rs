@@ -11,6 +11,17 @@ use crate::sim::{Data, Model};
 use std::path::Path;
 use std::time::Instant;
 
+/// The schedule of [`train_live_overhead`]'s runs of `steps` env steps (one
+/// validation each), for callers to check before any measurement.
+pub fn live_schedule(steps: u64) -> crate::train::Schedule {
+    crate::train::Schedule {
+        steps,
+        eval_every: steps.div_ceil(2).max(1),
+        eval_episodes: 4,
+        ..crate::train::Schedule::default()
+    }
+}
+
 /// Wall times (s) of the same short `train` run without and with `--live`
 /// (a server on a free loopback port, no client), best of `reps` alternating
 /// repetitions; each run has one validation, so its rollouts are logged too.
@@ -23,12 +34,7 @@ pub fn train_live_overhead(
     use std::sync::atomic::AtomicBool;
     let live = crate::log::Live::start(([127, 0, 0, 1], 0).into())?;
     let stop = AtomicBool::new(false);
-    let schedule = crate::train::Schedule {
-        steps,
-        eval_every: steps.div_ceil(2).max(1),
-        eval_episodes: 4,
-        ..crate::train::Schedule::default()
-    };
+    let schedule = live_schedule(steps);
     let scratch = std::env::temp_dir().join(format!("shellflip-bench-live-{}", std::process::id()));
     let (mut plain, mut streamed) = (f64::INFINITY, f64::INFINITY);
     for rep in 0..reps.max(1) {

@@ -76,11 +76,11 @@ pub fn read_limited(path: &Path, what: &str, limit: u64, magic: Option<&[u8]>) -
             human(limit)
         )));
     }
-    let file = std::fs::File::open(path)
+    let file = open_input(path, meta.file_type().is_fifo())
         .map_err(|e| Error::new(format!("cannot read {what} {shown}: {}", io_cause(&e))))?;
     let mut reader = file.take(limit + 1);
     let mut bytes = Vec::new();
-    let read = |reader: &mut std::io::Take<std::fs::File>, bytes: &mut Vec<u8>, n: u64| {
+    let read = |reader: &mut std::io::Take<Input>, bytes: &mut Vec<u8>, n: u64| {
         reader
             .by_ref()
             .take(n)
@@ -101,6 +101,39 @@ pub fn read_limited(path: &Path, what: &str, limit: u64, magic: Option<&[u8]>) -
         )));
     }
     Ok(bytes)
+}
+
+/// `O_NONBLOCK` of Linux's `open(2)`.
+const O_NONBLOCK: i32 = 0o4000;
+
+/// An input file being read. A pipe is opened without blocking (a named
+/// pipe nobody writes to reads as empty at once instead of hanging in
+/// `open`) and then read patiently: no data yet is waited for, the end
+/// comes when the writer closes it.
+struct Input(std::fs::File);
+
+impl Read for Input {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        loop {
+            match self.0.read(buf) {
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                    std::thread::sleep(std::time::Duration::from_millis(5))
+                }
+                other => return other,
+            }
+        }
+    }
+}
+
+/// Opens `path` for reading; a pipe (`pipe`) without blocking ([`Input`]).
+fn open_input(path: &Path, pipe: bool) -> std::io::Result<Input> {
+    use std::os::unix::fs::OpenOptionsExt;
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    if pipe {
+        options.custom_flags(O_NONBLOCK);
+    }
+    options.open(path).map(Input)
 }
 
 /// [`read_limited`] as UTF-8 text.

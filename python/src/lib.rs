@@ -165,6 +165,17 @@ struct PyEnv {
     ended: bool,
 }
 
+/// The environment `slf` for one call, or a `ShellflipError` when another
+/// Python thread is inside one of its calls (they release the GIL while the
+/// physics runs): an env belongs to one thread at a time.
+fn exclusive<'py>(slf: &Bound<'py, PyEnv>) -> PyResult<PyRefMut<'py, PyEnv>> {
+    slf.try_borrow_mut().map_err(|_| {
+        ShellflipError::new_err(
+            "this environment is in use by another thread (a call of it is running): give each thread its own environment",
+        )
+    })
+}
+
 impl PyEnv {
     /// The environment (exclusive through `&mut self`).
     fn sim(&mut self) -> &mut Sim {
@@ -214,32 +225,36 @@ impl PyEnv {
 
     /// Starts an episode from `seed` (the Rust `Env::reset`).
     fn reset<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         seed: u64,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-        let sim = self
+        let mut this = exclusive(slf)?;
+        let this = &mut *this;
+        let sim = this
             .sim
             .get_mut()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
         let obs = py
             .detach(|| sim.with_dependent_mut(|_, env| env.reset(Start::Seed(seed))))
             .map_err(py_err)?;
-        self.begin_trace(seed);
-        self.reset_result(py, &obs)
+        this.begin_trace(seed);
+        this.reset_result(py, &obs)
     }
 
     /// Starts an episode from `inverted` rolled by `roll` (rad) at `roll_rate`
     /// (rad/s), hips at `legs` (rad); `seed` is only recorded in the trace.
     fn reset_to<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         roll: f64,
         roll_rate: f64,
         legs: [f64; 4],
         seed: u64,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-        let sim = self
+        let mut this = exclusive(slf)?;
+        let this = &mut *this;
+        let sim = this
             .sim
             .get_mut()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
@@ -254,13 +269,18 @@ impl PyEnv {
                 })
             })
             .map_err(py_err)?;
-        self.begin_trace(seed);
-        self.reset_result(py, &obs)
+        this.begin_trace(seed);
+        this.reset_result(py, &obs)
     }
 
     /// Sets the push of the next episodes (`None`: no push).
     #[pyo3(signature = (force_n=None, start_s=1.0, duration_s=0.2))]
-    fn set_push(&mut self, force_n: Option<f64>, start_s: f64, duration_s: f64) -> PyResult<()> {
+    fn set_push(
+        slf: &Bound<'_, Self>,
+        force_n: Option<f64>,
+        start_s: f64,
+        duration_s: f64,
+    ) -> PyResult<()> {
         let push = match force_n {
             Some(force_n) => {
                 let p = Push {
@@ -272,7 +292,8 @@ impl PyEnv {
             }
             None => None,
         };
-        self.sim()
+        exclusive(slf)?
+            .sim()
             .with_dependent_mut(|_, env| env.set_push(push))
             .map_err(py_err)
     }
@@ -281,7 +302,7 @@ impl PyEnv {
     /// `(obs, reward, terminated, truncated, info)`.
     #[allow(clippy::type_complexity)]
     fn step<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
     ) -> PyResult<(
@@ -292,12 +313,14 @@ impl PyEnv {
         Bound<'py, PyDict>,
     )> {
         let a = action_value(action)?;
-        let sim = self
+        let mut this = exclusive(slf)?;
+        let this = &mut *this;
+        let sim = this
             .sim
             .get_mut()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
-        let recorder = &mut self.recorder;
-        let ended = &mut self.ended;
+        let recorder = &mut this.recorder;
+        let ended = &mut this.ended;
         let step: Step = py
             .detach(|| {
                 sim.with_dependent_mut(|_, env| {
@@ -330,8 +353,8 @@ impl PyEnv {
 
     /// Control period (s).
     #[getter]
-    fn dt(&mut self) -> f64 {
-        self.sim().borrow_dependent().dt()
+    fn dt(slf: &Bound<'_, Self>) -> PyResult<f64> {
+        Ok(exclusive(slf)?.sim().borrow_dependent().dt())
     }
 
     /// Length of the observation.
@@ -342,8 +365,8 @@ impl PyEnv {
 
     /// The env config in force (push included), as JSON.
     #[getter]
-    fn config_json(&mut self) -> PyResult<String> {
-        serde_json::to_string(self.sim().borrow_dependent().config()).map_err(py_err)
+    fn config_json(slf: &Bound<'_, Self>) -> PyResult<String> {
+        serde_json::to_string(exclusive(slf)?.sim().borrow_dependent().config()).map_err(py_err)
     }
 
     /// The current episode has ended (terminated or truncated).
@@ -421,7 +444,8 @@ impl PyLog {
     }
 
     /// Appends the episode `env` just finished.
-    fn add(&mut self, env: PyRef<'_, PyEnv>) -> PyResult<()> {
+    fn add(&mut self, env: &Bound<'_, PyEnv>) -> PyResult<()> {
+        let env = exclusive(env)?;
         let writer = self.writer.as_mut().ok_or_else(|| {
             ShellflipError::new_err(format!("log {} is already finished", self.path.display()))
         })?;

@@ -31,16 +31,61 @@ pub struct Args {
     pub live_reps: usize,
 }
 
+/// Least physics steps of the raw/env measurement: a few whole control steps.
+const MIN_STEPS: usize = 1_000;
+/// Most steps of any measurement.
+const MAX_STEPS: u64 = 1_000_000_000;
+/// Most repetitions of the `--live` measurement.
+const MAX_LIVE_REPS: usize = 100;
+
+/// Every count checked before any measurement, each refusal naming its own
+/// flag: no measurement runs on zero steps (a rate of 0 or NaN).
+fn check(args: &Args) -> Result<()> {
+    use crate::error::Error;
+    if !(MIN_STEPS..=MAX_STEPS as usize).contains(&args.steps) {
+        return Err(Error::new(format!(
+            "--steps must be in {MIN_STEPS}..={MAX_STEPS}, got {}",
+            args.steps
+        )));
+    }
+    if !(1..=MAX_STEPS).contains(&args.train_steps) {
+        return Err(Error::new(format!(
+            "--train-steps must be in 1..={MAX_STEPS}, got {}",
+            args.train_steps
+        )));
+    }
+    if !(1..=crate::rundir::MAX_EPISODES).contains(&args.log_episodes) {
+        return Err(Error::new(format!(
+            "--log-episodes must be in 1..={}, got {}",
+            crate::rundir::MAX_EPISODES,
+            args.log_episodes
+        )));
+    }
+    if !(1..=MAX_LIVE_REPS).contains(&args.live_reps) {
+        return Err(Error::new(format!(
+            "--live-reps must be in 1..={MAX_LIVE_REPS}, got {}",
+            args.live_reps
+        )));
+    }
+    if args.live_steps == 0 {
+        return Err(Error::new("--live-steps must be at least 1, got 0"));
+    }
+    // The `--live` runs are `train` runs: their schedule's own check, with
+    // its `steps` named as this command's flag.
+    bench::live_schedule(args.live_steps)
+        .validate(&crate::ddpg::Hyper::default())
+        .map_err(|e| {
+            e.rename_settings(|s| match s {
+                "steps" => "--live-steps".to_string(),
+                other => super::flags::flag(other),
+            })
+        })?;
+    crate::rundir::check_threads(args.threads.unwrap_or(1), "threads")
+}
+
 /// Runs `shellflip bench`.
 pub fn run(args: Args) -> Result<()> {
-    let bad = |what: &str| Err(crate::error::Error::new(what.to_string()));
-    if args.steps == 0 || args.steps > 1_000_000_000 || args.train_steps > 1_000_000_000 {
-        return bad("--steps must be in 1..=1000000000 and --train-steps at most 1000000000");
-    }
-    if args.log_episodes == 0 || args.log_episodes > crate::rundir::MAX_EPISODES {
-        return bad("--log-episodes must be in 1..=10000");
-    }
-    crate::rundir::check_threads(args.threads.unwrap_or(1), "threads")?;
+    check(&args)?;
     let model = Model::from_xml_file(&args.mjcf)?;
     let robot = Robot::new(&model)?;
     let (raw, env) = bench::env_vs_raw(&model, &robot, args.steps)?;
@@ -64,7 +109,7 @@ pub fn run(args: Args) -> Result<()> {
         each.join(", ")
     )?;
 
-    let mjcf_text = std::fs::read_to_string(&args.mjcf)?;
+    let mjcf_text = crate::files::read_text(&args.mjcf, "the model", crate::files::MAX_MJCF_BYTES)?;
     let log = bench::bench_logging(
         &model,
         &robot,

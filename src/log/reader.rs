@@ -150,8 +150,22 @@ impl State {
         if is_state {
             let m: StateMsg = serde_json::from_slice(data)
                 .map_err(|e| Error::new(format!("bad state message: {e}")))?;
+            let sample = m.sample();
             match &mut self.current {
-                Some(tr) if tr.episode == m.episode => tr.samples.push(m.sample()),
+                // A forged or damaged time (negative, not a number, going
+                // back) would give negative or NaN adjustment times.
+                Some(tr)
+                    if tr.episode == m.episode
+                        && !(sample.t.is_finite()
+                            && sample.t >= 0.0
+                            && tr.samples.last().is_none_or(|p| sample.t >= p.t)) =>
+                {
+                    return Err(Error::new(format!(
+                        "state of episode {} at t = {} s: times must be finite, from 0 on, in order",
+                        m.episode, sample.t
+                    )))
+                }
+                Some(tr) if tr.episode == m.episode => tr.samples.push(sample),
                 _ => {
                     return Err(Error::new(format!(
                         "state of episode {} outside its episode",
@@ -184,6 +198,13 @@ impl State {
         }
         let terminal = m.terminal();
         match (&mut self.current, m.event()) {
+            (Some(_), Some(e)) if !(e.t().is_finite() && e.t() >= 0.0) => {
+                return Err(Error::new(format!(
+                    "event of episode {} at t = {} s: times must be finite, from 0 on",
+                    m.episode,
+                    e.t()
+                )))
+            }
             (Some(tr), Some(e)) if tr.episode == m.episode => tr.events.push(e),
             _ => {
                 return Err(Error::new(format!(
@@ -197,6 +218,19 @@ impl State {
         }
         Ok(())
     }
+}
+
+/// `text` with every control character escaped (`\u{1b}`), safe to print.
+fn printable(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 /// Reads `path`; refuses (one-line error) a file that is not MCAP, is not
@@ -266,9 +300,11 @@ pub fn read_bytes(bytes: &[u8]) -> Result<Run> {
         }));
     }
     Ok(Run {
+        // Printed by `compare`: a control character (a terminal escape) is
+        // shown escaped, never sent to the terminal.
         controller: metadata
             .get(meta::run::CONTROLLER)
-            .cloned()
+            .map(|c| printable(c))
             .unwrap_or_default(),
         metadata,
         traces: st.traces,
