@@ -54,6 +54,12 @@ enum Command {
     Render(video::Args),
 }
 
+/// The command tree as clap holds it — every command, its flags and their
+/// value parsers — for the tests that walk it (`tests/adversarial.rs`).
+pub fn command() -> clap::Command {
+    Cli::command()
+}
+
 /// Parses the command line, runs the command, and turns its outcome into the
 /// exit code: 0, 2 with one `error: …` line, 141 on a closed stdout pipe.
 pub fn main() -> ExitCode {
