@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import numbers
 from pathlib import Path
 from typing import Any
 
@@ -39,15 +40,27 @@ def _push(value: Any) -> dict | None:
     if isinstance(value, bool):
         raise _core.ShellflipError(f"push must be a force in N or a dict, got {value!r}")
     if isinstance(value, (int, float)):
-        return {**STANDARD_PUSH, "force_n": float(value)}
+        return {**STANDARD_PUSH, "force_n": _number("push force_n", value)}
     if isinstance(value, dict):
         unknown = set(value) - set(STANDARD_PUSH)
         if unknown or "force_n" not in value:
             raise _core.ShellflipError(
                 f"push needs force_n (and optionally start_s, duration_s), got keys {sorted(value)}"
             )
-        return {**STANDARD_PUSH, **{k: float(v) for k, v in value.items()}}
+        for k, v in value.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise _core.ShellflipError(f"push {k} must be a number, got {v!r}")
+        return {**STANDARD_PUSH, **{k: _number(f"push {k}", v) for k, v in value.items()}}
     raise _core.ShellflipError(f"push must be a force in N or a dict, got {value!r}")
+
+
+def _number(what: str, value: Any) -> float:
+    """``value`` as a float for the Rust side (whose one validation bounds it), or
+    a ``ShellflipError`` for what is no number at all."""
+    try:
+        return float(value)
+    except OverflowError:
+        raise _core.ShellflipError(f"{what} is too large for a number, got {value!r}") from None
 
 
 class RecoveryEnv(gymnasium.Env):
@@ -131,11 +144,14 @@ class RecoveryEnv(gymnasium.Env):
         ``roll``, ``roll_rate`` and ``legs``, four hip angles, instead of the
         seeded perturbation).
         """
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) \
+                    or not 0 <= seed < 2**64:
+                raise _core.ShellflipError(f"seed must be an integer in [0, 2^64), got {seed!r}")
+            seed = int(seed)
         super().reset(seed=seed)
         if seed is None:
             seed = int(self.np_random.integers(0, 2**63))
-        elif not 0 <= seed < 2**64:
-            raise _core.ShellflipError(f"seed must be in [0, 2^64), got {seed}")
         options = options or {}
         unknown = set(options) - {"push", "start"}
         if unknown:
@@ -152,7 +168,7 @@ class RecoveryEnv(gymnasium.Env):
                 roll = float(s.get("roll", 0.0))
                 roll_rate = float(s.get("roll_rate", 0.0))
                 legs = [float(v) for v in s.get("legs", [0.0] * 4)]
-            except (AttributeError, TypeError, ValueError):
+            except (AttributeError, TypeError, ValueError, OverflowError):
                 raise _core.ShellflipError("start must be a dict of roll, roll_rate and legs (4 numbers)") from None
             if len(legs) != 4 or set(s) - {"roll", "roll_rate", "legs"}:
                 raise _core.ShellflipError("start must be a dict of roll, roll_rate and legs (4 numbers)")
