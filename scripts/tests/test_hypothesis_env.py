@@ -7,15 +7,14 @@ from __future__ import annotations
 
 import math
 import threading
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import shellflip as sf
-from conftest import ROOT
 
 MJCF = str(ROOT / "mjcf" / "robot.xml")
 
@@ -175,7 +174,7 @@ def test_a_second_thread_on_one_env_gets_a_shellflip_error():
         while not stop.is_set():
             try:
                 env.step([0.2])
-            except Exception as e:  # noqa: BLE001 (the kind is what is tested)
+            except Exception as e:
                 errors.append((type(e).__name__, str(e)))
 
     threads = [threading.Thread(target=stepper) for _ in range(2)]
