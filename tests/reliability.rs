@@ -901,3 +901,220 @@ fn argument_errors_are_one_line_and_cut_files_are_named() {
     assert!(whole.get("cut_short").is_none());
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn every_file_eval_reads_is_an_input_and_a_planted_partial_is_never_followed() {
+    let dir = scratch("inputs26");
+    let m = dir.join("robot.xml");
+    std::fs::copy(MJCF, &m).unwrap();
+    let eval = |extra: &[&Path]| {
+        let mut a: Vec<std::ffi::OsString> = ["eval", "--controller", "pid", "--episodes", "1"]
+            .iter()
+            .map(Into::into)
+            .collect();
+        a.push(m.clone().into());
+        let mut it = extra.iter();
+        while let (Some(flag), Some(value)) = (it.next(), it.next()) {
+            a.push(flag.into());
+            a.push(value.into());
+        }
+        run(&a)
+    };
+    // The ranges file and the terrain file are inputs of `eval --log`.
+    let ranges = dir.join("r.json");
+    std::fs::write(&ranges, "{}").unwrap();
+    let terrain = dir.join("t.json");
+    std::fs::write(&terrain, "{}").unwrap();
+    for (flag, file) in [("--randomization", &ranges), ("--terrain", &terrain)] {
+        let out = eval(&[Path::new(flag), file, Path::new("--log"), file]);
+        refused(&out, "an input of this command; it would be destroyed");
+        assert_eq!(std::fs::read_to_string(file).unwrap(), "{}");
+    }
+    // A pre-existing `X.partial` symlink is removed, never written through.
+    let victim = dir.join("victim");
+    std::fs::write(&victim, "precious").unwrap();
+    let log = dir.join("x.mcap");
+    std::os::unix::fs::symlink(&victim, dir.join("x.mcap.partial")).unwrap();
+    ok(&eval(&[Path::new("--log"), &log]));
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious");
+    let meta = std::fs::symlink_metadata(&log).unwrap();
+    assert!(meta.is_file(), "the log is a file of its own, not the link");
+    assert!(!dir.join("x.mcap.partial").exists());
+    // A `[[lo, hi]]` array is not read as ranges by position.
+    std::fs::write(&ranges, "[[3.5, 3.5]]").unwrap();
+    refused(
+        &eval(&[Path::new("--randomization"), &ranges]),
+        "must be a JSON object of named keys, not an array",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn optimum_tune_and_the_worst_case_search_are_bounded_and_print_safely() {
+    for (args, says) in [
+        (
+            vec!["optimum", MJCF, "--iterations", "1000000000000000"],
+            "--iterations must be in 1..=10000",
+        ),
+        (
+            vec!["optimum", MJCF, "--iterations", "18446744073709551615"],
+            "--iterations must be in 1..=10000",
+        ),
+        (
+            vec!["optimum", MJCF, "--threads", "100000"],
+            "--threads must be in 1..=256",
+        ),
+        (
+            vec!["tune", MJCF, "--episodes", "1000000000000"],
+            "--episodes must be in 1..=10000",
+        ),
+        (
+            vec!["tune", MJCF, "--threads", "0"],
+            "--threads must be in 1..=256",
+        ),
+        (
+            vec![
+                "eval",
+                MJCF,
+                "--controller",
+                "pid",
+                "--tolerance",
+                "worst",
+                "--tolerance-step",
+                "1e-12",
+            ],
+            "--tolerance-step must be at least 0.01 s",
+        ),
+        (
+            vec!["bench", MJCF, "--live-steps", "3000000000"],
+            "--live-steps must be at most 1000000000",
+        ),
+        (
+            vec!["train", MJCF, "--action-rate-penalty", "1e30"],
+            "--action-rate-penalty must be from 0 to 1000000",
+        ),
+    ] {
+        refused(&run(&args), says);
+    }
+    let small_tune = [
+        "tune",
+        MJCF,
+        "--episodes",
+        "1",
+        "--kick-at",
+        "0.3",
+        "--min-switch",
+        "0.2",
+        "--fold-hold",
+        "0",
+        "--push-rate",
+        "1",
+        "--threads",
+        "1",
+    ];
+    let small_optimum = [
+        "optimum",
+        MJCF,
+        "--population",
+        "5",
+        "--iterations",
+        "1",
+        "--threads",
+        "1",
+    ];
+    for args in [&small_tune[..], &small_optimum[..]] {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let out = Command::new(BIN).args(args).stdout(full).output().unwrap();
+        refused(&out, "cannot write to stdout: No space left on device");
+        let mut child = Command::new(BIN)
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        assert_eq!(stderr(&out), "", "quiet on a closed pipe");
+        assert_eq!(out.status.code(), Some(141));
+    }
+}
+
+#[test]
+fn resume_refuses_a_lost_log_and_never_splices_a_stray_eval_log() {
+    let dir = scratch("resume26");
+    let base = dir.join("base");
+    ok(&train_out(&base, &tiny(1200)));
+    let copy = |name: &str| {
+        let d = dir.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        for (f, bytes) in snapshot(&base) {
+            std::fs::write(d.join(f), bytes).unwrap();
+        }
+        d
+    };
+    let log = std::fs::read(base.join("train.mcap")).unwrap();
+    for (name, damage) in [
+        ("deleted", None),
+        ("garbage", Some(vec![0x5a; 5000])),
+        ("cut", Some(log[..3000].to_vec())),
+    ] {
+        let d = copy(name);
+        match damage {
+            None => std::fs::remove_file(d.join("train.mcap")).unwrap(),
+            Some(b) => std::fs::write(d.join("train.mcap"), b).unwrap(),
+        }
+        let before = snapshot(&d);
+        refused(
+            &train_resume(&d, &["--steps", "1800"]),
+            "validation rollouts the checkpoint has seen (deleted, damaged or cut)",
+        );
+        assert_eq!(snapshot(&d), before, "{name}: nothing changes");
+    }
+    // A killed `eval --log RUN/train.mcap` leaves a `.partial` of ddpg
+    // episodes: it is not the run's log and is never copied into it.
+    let stray = copy("stray");
+    let eval_log = dir.join("eval.mcap");
+    ok(&run(&[
+        "eval".as_ref(),
+        MJCF.as_ref(),
+        "--controller".as_ref(),
+        "ddpg".as_ref(),
+        "--policy".as_ref(),
+        base.as_os_str(),
+        "--episodes".as_ref(),
+        "3".as_ref(),
+        "--log".as_ref(),
+        eval_log.as_os_str(),
+    ]));
+    std::fs::copy(&eval_log, stray.join("train.mcap.partial")).unwrap();
+    let clean = copy("clean");
+    ok(&train_resume(&stray, &["--steps", "1800"]));
+    ok(&train_resume(&clean, &["--steps", "1800"]));
+    assert_eq!(
+        std::fs::read(stray.join("train.mcap")).unwrap(),
+        std::fs::read(clean.join("train.mcap")).unwrap(),
+        "the stray eval log is not spliced in"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_named_pipe_without_a_writer_is_read_at_once() {
+    let dir = scratch("fifo26");
+    let fifo = dir.join("p.mcap");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let start = std::time::Instant::now();
+    refused(
+        &run(&["compare".as_ref(), fifo.as_os_str()]),
+        "not an MCAP file",
+    );
+    assert!(start.elapsed() < std::time::Duration::from_secs(10));
+    let _ = std::fs::remove_dir_all(&dir);
+}
