@@ -601,7 +601,7 @@ fn an_edited_or_out_of_range_config_is_refused_on_resume() {
         (
             "garbage",
             Box::new(|c| *c = serde_json::json!("x")),
-            "parsing",
+            "must be a JSON object of named keys, not a string",
         ),
     ];
     for (name, edit, says) in cases {
