@@ -204,3 +204,30 @@ def test_reset_refuses_what_the_constructor_refuses():
     # A list of one number is an action.
     env.reset(seed=0, options={"push": None})
     assert math.isfinite(env.step([0.2])[1])
+
+
+def test_compare_refuses_forged_times_and_escapes_a_controller_name(tmp_path, shellflip):
+    """A forged log (negative or NaN times, a hold starting before the episode) is refused in
+    one line; a controller name holding a terminal escape is printed escaped, never raw."""
+    import subprocess
+
+    from synthlog import SynthEpisode, write_log
+
+    def episode(**kw):
+        n = 50
+        base = dict(seed=0, obs=np.zeros((n, sf.OBS_DIM)), action=np.zeros(n), reward=np.zeros(n),
+                    end="recovered", since=0.4)
+        return SynthEpisode(**{**base, **kw})
+
+    def compare(path):
+        return subprocess.run([str(shellflip), "compare", str(path)], capture_output=True, text=True)
+
+    for name, ep in [("since", episode(since=-5.0)), ("nan", episode(since=float("nan"))),
+                     ("late", episode(since=1e9))]:
+        proc = compare(write_log(tmp_path / f"{name}.mcap", "pid", [ep]))
+        assert proc.returncode == 2, proc.stdout
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
+    proc = compare(write_log(tmp_path / "esc.mcap", "a\x1b[2Jb", [episode()]))
+    assert proc.returncode == 0, proc.stderr
+    assert "\x1b" not in proc.stdout and "a\\u{1b}[2Jb" in proc.stdout, proc.stdout

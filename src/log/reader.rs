@@ -205,6 +205,15 @@ impl State {
                     e.t()
                 )))
             }
+            // The adjustment time is the hold window's start: within the episode.
+            (Some(_), Some(crate::rollout::Event::Recovered { t, since }))
+                if !(since.is_finite() && (0.0..=t).contains(&since)) =>
+            {
+                return Err(Error::new(format!(
+                    "episode {} recovered at t = {t} s since {since} s: the hold must start within the episode",
+                    m.episode
+                )))
+            }
             (Some(tr), Some(e)) if tr.episode == m.episode => tr.events.push(e),
             _ => {
                 return Err(Error::new(format!(
