@@ -89,6 +89,13 @@ fn merge(base: &mut Value, user: &Value, path: &str) -> Result<(), Error> {
         let name = format!("{path}{k}");
         match b.get_mut(k) {
             Some(slot) if slot.is_object() && v.is_object() => merge(slot, v, &format!("{name}."))?,
+            // A settings object (or an absent one: the push, the ranges) is
+            // given by its keys, never as an array read field by field.
+            Some(slot) if (slot.is_object() || slot.is_null()) && v.is_array() => {
+                return Err(Error::new(format!(
+                    "env config key '{name}' must be an object of named keys, not an array"
+                )))
+            }
             Some(slot) => *slot = v.clone(),
             None => return Err(Error::new(format!("unknown env config key '{name}'"))),
         }
@@ -158,6 +165,17 @@ struct PyEnv {
     ended: bool,
 }
 
+/// The environment `slf` for one call, or a `ShellflipError` when another
+/// Python thread is inside one of its calls (they release the GIL while the
+/// physics runs): an env belongs to one thread at a time.
+fn exclusive<'py>(slf: &Bound<'py, PyEnv>) -> PyResult<PyRefMut<'py, PyEnv>> {
+    slf.try_borrow_mut().map_err(|_| {
+        ShellflipError::new_err(
+            "this environment is in use by another thread (a call of it is running): give each thread its own environment",
+        )
+    })
+}
+
 impl PyEnv {
     /// The environment (exclusive through `&mut self`).
     fn sim(&mut self) -> &mut Sim {
@@ -207,35 +225,36 @@ impl PyEnv {
 
     /// Starts an episode from `seed` (the Rust `Env::reset`).
     fn reset<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         seed: u64,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-        let sim = self
+        let mut this = exclusive(slf)?;
+        let this = &mut *this;
+        let sim = this
             .sim
             .get_mut()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
         let obs = py
             .detach(|| sim.with_dependent_mut(|_, env| env.reset(Start::Seed(seed))))
             .map_err(py_err)?;
-        self.begin_trace(seed);
-        self.reset_result(py, &obs)
+        this.begin_trace(seed);
+        this.reset_result(py, &obs)
     }
 
     /// Starts an episode from `inverted` rolled by `roll` (rad) at `roll_rate`
     /// (rad/s), hips at `legs` (rad); `seed` is only recorded in the trace.
     fn reset_to<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         roll: f64,
         roll_rate: f64,
         legs: [f64; 4],
         seed: u64,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-        if !(roll.is_finite() && roll_rate.is_finite() && legs.iter().all(|l| l.is_finite())) {
-            return Err(ShellflipError::new_err("start state must be finite"));
-        }
-        let sim = self
+        let mut this = exclusive(slf)?;
+        let this = &mut *this;
+        let sim = this
             .sim
             .get_mut()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
@@ -250,13 +269,18 @@ impl PyEnv {
                 })
             })
             .map_err(py_err)?;
-        self.begin_trace(seed);
-        self.reset_result(py, &obs)
+        this.begin_trace(seed);
+        this.reset_result(py, &obs)
     }
 
     /// Sets the push of the next episodes (`None`: no push).
     #[pyo3(signature = (force_n=None, start_s=1.0, duration_s=0.2))]
-    fn set_push(&mut self, force_n: Option<f64>, start_s: f64, duration_s: f64) -> PyResult<()> {
+    fn set_push(
+        slf: &Bound<'_, Self>,
+        force_n: Option<f64>,
+        start_s: f64,
+        duration_s: f64,
+    ) -> PyResult<()> {
         let push = match force_n {
             Some(force_n) => {
                 let p = Push {
@@ -268,7 +292,8 @@ impl PyEnv {
             }
             None => None,
         };
-        self.sim()
+        exclusive(slf)?
+            .sim()
             .with_dependent_mut(|_, env| env.set_push(push))
             .map_err(py_err)
     }
@@ -277,7 +302,7 @@ impl PyEnv {
     /// `(obs, reward, terminated, truncated, info)`.
     #[allow(clippy::type_complexity)]
     fn step<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
     ) -> PyResult<(
@@ -288,12 +313,14 @@ impl PyEnv {
         Bound<'py, PyDict>,
     )> {
         let a = action_value(action)?;
-        let sim = self
+        let mut this = exclusive(slf)?;
+        let this = &mut *this;
+        let sim = this
             .sim
             .get_mut()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
-        let recorder = &mut self.recorder;
-        let ended = &mut self.ended;
+        let recorder = &mut this.recorder;
+        let ended = &mut this.ended;
         let step: Step = py
             .detach(|| {
                 sim.with_dependent_mut(|_, env| {
@@ -326,8 +353,8 @@ impl PyEnv {
 
     /// Control period (s).
     #[getter]
-    fn dt(&mut self) -> f64 {
-        self.sim().borrow_dependent().dt()
+    fn dt(slf: &Bound<'_, Self>) -> PyResult<f64> {
+        Ok(exclusive(slf)?.sim().borrow_dependent().dt())
     }
 
     /// Length of the observation.
@@ -338,8 +365,8 @@ impl PyEnv {
 
     /// The env config in force (push included), as JSON.
     #[getter]
-    fn config_json(&mut self) -> PyResult<String> {
-        serde_json::to_string(self.sim().borrow_dependent().config()).map_err(py_err)
+    fn config_json(slf: &Bound<'_, Self>) -> PyResult<String> {
+        serde_json::to_string(exclusive(slf)?.sim().borrow_dependent().config()).map_err(py_err)
     }
 
     /// The current episode has ended (terminated or truncated).
@@ -383,12 +410,17 @@ impl PyLog {
         }
         let parameters: Value = serde_json::from_str(parameters_json)
             .map_err(|e| ShellflipError::new_err(format!("parameters are not valid JSON: {e}")))?;
-        // The binary's output rule: never over the model (an input), a device or a directory.
-        let path = shellflip::files::output_target(&path, "log", &[std::path::Path::new(mjcf)])
+        // The binary's output rule, `.partial` name included: never over the
+        // model (an input), a device or a directory.
+        let path = shellflip::log::check_output(&path, "log", &[std::path::Path::new(mjcf)])
             .map_err(py_err)?;
         let world = World::load(mjcf, &EnvConfig::default()).map_err(py_err)?;
-        let mjcf_text = std::fs::read_to_string(mjcf)
-            .map_err(|e| py_err(Error::new(format!("cannot read {mjcf}: {e}"))))?;
+        let mjcf_text = shellflip::files::read_text(
+            std::path::Path::new(mjcf),
+            "the model",
+            shellflip::files::MAX_MJCF_BYTES,
+        )
+        .map_err(py_err)?;
         let info = RunInfo {
             controller: controller.to_string(),
             seed,
@@ -412,7 +444,8 @@ impl PyLog {
     }
 
     /// Appends the episode `env` just finished.
-    fn add(&mut self, env: PyRef<'_, PyEnv>) -> PyResult<()> {
+    fn add(&mut self, env: &Bound<'_, PyEnv>) -> PyResult<()> {
+        let env = exclusive(env)?;
         let writer = self.writer.as_mut().ok_or_else(|| {
             ShellflipError::new_err(format!("log {} is already finished", self.path.display()))
         })?;
@@ -439,6 +472,21 @@ impl PyLog {
         })?;
         let row = table2(&self.controller, &self.traces, None);
         writer.finish(&row).map_err(py_err)
+    }
+
+    /// Gives the log up (after an exception): its `.partial` file is removed
+    /// and nothing is written under its name.
+    fn abandon(&mut self) {
+        if let Some(writer) = self.writer.take() {
+            writer.abandon();
+        }
+    }
+}
+
+impl Drop for PyLog {
+    /// A log dropped unfinished leaves no `.partial` file behind.
+    fn drop(&mut self) {
+        self.abandon();
     }
 }
 
