@@ -157,7 +157,8 @@ def test_errors_are_exceptions_with_the_binarys_messages(tmp_path, shellflip):
     noshell.write_text("<mujoco><worldbody><geom name='floor' type='plane' size='1 1 1'/></worldbody></mujoco>\n")
     with pytest.raises(sf.ShellflipError) as e:
         gym.make("shellflip/Recovery-v0", mjcf=str(noshell))
-    assert str(e.value) == _cli_error("inspect", noshell)
+    # The first problem and the count of the rest, as every command but `inspect` (which lists them all) says.
+    assert str(e.value) == _cli_error("bench", noshell)
 
     env = make(config={"time_limit_s": 0.04})
     env.reset(seed=0)
