@@ -93,6 +93,13 @@ impl Value for Vec<usize> {
     }
 }
 
+/// Whether a count setting is 0, its "off": such a setting is left out of
+/// its serde form when off, so that files written before it existed and
+/// files written with it off are the same (`#[serde(skip_serializing_if)]`).
+pub fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
 /// The first of the named `values` that is not finite and at least 0 (a
 /// refusal names it).
 pub fn first_negative(values: &[(&'static str, f64)]) -> Option<&'static str> {

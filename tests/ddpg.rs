@@ -797,3 +797,91 @@ fn the_shaping_discount_is_the_learners_gamma() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A run that the stopping rule ends (`Schedule::stop_when_done`) leaves a
+/// finished run directory, and resuming it trains on to its steps exactly as
+/// the same run without the rule.
+#[test]
+fn a_run_stopped_when_done_resumes_to_its_full_length_exactly() {
+    let stop = AtomicBool::new(false);
+    let hyper = small();
+    let (plain, done) = (scratch("plain"), scratch("done"));
+    let mjcf = Path::new(MJCF);
+    start(
+        mjcf,
+        &plain,
+        7,
+        1,
+        hyper.clone(),
+        short(9_000),
+        &options(&stop, None),
+    )
+    .unwrap();
+    let rule = Schedule {
+        stop_when_done: 2,
+        ..short(9_000)
+    };
+    let first = start(
+        mjcf,
+        &done,
+        7,
+        1,
+        hyper.clone(),
+        rule,
+        &options(&stop, Some(2_500)),
+    )
+    .unwrap();
+    assert!(matches!(first, Outcome::Interrupted { .. }));
+    // A small run learns nothing in seconds: its one validation so far is
+    // rewritten as a perfect one (100 %, 1 s, which no later validation can
+    // beat). Only the rule reads the validations' record.
+    rewrite_header(&checkpoint_path(&done), |header| {
+        let validations = header["extra"]["validations"].as_array_mut().unwrap();
+        assert_eq!(validations.len(), 1);
+        validations[0]["success_rate"] = serde_json::json!(1.0);
+        validations[0]["median_s"] = serde_json::json!(1.0);
+    });
+    let Outcome::Finished(row) = resume(mjcf, &done, &options(&stop, None)).unwrap() else {
+        panic!("expected the rule to end the run")
+    };
+    let read_validations = |dir: &Path| -> shellflip::train::ValidationFile {
+        serde_json::from_slice(&std::fs::read(dir.join("validation.json")).unwrap()).unwrap()
+    };
+    // Done at the validation two after the perfect one (at 6 000 env steps).
+    let file = read_validations(&done);
+    assert_eq!(file.validations.len(), 3);
+    let at = file.done_at_env_steps.expect("stopped when done");
+    assert_eq!(at, file.validations[2].env_steps);
+    assert!((6_000..9_000).contains(&at), "done at {at}");
+    assert_eq!(agent_of(&done, &hyper).counters.env_steps, at);
+    // The directory of a finished run: eval.json of the final evaluation,
+    // train.mcap completed with every validation rollout.
+    let eval: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(done.join("eval.json")).unwrap()).unwrap();
+    assert_eq!(eval, serde_json::to_value(&row).unwrap());
+    let rollouts = |dir: &Path| {
+        shellflip::log::read_run(&dir.join("train.mcap"))
+            .unwrap()
+            .traces
+    };
+    assert_eq!(rollouts(&done).len(), 3 * 2);
+    assert!(read_validations(&plain).done_at_env_steps.is_none());
+
+    // Resumed, it trains on to its 9 000 steps without the rule.
+    let again = resume(mjcf, &done, &options(&stop, None)).unwrap();
+    assert!(matches!(again, Outcome::Finished(_)));
+    let (a, b) = (agent_of(&plain, &hyper), agent_of(&done, &hyper));
+    assert_eq!(a.counters, b.counters);
+    assert_eq!(weight_bits(&a), weight_bits(&b));
+    assert_eq!(
+        std::fs::read(plain.join("eval.json")).unwrap(),
+        std::fs::read(done.join("eval.json")).unwrap()
+    );
+    assert_eq!(rollouts(&plain), rollouts(&done));
+    assert_eq!(read_validations(&done).done_at_env_steps, Some(at));
+    // Now it is finished: nothing more to do.
+    let err = resume(mjcf, &done, &options(&stop, None)).unwrap_err();
+    assert!(err.to_string().contains("is finished"), "{err}");
+    std::fs::remove_dir_all(&plain).unwrap();
+    std::fs::remove_dir_all(&done).unwrap();
+}

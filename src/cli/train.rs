@@ -259,6 +259,9 @@ impl Bar {
                     100.0 * v.success_rate
                 ));
             }
+            Event::Done { env_steps, steps } => say(format!(
+                "done at {env_steps} env steps: the best validation has stopped improving (--resume trains on to {steps})"
+            )),
             Event::Restart { number, restart } => say(format!(
                 "restart {number} at {} env steps: {}; new weights, replay and warm-up",
                 restart.env_steps, restart.why

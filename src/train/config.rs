@@ -60,6 +60,14 @@ crate::settings! {
         /// (0: none; `docs/model.md`).
         #[serde(default)]
         pub action_rate_penalty: f64 = 0.0,
+        /// Stop the run when it is done (0: never): once the best validation
+        /// so far recovered at least 99 % and the best validation's median
+        /// adjustment time has not improved by 1 % or more over the last this
+        /// many validations. The run then ends as at its last step (final
+        /// evaluation, eval.json, checkpoint); resuming it trains on to `steps`
+        /// without the rule, exactly as if it had not stopped.
+        #[serde(default, skip_serializing_if = "crate::settings::is_zero")]
+        pub stop_when_done: usize = 0,
     }
 }
 
@@ -122,6 +130,12 @@ impl Schedule {
             return bad(
                 &["action_rate_penalty"],
                 "`action_rate_penalty` must be finite and at least 0",
+            );
+        }
+        if self.stop_when_done > 1_000 {
+            return bad(
+                &["stop_when_done"],
+                "`stop_when_done` must be at most 1000 validations",
             );
         }
         if !(0.0..=1.0).contains(&self.restart_min_success) {

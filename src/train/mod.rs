@@ -67,8 +67,9 @@ pub struct Options<'a> {
 
 /// What a run reports as it goes ([`Options::report`]), in this order:
 /// `Started`, then per episode `Episode` with a `Validation` or `Restart`
-/// between them when one is made, then `Stopped` or `Trained` (before the
-/// final evaluation, whose row the [`Outcome`] holds).
+/// between them when one is made (and `Done` after the validation that
+/// stopped it), then `Stopped` or `Trained` (before the final evaluation,
+/// whose row the [`Outcome`] holds).
 #[derive(Debug, Clone, Copy)]
 pub enum Event<'a> {
     /// The run begins (or resumes) at `env_steps` of `steps`.
@@ -77,6 +78,9 @@ pub enum Event<'a> {
     Episode { env_steps: u64, status: &'a str },
     /// A validation was made.
     Validation(&'a Validation),
+    /// The stopping rule (`Schedule::stop_when_done`) ended the run at
+    /// `env_steps` of `steps`: the final evaluation follows.
+    Done { env_steps: u64, steps: u64 },
     /// The attempt was given up: restart number `number`.
     Restart { number: u64, restart: &'a Restart },
     /// Stopped at an episode boundary and checkpointed.
@@ -248,11 +252,11 @@ pub fn resume_with(
     };
     if extended {
         write_config(&run, &config)?;
-        // The final evaluation of the shorter run no longer describes this one.
-        if run.eval().exists() {
-            std::fs::remove_file(run.eval())
-                .context(format!("removing {}", run.eval().display()))?;
-        }
+    }
+    // The final evaluation of the shorter run (or of the one the stopping
+    // rule ended) no longer describes this one.
+    if (extended || progress.done_at.is_some()) && run.eval().exists() {
+        std::fs::remove_file(run.eval()).context(format!("removing {}", run.eval().display()))?;
     }
     run_loop(
         &model, &robot, &text, &run, &config, agent, progress, old_log, opts,
@@ -281,8 +285,9 @@ fn richest_log(run: &RunDir) -> Result<Option<Vec<u8>>> {
     Ok(best.map(|(_, b)| b))
 }
 
-/// Trains until `config.schedule.steps`, validating and checkpointing on the way,
-/// then evaluates the run's policy on the final seeds.
+/// Trains until `config.schedule.steps` (or until the stopping rule says the
+/// run is done), validating and checkpointing on the way, then evaluates the
+/// run's policy on the final seeds.
 #[allow(clippy::too_many_arguments)]
 fn run_loop(
     model: &Model,
@@ -336,6 +341,13 @@ fn run_loop(
             let v = trainer.validate()?;
             report(Event::Validation(&v));
             trainer.checkpoint()?;
+            if trainer.done() {
+                report(Event::Done {
+                    env_steps: trainer.env_steps(),
+                    steps,
+                });
+                break;
+            }
         }
         if let Some(r) = trainer.restart_if_stuck(before)? {
             report(Event::Restart {

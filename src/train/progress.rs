@@ -10,6 +10,13 @@ use serde::{Deserialize, Serialize};
 /// Validation success rate from which a run counts as solved (usable).
 pub const SOLVED: f64 = 0.95;
 
+/// Validation success rate from which a run can be done ([`Schedule::stop_when_done`]).
+pub const DONE_SUCCESS: f64 = 0.99;
+
+/// Relative shortening of the best median adjustment time that still counts
+/// as progress ([`Schedule::stop_when_done`]).
+pub const DONE_IMPROVEMENT: f64 = 0.01;
+
 /// How well the current actor did on the validation seeds: the run keeps the
 /// actor of the best score as its policy. Better means a higher success
 /// rate; at equal success a shorter median adjustment time (any beats none);
@@ -99,6 +106,10 @@ pub(super) struct Progress {
     /// process took the run over (the sum over earlier processes of a resumed run).
     #[serde(default)]
     pub(super) wall_s: f64,
+    /// Env steps at which the stopping rule ended the run
+    /// ([`Schedule::stop_when_done`]); a resumption trains on without it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(super) done_at: Option<u64>,
 }
 
 /// One validation of a run: the current actor on the validation seeds.
@@ -139,6 +150,26 @@ pub struct ValidationFile {
     /// Wall-clock seconds of the run so far, all processes of a resumed run
     /// together (at the end: training, validations and the final evaluation).
     pub wall_s: f64,
+    /// Env steps at which the run stopped because it was done
+    /// ([`Schedule::stop_when_done`]; absent if it never did).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub done_at_env_steps: Option<u64>,
+}
+
+/// The best of `validations` by success rate, then by the shorter median
+/// adjustment time (any beats none): (success rate, median) — the order of
+/// [`Score`] without the mean return.
+fn best_of(validations: &[Validation]) -> Option<(f64, Option<f64>)> {
+    let key = |v: &Validation| Score {
+        success_rate: v.success_rate,
+        median_s: v.median_s,
+        mean_return: 0.0,
+    };
+    validations
+        .iter()
+        .map(key)
+        .reduce(|best, s| if s.beats(&best) { s } else { best })
+        .map(|s| (s.success_rate, s.median_s))
 }
 
 impl Progress {
@@ -151,7 +182,27 @@ impl Progress {
             solved_at_env_steps: solved.map(|v| v.env_steps),
             solved_at_wall_s: solved.map(|v| v.wall_s),
             wall_s: self.wall_s,
+            done_at_env_steps: self.done_at,
         }
+    }
+
+    /// Whether the run is done by the rule of [`Schedule::stop_when_done`]
+    /// with `last` validations (0: never): the best of the validations before
+    /// the last `last` recovered at least [`DONE_SUCCESS`], and the best of all
+    /// is no better in success and less than [`DONE_IMPROVEMENT`] shorter in
+    /// median adjustment time.
+    pub(super) fn is_done(&self, last: usize) -> bool {
+        let n = self.validations.len();
+        if last == 0 || n <= last {
+            return false;
+        }
+        let (Some((then, Some(then_median))), Some((now, Some(now_median)))) = (
+            best_of(&self.validations[..n - last]),
+            best_of(&self.validations),
+        ) else {
+            return false;
+        };
+        then >= DONE_SUCCESS && now <= then && now_median > (1.0 - DONE_IMPROVEMENT) * then_median
     }
 
     /// Why the current attempt should be given up, if it should (see
@@ -249,6 +300,51 @@ mod tests {
         assert!(!score(0.5, Some(6.0), 0.0).beats(&fast));
         assert!(score(0.6, Some(9.0), -150.0).beats(&fast));
         assert!(score(0.5, Some(5.0), -90.0).beats(&fast));
+    }
+
+    #[test]
+    fn a_run_is_done_when_its_best_validation_has_stopped_improving() {
+        let v = |success_rate: f64, median_s: Option<f64>| Validation {
+            env_steps: 0,
+            attempt: 0,
+            success_rate,
+            median_s,
+            wall_s: 0.0,
+        };
+        let progress = |vs: Vec<Validation>| Progress {
+            validations: vs,
+            ..Progress::default()
+        };
+        // 100 % at 5.0 s, then two validations no better by 1 %: done with 2, not with 3.
+        let flat = progress(vec![
+            v(0.5, Some(6.0)),
+            v(1.0, Some(5.0)),
+            v(1.0, Some(4.96)),
+            v(0.9, Some(4.0)),
+        ]);
+        assert!(flat.is_done(2));
+        assert!(!flat.is_done(3));
+        assert!(!flat.is_done(0), "0 turns the rule off");
+        // A 1 % shorter median within the window is progress.
+        let faster = progress(vec![
+            v(1.0, Some(5.0)),
+            v(1.0, Some(4.95)),
+            v(1.0, Some(5.1)),
+        ]);
+        assert!(!faster.is_done(2));
+        assert!(faster.is_done(1));
+        // Below 99 % before the window: not done, however flat.
+        let short = progress(vec![
+            v(0.95, Some(5.0)),
+            v(0.95, Some(5.0)),
+            v(0.95, Some(5.0)),
+        ]);
+        assert!(!short.is_done(1));
+        // A higher success rate within the window is progress too.
+        let more = progress(vec![v(0.99, Some(5.0)), v(1.0, Some(5.2))]);
+        assert!(!more.is_done(1));
+        // Too few validations for the window.
+        assert!(!progress(vec![v(1.0, Some(5.0))]).is_done(1));
     }
 
     #[test]

@@ -181,6 +181,19 @@ impl<'a> Trainer<'a> {
         Ok(validation)
     }
 
+    /// Whether the run is done by its schedule's stopping rule
+    /// (`Schedule::stop_when_done`), checked after a validation; if so,
+    /// records where it stopped. Once a run has stopped, the rule is off for
+    /// the rest of it (a resumption trains on to its steps).
+    pub fn done(&mut self) -> bool {
+        let p = &mut self.progress;
+        if p.done_at.is_some() || !p.is_done(self.config.schedule.stop_when_done) {
+            return false;
+        }
+        p.done_at = Some(self.agent.counters.env_steps);
+        true
+    }
+
     /// Starts a new attempt if the current one should be given up after the
     /// episode that began at `before` env steps (see `Schedule::restart_after`).
     pub fn restart_if_stuck(&mut self, before: u64) -> Result<Option<Restart>> {
