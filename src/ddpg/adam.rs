@@ -50,26 +50,18 @@ impl Adam {
         })
     }
 
-    /// Clears the gradient of `net`.
-    pub fn zero_grad(net: &Net) {
-        let mut g = net.params().grad();
-        if g.defined() {
-            let _ = g.zero_();
-        }
-    }
-
-    /// One Adam step on `net` with its current gradient.
-    pub fn step(&mut self, net: &Net) {
+    /// One Adam step on `net` with the gradient `g` of its trainable numbers
+    /// (flat, as [`Net::gradients`] gives it).
+    pub fn step(&mut self, net: &Net, g: &Tensor) {
         self.t += 1;
         let bc1 = 1.0 - ADAM_BETA1.powi(self.t as i32);
         let bc2 = 1.0 - ADAM_BETA2.powi(self.t as i32);
         tch::no_grad(|| {
-            let g = net.params().grad();
-            let _ = self.m.lerp_(&g, 1.0 - ADAM_BETA1);
+            let _ = self.m.lerp_(g, 1.0 - ADAM_BETA1);
             let _ = self
                 .v
                 .g_mul_scalar_(ADAM_BETA2)
-                .addcmul_(&g, &(&g * (1.0 - ADAM_BETA2)));
+                .addcmul_(g, &(g * (1.0 - ADAM_BETA2)));
             let denom = (&self.v / bc2).sqrt() + ADAM_EPS;
             let _ = net
                 .params()
@@ -102,9 +94,7 @@ mod tests {
             // A gradient of its own every step: d/dθ Σ θ·g = g.
             let g: Vec<f32> = (0..n).map(|_| rng.normal() as f32).collect();
             let g = Tensor::from_slice(&g);
-            Adam::zero_grad(&net);
-            (net.params() * &g).sum(Kind::Float).backward();
-            ours.step(&net);
+            ours.step(&net, &g);
             theirs.zero_grad();
             (&w * &g).sum(Kind::Float).backward();
             theirs.step();

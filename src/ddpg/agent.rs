@@ -396,15 +396,15 @@ impl Agent {
                 .mean(Kind::Float)
         };
         let mut critic_loss = mse(&self.critic);
-        Adam::zero_grad(&self.critic);
+        let mut critics = vec![&self.critic];
         if let Some(c2) = &self.critic2 {
             critic_loss = &critic_loss + mse(&c2.net);
-            Adam::zero_grad(&c2.net);
+            critics.push(&c2.net);
         }
-        critic_loss.f_backward()?;
-        self.critic_opt.step(&self.critic);
+        let grads = Net::gradients(&critic_loss, &critics)?;
+        self.critic_opt.step(&self.critic, &grads[0]);
         if let Some(c2) = &mut self.critic2 {
-            c2.opt.step(&c2.net);
+            c2.opt.step(&c2.net, &grads[1]);
         }
         let critic_loss = critic_loss.f_double_value(&[])?;
         let delayed = !self.counters.updates.is_multiple_of(h.policy_delay);
@@ -424,12 +424,10 @@ impl Agent {
             .forward(&s, Some(&pre.tanh()), false, h)
             .mean(Kind::Float)
             + pre.square().mean(Kind::Float) * h.pre_tanh_penalty;
-        Adam::zero_grad(&self.actor);
-        let backward = actor_loss.f_backward();
+        let grads = Net::gradients(&actor_loss, &[&self.actor]);
         // The critic learns again whether or not the backward pass failed.
         self.critic.set_trainable(true);
-        backward?;
-        self.actor_opt.step(&self.actor);
+        self.actor_opt.step(&self.actor, &grads?[0]);
 
         // 3. Targets trail the online networks (with the actor's cadence).
         self.target_actor.soft_update(&self.actor, h.tau);

@@ -10,12 +10,19 @@ use crate::rng::Rng;
 use tch::Tensor;
 
 /// An MLP with batch normalization of its state input. Its trainable numbers
-/// live in ONE leaf tensor (so Adam and the soft update are a few whole-tensor
+/// live in ONE tensor (so Adam and the soft update are a few whole-tensor
 /// operations), laid out by its [`Layout`]; the running statistics are a
-/// second tensor.
+/// second tensor. The forward pass reads the numbers through `parts`, one
+/// autograd leaf per weight and bias sharing the flat tensor's storage, made
+/// once: no view of the flat tensor is made per forward pass, and a gradient
+/// is one per part, concatenated ([`Net::gradients`]), instead of a
+/// full-length zero-padded one per part summed up.
 pub struct Net {
     pub role: Role,
     params: Tensor,
+    /// The parts of `params` in the order of [`Layout::tensors`] (bn.weight,
+    /// bn.bias, then each layer's weight and bias): leaves over its storage.
+    parts: Vec<Tensor>,
     stats: Tensor,
     /// Where each number of `params` is.
     pub layout: Layout,
@@ -42,10 +49,35 @@ impl Net {
             values.extend((0..n).map(|_| rng.range(-bound, bound) as f32));
         }
         let stats: Vec<f32> = [vec![0.0; FEAT_DIM], vec![1.0; FEAT_DIM]].concat();
+        Net::of(
+            role,
+            Tensor::from_slice(&values),
+            Tensor::from_slice(&stats),
+            layout,
+            true,
+        )
+    }
+
+    /// The network of `role` with trainable numbers `params` and running
+    /// statistics `stats` laid out by `layout`; `trainable`: whether
+    /// gradients are taken with respect to its parts.
+    fn of(role: Role, params: Tensor, stats: Tensor, layout: Layout, trainable: bool) -> Net {
+        let parts = layout
+            .tensors()
+            .into_iter()
+            .map(|(_, shape, offset)| {
+                params
+                    .narrow(0, offset as i64, shape.iter().product())
+                    .view(shape.as_slice())
+                    .detach()
+                    .set_requires_grad(trainable)
+            })
+            .collect();
         Net {
             role,
-            params: Tensor::from_slice(&values).set_requires_grad(true),
-            stats: Tensor::from_slice(&stats),
+            params,
+            parts,
+            stats,
             layout,
         }
     }
@@ -73,12 +105,13 @@ impl Net {
             ),
             ));
         }
-        Ok(Net {
+        Ok(Net::of(
             role,
-            params: Tensor::from_slice(&params).set_requires_grad(true),
-            stats: Tensor::from_slice(&stats),
+            Tensor::from_slice(&params),
+            Tensor::from_slice(&stats),
             layout,
-        })
+            true,
+        ))
     }
 
     /// Adds every tensor of [`Net::named`] to `out` as `prefix.name`.
@@ -89,15 +122,36 @@ impl Net {
         Ok(())
     }
 
-    /// The trainable numbers: the one leaf tensor an optimizer updates.
+    /// The trainable numbers: the one tensor an optimizer updates (in
+    /// place, under `no_grad`; the parts see the change).
     pub fn params(&self) -> &Tensor {
         &self.params
+    }
+
+    /// The gradient of the scalar `loss` with respect to the trainable
+    /// numbers of each of `nets`, each flat in its `params`' layout: one
+    /// backward pass through `loss`'s graph (which it frees).
+    pub fn gradients(loss: &Tensor, nets: &[&Net]) -> Result<Vec<Tensor>> {
+        let inputs: Vec<&Tensor> = nets.iter().flat_map(|n| &n.parts).collect();
+        let mut grads = Tensor::f_run_backward(&[loss], &inputs, false, false)?.into_iter();
+        nets.iter()
+            .map(|n| {
+                let flat: Vec<Tensor> = grads
+                    .by_ref()
+                    .take(n.parts.len())
+                    .map(|g| g.f_reshape([-1]))
+                    .collect::<std::result::Result<_, _>>()?;
+                Ok(Tensor::f_cat(&flat, 0)?)
+            })
+            .collect()
     }
 
     /// Whether gradients flow to the trainable numbers (off: the network is a
     /// fixed function, as the critic is in the actor's update).
     pub fn set_trainable(&self, on: bool) {
-        let _ = self.params.set_requires_grad(on);
+        for p in &self.parts {
+            let _ = p.set_requires_grad(on);
+        }
     }
 
     /// Copies the trainable numbers into `params` and the running statistics
@@ -108,14 +162,6 @@ impl Net {
         Ok(())
     }
 
-    /// `n` numbers of `params` from `offset` as a tensor of `shape` (a view:
-    /// gradients flow to `params`).
-    fn part(&self, offset: usize, shape: &[i64]) -> Tensor {
-        self.params
-            .narrow(0, offset as i64, shape.iter().product())
-            .view(shape)
-    }
-
     /// Every tensor by name (views; the running statistics after `bn.bias`),
     /// for checkpoints and export.
     pub fn named(&self) -> Vec<(String, Tensor)> {
@@ -124,7 +170,8 @@ impl Net {
             .layout
             .tensors()
             .into_iter()
-            .map(|(name, shape, offset)| (name, self.part(offset, &shape).detach()))
+            .zip(&self.parts)
+            .map(|((name, _, _), part)| (name, part.detach()))
             .collect();
         out.insert(2, (STATS[0].into(), self.stats.narrow(0, 0, f)));
         out.insert(3, (STATS[1].into(), self.stats.narrow(0, f, f)));
@@ -154,8 +201,8 @@ impl Net {
         let f = FEAT_DIM as i64;
         let (mean, var) = (self.stats.narrow(0, 0, f), self.stats.narrow(0, f, f));
         let mut h = s.batch_norm(
-            Some(&self.part(Layout::BN_WEIGHT, &[f])),
-            Some(&self.part(Layout::BN_BIAS, &[f])),
+            Some(&self.parts[0]),
+            Some(&self.parts[1]),
             Some(&mean),
             Some(&var),
             train,
@@ -167,9 +214,8 @@ impl Net {
             h = Tensor::cat(&[&h, a], 1);
         }
         let last = self.layout.layers.len() - 1;
-        for (l, d) in self.layout.layers.iter().enumerate() {
-            let (o, i) = (d.outputs as i64, d.inputs as i64);
-            h = h.linear(&self.part(d.weight, &[o, i]), Some(self.part(d.bias, &[o])));
+        for l in 0..self.layout.layers.len() {
+            h = h.linear(&self.parts[2 + 2 * l], Some(&self.parts[3 + 2 * l]));
             if l < last {
                 h = h.relu();
             }
@@ -179,12 +225,13 @@ impl Net {
 
     /// A copy with its own storage and no gradient (for the target networks).
     pub fn detached_copy(&self) -> Net {
-        Net {
-            role: self.role,
-            params: self.params.detach().copy(),
-            stats: self.stats.copy(),
-            layout: self.layout.clone(),
-        }
+        Net::of(
+            self.role,
+            self.params.detach().copy(),
+            self.stats.copy(),
+            self.layout.clone(),
+            false,
+        )
     }
 
     /// Polyak averaging, running statistics included: self ← τ·src + (1 − τ)·self.
