@@ -69,6 +69,7 @@ fn training_reports_its_progress_in_order() {
                 format!("episode {env_steps}")
             }
             Event::Validation(v) => format!("validation {}", v.env_steps),
+            Event::Done { env_steps, .. } => format!("done {env_steps}"),
             Event::Restart { number, .. } => format!("restart {number}"),
             Event::Stopped => "stopped".into(),
             Event::Trained(t) => format!("trained {} {}", t.env_steps, t.final_episodes),
