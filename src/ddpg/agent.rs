@@ -419,14 +419,16 @@ impl Agent {
         //    optional penalty on μ's pre-tanh output.
         self.critic.set_trainable(false);
         let pre = self.actor.last_linear(&s, None, true, h);
-        let mut actor_loss = -self
+        let q_loss = -self
             .critic
             .forward(&s, Some(&pre.tanh()), false, h)
             .mean(Kind::Float);
         // Off (0), the penalty would add exact zeros to the loss and its gradient.
-        if h.pre_tanh_penalty != 0.0 {
-            actor_loss = actor_loss + pre.square().mean(Kind::Float) * h.pre_tanh_penalty;
-        }
+        let actor_loss = if h.pre_tanh_penalty != 0.0 {
+            q_loss + pre.square().mean(Kind::Float) * h.pre_tanh_penalty
+        } else {
+            q_loss
+        };
         let grads = Net::gradients(&actor_loss, &[&self.actor]);
         // The critic learns again whether or not the backward pass failed.
         self.critic.set_trainable(true);
