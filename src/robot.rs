@@ -7,8 +7,7 @@ use crate::sim::{Data, GeomKind, Model, ObjType, SimError};
 
 pub mod contract;
 
-/// Leg names in model order: front-left, front-right, hind-left, hind-right.
-pub const LEGS: [&str; 4] = ["fl", "fr", "hl", "hr"];
+pub use contract::LEGS;
 
 /// Ids and addresses of the robot's parts, and its measured geometry.
 #[derive(Debug, Clone)]

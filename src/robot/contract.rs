@@ -2,8 +2,10 @@
 //! MJCF (docs/robot.md), checked all at once so that `shellflip inspect`
 //! lists every problem of a model, one line each.
 
-use super::LEGS;
 use crate::sim::{GeomKind, Model, ObjType, SensorKind};
+
+/// Leg names in model order: front-left, front-right, hind-left, hind-right.
+pub const LEGS: [&str; 4] = ["fl", "fr", "hl", "hr"];
 
 /// Smallest and largest physics timestep accepted (s): below, measuring the
 /// model alone takes minutes of steps; above, contacts are not resolved.
