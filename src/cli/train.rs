@@ -89,6 +89,8 @@ pub fn apply_resume_flags(
             "seed" => serde_json::json!(config.seed),
             "threads" => serde_json::json!(config.threads),
             "final_episodes" => serde_json::json!(config.final_episodes),
+            // Off (0), it is left out of config.json; still a setting to compare.
+            "stop_when_done" => serde_json::json!(config.schedule.stop_when_done),
             "steps" => {
                 let want = value.as_u64().unwrap_or(0);
                 let steps = &mut config.schedule.steps;
@@ -347,6 +349,13 @@ mod tests {
         assert!(err.unwrap_err().to_string().contains("not shortened"));
         apply_resume_flags(&mut config, &given("steps", serde_json::json!(300_000))).unwrap();
         assert_eq!(config.schedule.steps, 300_000);
+        // The stopping rule, off and so absent from config.json: 0 agrees, 5 contradicts.
+        apply_resume_flags(&mut config, &given("stop_when_done", serde_json::json!(0))).unwrap();
+        let err = apply_resume_flags(&mut config, &given("stop_when_done", serde_json::json!(5)));
+        assert!(err
+            .unwrap_err()
+            .to_string()
+            .contains("--stop-when-done 5 contradicts"));
     }
 
     #[test]
