@@ -102,7 +102,7 @@ pub fn model(mjcf: &Path, source: &Source) -> Result<Model> {
 /// asset paths are taken from `at`'s directory and which errors name as `at`.
 pub fn model_from_text(xml: &str, at: &Path, source: &Source) -> Result<Model> {
     let (mjcf, shown) = (at, at.display());
-    let (open, close) = worldbody(&xml)
+    let (open, close) = worldbody(xml)
         .ok_or_else(|| Error::new(format!("{shown}: no <worldbody> to put the terrain in")))?;
     let mut npy = None;
     let (hfield, pos_z) = match source {
