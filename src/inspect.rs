@@ -114,6 +114,7 @@ pub fn report(model: &Model, robot: &Robot) -> Result<Report> {
         })
         .collect();
     let rolling = robot.rolling(model)?;
+    let period = measure_period(model, robot, 5f64.to_radians())?;
     let (d, inertia, mass) = (
         rolling.com_below_centre,
         rolling.inertia_contact,
@@ -133,7 +134,7 @@ pub fn report(model: &Model, robot: &Robot) -> Result<Report> {
         com_below_centre_m: d,
         inertia_contact_kgm2: inertia,
         period_formula_s: rolling.period(),
-        period_measured_s: measure_period(model, robot, 5f64.to_radians())?,
-        derived: Derived::new(Tuning::measure(model, robot)?),
+        period_measured_s: period,
+        derived: Derived::new(Tuning::with_period(model, robot, period)?),
     })
 }

@@ -37,7 +37,15 @@ impl Tuning {
     /// Measures the model: 15 s of free rocking after a 5° release, and the
     /// shell's geometry and rolling parameters from [`Robot`].
     pub fn measure(model: &Model, robot: &Robot) -> Result<Tuning> {
-        let period = measure_period(model, robot, 5f64.to_radians())?;
+        Tuning::with_period(
+            model,
+            robot,
+            measure_period(model, robot, 5f64.to_radians())?,
+        )
+    }
+
+    /// [`Tuning::measure`] with the period already measured (s).
+    pub fn with_period(model: &Model, robot: &Robot, period: f64) -> Result<Tuning> {
         let rolling = robot.rolling(model)?;
         Ok(Tuning {
             period_s: on_grid(period),
