@@ -10,13 +10,15 @@ mod ffi;
 mod hfield;
 mod linearize;
 mod model;
+mod parts;
 mod render;
 mod solids;
 
 pub use data::{Contact, Data};
 pub use error::SimError;
 pub use linearize::{transition_fd, Linearization};
-pub use model::{GeomInfo, GeomKind, Model, ObjType, SensorKind};
+pub use model::{GeomInfo, GeomKind, Model, ObjType};
+pub use parts::SensorKind;
 pub use render::{camera_id, Renderer, View};
 pub use solids::Solid;
 
