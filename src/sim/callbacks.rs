@@ -5,6 +5,8 @@
 //! counters in `mjData.warning`, which [`super::Data::warnings`] reads, still
 //! count them), and errors unwind (with `resume_unwind`, so no panic message
 //! is printed) to [`guard`], which turns them back into a [`SimError`].
+//! The same once, our height field contacts take the (height field, mesh)
+//! entry of MuJoCo's collision table ([`super::collide`]).
 
 use super::error::SimError;
 use super::ffi;
@@ -26,7 +28,7 @@ extern "C-unwind" fn on_error(msg: *const c_char) {
 /// Swallows a warning's text: `mjData.warning` has counted it already.
 extern "C-unwind" fn on_warning(_msg: *const c_char) {}
 
-/// Installs the handlers (idempotent, thread-safe).
+/// Installs the handlers and the height field contacts (idempotent, thread-safe).
 pub(crate) fn install() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
@@ -36,6 +38,7 @@ pub(crate) fn install() {
         unsafe {
             ffi::mju_user_error = Some(on_error);
             ffi::mju_user_warning = Some(on_warning);
+            super::collide::install();
         }
     });
 }

@@ -4,6 +4,7 @@
 //! reference), [`Data`] the mutable state of one rollout (borrowed mutably).
 
 mod callbacks;
+mod collide;
 mod data;
 mod error;
 mod ffi;
