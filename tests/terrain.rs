@@ -416,6 +416,63 @@ fn flat_terrain_holds_the_robot_as_the_floor_does() {
         .all(|t| t.0 != robot.floor_geom && t.1 != robot.floor_geom));
 }
 
+/// The roll φ every control step (20 ms) of the robot rocking freely from
+/// its inverted rest, set rolling at 1.5 rad/s (without slip), legs held
+/// straight, on `ground` (or on `model`'s own floor).
+fn free_rocking(model: &Model, robot: &Robot, ground: Option<&Ground>, seconds: f64) -> Vec<f64> {
+    let mut d = Data::new(model).unwrap();
+    if let Some(g) = ground {
+        d.use_changed_model(|m| g.write(m)).unwrap();
+    }
+    d.reset_keyframe(robot.key_inverted).unwrap();
+    for _ in 0..500 {
+        d.step().unwrap();
+    }
+    d.qvel_mut().fill(0.0);
+    d.qvel_mut()[robot.root_dof + 3] = 1.5;
+    d.qvel_mut()[robot.root_dof + 1] = -robot.arc_radius * 1.5;
+    let per_step = (0.02 / model.timestep()).round() as usize;
+    let mut phi = Vec::new();
+    for _ in 0..(seconds / 0.02).round() as usize {
+        for _ in 0..per_step {
+            d.step().unwrap();
+        }
+        assert_eq!(d.warning_count(), 0, "{:?}", d.warnings());
+        phi.push(shellflip::env::measure(robot, &d).unwrap().phi);
+    }
+    phi
+}
+
+#[test]
+fn the_shell_rocks_on_a_flat_height_field_as_on_the_floor() {
+    // Rolling over a height field's cells, the shell touches it through our
+    // own contact test (hull vertices below the surface, field vertices in
+    // the hull, four of them kept; src/sim/collide.rs): flat, it must rock
+    // as on the plane, with no drag or catch from the cells it rolls across
+    // (measured: within 3.3 % of the amplitude over 6 s; with every contact
+    // kept, up to 50, 5.3 %, the amplitude decaying faster).
+    let (plain, plain_robot) = load();
+    let model = terrain_model();
+    let robot = Robot::new(&model).unwrap();
+    let flat = Ground::Rough {
+        waves: vec![],
+        origin_m: 0.0,
+    };
+    let on_floor = free_rocking(&plain, &plain_robot, None, 6.0);
+    let on_field = free_rocking(&model, &robot, Some(&flat), 6.0);
+    let amplitude = on_floor.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+    assert!(amplitude > 0.3, "it rocks: {amplitude} rad");
+    let worst = on_floor
+        .iter()
+        .zip(&on_field)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 0.04 * amplitude,
+        "rocking on the flat height field departs from the floor's by {worst} rad (amplitude {amplitude})"
+    );
+}
+
 #[test]
 fn the_shell_rests_on_a_bump_at_its_height() {
     let model = terrain_model();

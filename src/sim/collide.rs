@@ -18,8 +18,10 @@
 //! is not a contact until a vertex of either goes in. On the shell (radius
 //! R = 0.55 m, 10 cm cells) that lets a ridge under it sink at most
 //! R − √(R² − (0.05 m)²) ≈ 2.3 mm before it is caught, about the depth soft
-//! contacts rest at. Contacts past MuJoCo's 50 per pair (`mjMAXCONPAIR`) keep
-//! the deepest 50.
+//! contacts rest at. Of the contacts found, four are kept ([`KEEP`]): the
+//! deepest, then each time the one farthest from those kept. MuJoCo's own
+//! plane keeps at most three of a mesh's vertices; every contact kept (up to
+//! 50) made a flat field stiffer and more damped than the floor.
 //!
 //! [`install`] puts it in MuJoCo's table of collision functions for the
 //! (height field, mesh) pair, once per process; every other pair stays
@@ -256,8 +258,8 @@ impl Pose {
 }
 
 /// The contacts of `hull` at `pose` with `field`, in the field's frame:
-/// every contact closer than `margin`, the deepest [`ffi::mjMAXCONPAIR`]
-/// of them when there are more, written to `out` (cleared first).
+/// of every contact closer than `margin`, [`KEEP`] of them ([`spread`]),
+/// written to `out` (cleared first).
 pub(crate) fn contacts(
     field: &Field<'_>,
     hull: &Hull,
@@ -329,11 +331,42 @@ pub(crate) fn contacts(
             }
         }
     }
-    let cap = ffi::mjMAXCONPAIR as usize;
-    if out.len() > cap {
-        out.select_nth_unstable_by(cap - 1, |a, b| a.dist.total_cmp(&b.dist));
-        out.truncate(cap);
+    spread(out, KEEP);
+}
+
+/// Contacts kept per pair: MuJoCo's own plane keeps at most 3 of a mesh's
+/// vertices; more contacts in one patch would make the ground stiffer and
+/// more damped than the floor, each adding its own soft constraint.
+pub(crate) const KEEP: usize = 4;
+
+/// Keeps `keep` of the contacts `out`: the deepest, then each time the one
+/// farthest from those kept (ties: the first found), so that a shell lying on
+/// a patch is held at its ends, and one across bumps on each of them.
+fn spread(out: &mut Vec<Found>, keep: usize) {
+    if out.len() <= keep {
+        return;
     }
+    let deepest = (0..out.len())
+        .min_by(|&a, &b| out[a].dist.total_cmp(&out[b].dist))
+        .expect("more than keep");
+    out.swap(0, deepest);
+    // nearest[i]: squared distance from contact i to the nearest one kept.
+    let d2 = |a: &Found, b: &Found| {
+        let d = sub(a.pos, b.pos);
+        dot(d, d)
+    };
+    let mut nearest: Vec<f64> = out.iter().map(|c| d2(c, &out[0])).collect();
+    for k in 1..keep {
+        let far = (k..out.len())
+            .max_by(|&a, &b| nearest[a].total_cmp(&nearest[b]).then(b.cmp(&a)))
+            .expect("more than keep");
+        out.swap(k, far);
+        nearest.swap(k, far);
+        for i in k + 1..out.len() {
+            nearest[i] = nearest[i].min(d2(&out[i], &out[k]));
+        }
+    }
+    out.truncate(keep);
 }
 
 /// A hull with the mesh it was built from: its vertices and hull faces as
@@ -520,26 +553,29 @@ mod tests {
     }
 
     #[test]
-    fn a_cube_sunk_into_flat_ground_touches_at_its_corners_and_the_field_vertices_under_it() {
+    fn a_cube_sunk_into_flat_ground_is_held_at_its_four_corners() {
         let mut h = Vec::new();
         let f = field(&mut h, 0.3, &[]);
         // Bottom face at 0.299: 1 mm in; its corners off the field's
-        // vertices, four of which (x, y ∈ {0, 0.1}) lie under it.
+        // vertices, four of which (x, y ∈ {0, 0.1}) lie under it: eight
+        // contacts, of which the four farthest apart stay, its corners.
         let (hull, pose) = cube([0.033, 0.027, 0.399]);
         let mut out = Vec::new();
         contacts(&f, &hull, &pose, 0.0, &mut out);
-        assert_eq!(out.len(), 8, "{out:?}");
+        assert_eq!(out.len(), KEEP, "{out:?}");
         for c in &out {
             assert!((c.dist + 0.001).abs() < 1e-6, "{c:?}");
             assert!((c.normal[2] - 1.0).abs() < 1e-12, "{c:?}");
             assert!((c.pos[2] - 0.2995).abs() < 1e-6, "{c:?}");
+            let corner = |x: f64, at: f64| ((x - at).abs() - 0.1).abs() < 1e-9;
+            assert!(corner(c.pos[0], 0.033) && corner(c.pos[1], 0.027), "{c:?}");
         }
         // Lifted 1 mm clear: nothing, unless the margin reaches it.
         let (hull, pose) = cube([0.033, 0.027, 0.401]);
         contacts(&f, &hull, &pose, 0.0, &mut out);
         assert!(out.is_empty(), "{out:?}");
         contacts(&f, &hull, &pose, 0.002, &mut out);
-        assert_eq!(out.len(), 8);
+        assert_eq!(out.len(), KEEP);
         assert!(out.iter().all(|c| (c.dist - 0.001).abs() < 1e-6));
     }
 
@@ -586,12 +622,12 @@ mod tests {
     }
 
     #[test]
-    fn past_fifty_contacts_the_deepest_fifty_stay() {
-        // A fine field (81 × 81 over 0.4 m) at 0.3 m plus 0–0.6 mm under a
-        // 0.2 m cube sunk to 0.2995: some 1 700 of its vertices are inside.
-        let heights: Vec<f32> = (0..81 * 81)
-            .map(|k| 0.3 + 0.0001 * (k % 7) as f32)
-            .collect();
+    fn of_many_contacts_the_deepest_and_the_farthest_apart_stay() {
+        // A fine field (81 × 81 over 0.4 m) at 0.3 m under a 0.2 m cube sunk
+        // to 0.2995, one vertex 1 mm higher near its centre: some 1 700
+        // contacts; kept: that vertex, then the corners farthest from it.
+        let mut heights = vec![0.3f32; 81 * 81];
+        heights[41 * 81 + 40] = 0.301;
         let f = Field {
             heights: &heights,
             nrow: 81,
@@ -601,10 +637,11 @@ mod tests {
         let (hull, pose) = cube([0.0, 0.0, 0.3995]);
         let mut out = Vec::new();
         contacts(&f, &hull, &pose, 0.0, &mut out);
-        assert_eq!(out.len(), ffi::mjMAXCONPAIR as usize);
-        // The ones kept are the deepest: the vertices at 0.3006, 1.1 mm in.
-        for c in &out {
-            assert!((c.dist + 0.0011).abs() < 1e-6, "{c:?}");
+        assert_eq!(out.len(), KEEP);
+        assert!((out[0].dist + 0.0015).abs() < 1e-6, "{:?}", out[0]);
+        assert!(out[0].pos[0].abs() < 1e-6 && (out[0].pos[1] - 0.005).abs() < 1e-6);
+        for c in &out[1..] {
+            assert!(c.pos[0].abs() > 0.095 && c.pos[1].abs() > 0.095, "{c:?}");
         }
     }
 

@@ -27,11 +27,11 @@ pub const MAP_NAME: &str = "terrain_map";
 /// robot up to about 2 m sideways; beyond the edge there is no ground.
 pub const HALF_SIDE_M: f64 = 4.0;
 /// Vertices along each side of a generated terrain's height field (rough
-/// ground): 10 cm cells. Finer cells
-/// break the shell's contacts: MuJoCo 2.2.2 keeps at most 50 contacts per
-/// pair of geoms (`mjMAXCONPAIR`) and makes one per cell triangle the shell
-/// touches, so at 8 cm or less the shell lying on flat ground already fills
-/// the 50 and a step edge's contacts are dropped (the shell goes through).
+/// ground): 10 cm cells, which the rough ground's largest scales span many
+/// of. The shell's contacts with it ([`crate::sim`]'s own test: hull
+/// vertices below the surface, field vertices inside the hull) let a ridge
+/// crossing under the shell between two vertices sink at most about 2.3 mm
+/// before a vertex touches.
 pub const VERTICES: usize = 81;
 /// Highest and lowest height a generated terrain reaches (m): [`Terrain::validate`](super::Terrain::validate)
 /// keeps every kind inside ±this, so no height is ever clipped.
