@@ -326,7 +326,7 @@ fn training_rate(
         update_every,
         ..crate::ddpg::Hyper::default()
     };
-    let mut agent = crate::ddpg::Agent::new(hyper, 0)?;
+    let mut agent = crate::ddpg::Agent::new(hyper, crate::ddpg::Dims::SWING, 0)?;
     let mut env = Env::new(model, robot, task.config())?;
     let mut seed = 0;
     let start = Instant::now();

@@ -6,8 +6,8 @@
 //! `l0.bias`, … (the last `l{k}` is the output layer, followed by tanh), all
 //! `float32`, plus `features` — the input featurization as a string array.
 
-use crate::ddpg::{actor_tensors, FEATURES};
-use crate::env::{OBS_DIM, OBS_FIELDS, OBS_UNITS};
+use crate::ddpg::{actor_tensors, feature_names};
+use crate::env::{proprio_fields, proprio_units, ActionMode, OBS_FIELDS, OBS_UNITS};
 use crate::error::{Error, Result};
 use crate::onnx::{Actor, Dense, Features};
 use std::path::Path;
@@ -53,9 +53,10 @@ pub fn write_npz(dir: &Path, npz: &Path) -> Result<usize> {
     let mut tensors = actor_tensors(&checkpoint)?;
     // numpy has no string tensors through tch: the feature names go in as
     // their UTF-8 bytes joined by commas (`bytes(a).decode().split(',')`).
+    let names = feature_names(run.config.schedule.action);
     tensors.push((
         "features".into(),
-        Tensor::from_slice(FEATURES.join(",").as_bytes()),
+        Tensor::from_slice(names.join(",").as_bytes()),
     ));
     // The npz is built in the temporary directory and then written through
     // the output rule: the zip writer behind `write_npz` prints its own
@@ -90,8 +91,9 @@ pub struct OnnxExport {
 
 /// Writes the policy of the run in `dir` to the ONNX file `onnx` (never over
 /// one of the run's files): input `observation` (float32, batch × 7, the
-/// env's observation in the order of `OBS_FIELDS`), output `action`
-/// (float32, batch × 1, in [−1, 1]), and in the model's metadata the
+/// env's observation in the order of `OBS_FIELDS`; in the joints mode batch ×
+/// 41, `OBS_FIELDS` then `proprio_fields`), output `action` (float32, batch ×
+/// 1 — 8 in the joints mode —, in [−1, 1]), and in the model's metadata the
 /// observation's fields and units, the control rate and the action's meaning.
 pub fn write_onnx(dir: &Path, onnx: &Path) -> Result<OnnxExport> {
     let Run {
@@ -100,47 +102,60 @@ pub fn write_onnx(dir: &Path, onnx: &Path) -> Result<OnnxExport> {
         config,
     } = Run::open(dir, onnx)?;
     let actor = actor_of(&actor_tensors(&checkpoint)?)?;
+    let mode = config.schedule.action;
+    let mut fields: Vec<String> = OBS_FIELDS.iter().map(|f| f.to_string()).collect();
+    let mut units: Vec<&str> = OBS_UNITS.to_vec();
+    if mode == ActionMode::Joints {
+        fields.extend(proprio_fields());
+        units.extend(proprio_units());
+    }
+    let names = feature_names(mode);
+    let at = |list: &[String], name: &str| list.iter().position(|n| n == name);
     let features = Features {
-        obs_dim: OBS_DIM,
-        phi: index(&OBS_FIELDS, "phi"),
-        sin_phi: index(&FEATURES, "sin_phi"),
-        cos_phi: index(&FEATURES, "cos_phi"),
-        copies: FEATURES
-            .iter()
-            .map(|f| OBS_FIELDS.iter().position(|o| o == f))
-            .collect(),
+        obs_dim: fields.len(),
+        phi: at(&fields, "phi").unwrap_or(usize::MAX),
+        sin_phi: at(&names, "sin_phi").unwrap_or(usize::MAX),
+        cos_phi: at(&names, "cos_phi").unwrap_or(usize::MAX),
+        copies: names.iter().map(|f| at(&fields, f)).collect(),
     };
     let json = |v: serde_json::Value| v.to_string();
-    let metadata =
-        vec![
-        ("observation_fields".to_string(), json(serde_json::json!(OBS_FIELDS))),
-        ("observation_units".to_string(), json(serde_json::json!(OBS_UNITS))),
-        ("features".to_string(), FEATURES.join(",")),
-        ("control_hz".to_string(), config.env.control_hz.to_string()),
-        (
-            "action".to_string(),
+    let action = match mode {
+        ActionMode::Swing => {
             "a in [-1, 1]: every hip servo's position target at a * hip_target_max of the model \
              (rad), the knees held straight; hold it for one control period (docs/task.md)"
-                .to_string(),
+        }
+        ActionMode::Joints => {
+            "8 numbers in [-1, 1], hips fl, fr, hl, hr then knees fl, fr, hl, hr: each servo's \
+             position target at a * hi for a >= 0, a * -lo below, [lo, hi] its joint's range \
+             within its actuator's control range; hold them for one control period (docs/task.md)"
+        }
+    };
+    let metadata = vec![
+        (
+            "observation_fields".to_string(),
+            json(serde_json::json!(fields)),
         ),
+        (
+            "observation_units".to_string(),
+            json(serde_json::json!(units)),
+        ),
+        ("features".to_string(), names.join(",")),
+        ("control_hz".to_string(), config.env.control_hz.to_string()),
+        ("action".to_string(), action.to_string()),
+        ("action_mode".to_string(), mode.name().to_string()),
         ("task".to_string(), config.env.task().name().to_string()),
         ("mjcf_sha256".to_string(), config.mjcf_sha256.clone()),
         ("seed".to_string(), config.seed.to_string()),
     ];
     let bytes = crate::onnx::actor_model(&actor, &features, &metadata)?;
     crate::files::write_bytes(&target, &bytes)?;
-    let mut widths = vec![FEATURES.len()];
+    let mut widths = vec![names.len()];
     widths.extend(actor.layers.iter().map(|l| l.bias.len()));
     Ok(OnnxExport {
         bytes: bytes.len(),
         widths,
         control_hz: config.env.control_hz,
     })
-}
-
-/// Where `name` stands in `names` (both are the program's own constants).
-fn index(names: &[&str], name: &str) -> usize {
-    names.iter().position(|n| *n == name).unwrap_or(usize::MAX)
 }
 
 /// The actor's batch norm (folded into a scale and shift) and dense layers,

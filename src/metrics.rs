@@ -77,7 +77,9 @@ pub fn peak_hip_torque_nm(trace: &Trace) -> Option<f64> {
 
 /// Action rate: Σ|a_k − a_{k−1}| over the episode divided by its duration
 /// (per second; an action jumping from −1 to 1 and back once a second is 4/s).
-/// `None` for an episode of fewer than two steps.
+/// In the joints mode |a_k − a_{k−1}| is the largest change of any of the
+/// eight motors, which is the 1-D mode's when the hips move together and the
+/// knees hold. `None` for an episode of fewer than two steps.
 pub fn action_rate_per_s(trace: &Trace) -> Option<f64> {
     let first = trace.samples.first()?;
     let end = trace
@@ -91,7 +93,14 @@ pub fn action_rate_per_s(trace: &Trace) -> Option<f64> {
     let total: f64 = trace
         .samples
         .windows(2)
-        .map(|w| (w[1].action - w[0].action).abs())
+        .map(|w| match (w[1].joints, w[0].joints) {
+            (Some(b), Some(a)) => b
+                .iter()
+                .zip(&a)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max),
+            _ => (w[1].action - w[0].action).abs(),
+        })
         .sum();
     total.is_finite().then_some(total / duration)
 }
@@ -324,6 +333,7 @@ mod tests {
                         ..Observation::default()
                     },
                     action: 0.0,
+                    joints: None,
                     reward: 0.0,
                     actuator_energy_j: 0.0,
                     peak_hip_torque_nm: 0.0,

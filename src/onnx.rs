@@ -192,7 +192,8 @@ pub struct Features {
 
 /// The ONNX model of `actor` reading observations as `features` says, with
 /// `metadata` as the model's metadata properties, encoded as protobuf.
-/// Input `observation` (float32, batch × obs_dim), output `action` (float32, batch × 1).
+/// Input `observation` (float32, batch × obs_dim), output `action` (float32,
+/// batch × the output layer's width: 1 in the 1-D mode, 8 in the joints mode).
 pub fn actor_model(
     actor: &Actor,
     features: &Features,
@@ -270,7 +271,11 @@ pub fn actor_model(
                 features.obs_dim,
                 "the raw observation, in the order of the metadata's observation_fields",
             )],
-            output: vec![value("action", 1, "the action in [-1, 1]")],
+            output: vec![value(
+                "action",
+                actor.layers[last].outputs(),
+                "the action in [-1, 1], one number per actuated target",
+            )],
         }),
         opset_import: vec![OperatorSetIdProto {
             domain: String::new(),

@@ -40,6 +40,10 @@ pub struct Robot {
     pub key_standing: usize,
     /// Largest hip servo target (rad): action ±1 maps to ±this.
     pub hip_target_max: f64,
+    /// The servo target range `[lo, hi]` of each motor (hips fl, fr, hl, hr,
+    /// then knees): its joint's range within its actuator's control range,
+    /// what the joints action mode (`env::ActionMode::Joints`) maps ±1 onto.
+    pub joint_targets: [[f64; 2]; 8],
     /// Largest hip torque (N·m).
     pub hip_torque_max: f64,
     /// Hip-to-foot-centre distance with a straight knee (m).
@@ -121,6 +125,17 @@ impl Robot {
             .iter()
             .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v[0]), b.max(v[0])));
 
+        let knee_act = per_leg(ObjType::Actuator, "knee")?;
+        let mut joint_targets = [[0.0; 2]; 8];
+        for (k, (&j, &a)) in hips
+            .iter()
+            .chain(&knees)
+            .zip(hip_act.iter().chain(&knee_act))
+            .enumerate()
+        {
+            let (jr, cr) = (model.jnt_range(j), model.actuator_ctrlrange(a));
+            joint_targets[k] = [jr[0].max(cr[0]), jr[1].min(cr[1])];
+        }
         let hip_range = model.actuator_ctrlrange(hip_act[0]);
         let hip_force = model.actuator_forcerange(hip_act[0]);
         let mut robot = Robot {
@@ -136,13 +151,14 @@ impl Robot {
             hip_act,
             knee_qpos: knees.map(|j| model.jnt_qposadr(j)),
             knee_dof: knees.map(|j| model.jnt_dofadr(j)),
-            knee_act: per_leg(ObjType::Actuator, "knee")?,
+            knee_act,
             thighs: per_leg(ObjType::Body, "thigh")?,
             gyro: model.sensor_span(gyro_sensor).0,
             foot_touch: touch,
             key_inverted: id(ObjType::Key, "inverted")?,
             key_standing: id(ObjType::Key, "standing")?,
             hip_target_max: hip_range[1].min(-hip_range[0]),
+            joint_targets,
             hip_torque_max: hip_force[1].min(-hip_force[0]),
             leg_length: 0.0,
             arc_radius,

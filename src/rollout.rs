@@ -5,7 +5,7 @@
 
 use crate::control::Controller;
 use crate::env::terrain::Ground;
-use crate::env::{Env, EnvError, Observation, Push, Start, Step};
+use crate::env::{ActionMode, Env, EnvError, Observation, Push, Start, Step, JOINTS};
 use serde::{Deserialize, Serialize};
 
 /// One control step: the observation the controller saw, what it did, what it got.
@@ -14,8 +14,13 @@ pub struct Sample {
     /// Sim time of the observation (s).
     pub t: f64,
     pub obs: Observation,
-    /// Action in [−1, 1] (×40 N in the paper's units).
+    /// Action in [−1, 1] (×40 N in the paper's units); in the joints mode the
+    /// mean of the four hips' actions (what the hips do together).
     pub action: f64,
+    /// The joints mode's action: the eight servo targets in [−1, 1] (hips
+    /// fl, fr, hl, hr, then knees); `None` in the 1-D mode.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joints: Option<[f64; JOINTS]>,
     /// Reward received for this action.
     pub reward: f64,
     /// Actuator energy spent during this step, ∫ Σ|τ·q̇| dt (J; NaN in logs
@@ -148,11 +153,36 @@ impl Recorder {
     /// `step`; returns true when the step ended the episode (its end event is
     /// then recorded).
     pub fn record(&mut self, env: &Env<'_>, obs: Observation, action: f64, step: &Step) -> bool {
+        self.record_action(env, obs, action, None, step)
+    }
+
+    /// [`Recorder::record`] of the joints mode's action `joints` (eight servo targets).
+    pub fn record_joints(
+        &mut self,
+        env: &Env<'_>,
+        obs: Observation,
+        joints: &[f64; JOINTS],
+        step: &Step,
+    ) -> bool {
+        let a = joints.map(|v| v.clamp(-1.0, 1.0));
+        let hips = a[..4].iter().sum::<f64>() / 4.0;
+        self.record_action(env, obs, hips, Some(a), step)
+    }
+
+    fn record_action(
+        &mut self,
+        env: &Env<'_>,
+        obs: Observation,
+        action: f64,
+        joints: Option<[f64; JOINTS]>,
+        step: &Step,
+    ) -> bool {
         let trace = &mut self.trace;
         trace.samples.push(Sample {
             t: self.t,
             obs,
             action: action.clamp(-1.0, 1.0),
+            joints,
             reward: step.reward,
             actuator_energy_j: step.info.actuator_energy_j,
             peak_hip_torque_nm: step.info.peak_hip_torque_nm,
@@ -230,7 +260,20 @@ pub fn run_episode_with(
     let mut obs = env.reset(Start::Seed(seed))?;
     let dt = env.dt();
     let mut rec = Recorder::new(env, episode, seed);
+    let joints = env.action_mode() == ActionMode::Joints;
     loop {
+        if joints {
+            let action = ctrl.act_joints(env, &obs, dt);
+            if record_poses {
+                push_poses(env, rec.poses_mut());
+            }
+            let step = env.step_joints(&action)?;
+            if rec.record_joints(env, obs, &action, &step) {
+                return Ok(rec.into_trace());
+            }
+            obs = step.obs;
+            continue;
+        }
         let action = ctrl.act_in(env, &obs, dt);
         if record_poses {
             push_poses(env, rec.poses_mut());

@@ -32,6 +32,8 @@ pub struct Setting {
     pub kind: Kind,
     /// Whether a text is a value of the field (why not, if not).
     pub check: fn(&str) -> Result<(), String>,
+    /// The names a [`Kind::Choice`] field takes (empty for the other kinds).
+    pub choices: Vec<&'static str>,
 }
 
 /// A struct made by [`settings!`](crate::settings!): its fields as text, and
@@ -51,6 +53,10 @@ pub trait Value: Sized {
     fn parse(text: &str) -> Result<Self, String>;
     /// The value as it is typed.
     fn show(&self) -> String;
+    /// The names a [`Kind::Choice`] value takes (none for the other kinds).
+    fn choices() -> Vec<&'static str> {
+        Vec::new()
+    }
 }
 
 /// Numbers, as Rust writes and reads them.
@@ -158,6 +164,7 @@ macro_rules! settings {
                         check: |text| {
                             <$ty as $crate::settings::Value>::parse(text).map(drop)
                         },
+                        choices: <$ty as $crate::settings::Value>::choices(),
                     },
                 )*]
             }

@@ -2,7 +2,7 @@
 //! resume, bad run directories, and batch norm in eval mode.
 
 use shellflip::control::Controller;
-use shellflip::ddpg::{features, Agent, Hyper, Net, Policy, Role, FEAT_DIM};
+use shellflip::ddpg::{features, Agent, Dims, Hyper, Net, Policy, Role, FEAT_DIM};
 use shellflip::env::{Env, EnvConfig, Start};
 use shellflip::error::ErrorKind;
 use shellflip::rng::Rng;
@@ -113,7 +113,7 @@ fn short_run_improves_returns_and_writes_a_run_directory() {
     let dir = scratch("improve");
     let stop = AtomicBool::new(false);
     let hyper = small();
-    let initial = Agent::new(hyper.clone(), 11).unwrap();
+    let initial = Agent::new(hyper.clone(), Dims::SWING, 11).unwrap();
     let seeds = [101, 102, 103];
     let before = mean_return(initial.policy(), &seeds);
     let outcome = start(
@@ -162,7 +162,7 @@ fn checkpoint_round_trip_is_bit_identical() {
         warmup_steps: 200,
         ..small()
     };
-    let mut agent = Agent::new(hyper.clone(), 5).unwrap();
+    let mut agent = Agent::new(hyper.clone(), Dims::SWING, 5).unwrap();
     agent
         .episode(&mut env, |e| Ok(e.reset(Start::Seed(1))?))
         .unwrap();
@@ -357,7 +357,7 @@ fn bad_run_directories_fail_in_one_line_and_change_nothing() {
 fn batch_norm_in_eval_mode_is_per_sample() {
     let hyper = Hyper::default();
     let mut rng = Rng::new(9);
-    let actor = Net::new(Role::Actor, &hyper.actor_hidden, &mut rng);
+    let actor = Net::new(Role::Actor, Dims::SWING, &hyper.actor_hidden, &mut rng);
     // Give the running statistics non-trivial values, as training would.
     let mut xs: Vec<f32> = (0..64 * FEAT_DIM)
         .map(|_| rng.range(-3.0, 3.0) as f32)
@@ -439,7 +439,7 @@ fn exploration_noise_fades_so_a_standing_robot_can_recover() {
             noise_upright_std: upright_std,
             ..small()
         };
-        let mut agent = Agent::new(hyper, 5).unwrap();
+        let mut agent = Agent::new(hyper, Dims::SWING, 5).unwrap();
         agent
             .episode(&mut env, |e| {
                 Ok(e.reset(Start::Keyframe(robot.key_standing))?)
@@ -480,7 +480,7 @@ fn reference_starts_span_a_whole_scripted_recovery() {
     assert!(phis.iter().filter(|&&p| p > 2.6).count() > 50);
     // From the last state (the push-up about done) a fresh agent, whose
     // actions are ≈ 0, stands: reference starts put the goal within reach.
-    let mut agent = Agent::new(small(), 3).unwrap();
+    let mut agent = Agent::new(small(), Dims::SWING, 3).unwrap();
     let last = &states.last().unwrap().snapshot;
     let stats = agent
         .episode(&mut env, |e| {
@@ -747,7 +747,7 @@ fn checkpoints_from_before_the_td3_options_still_load() {
         n_step: 1,
         ..small()
     };
-    let mut agent = Agent::new(hyper.clone(), 5).unwrap();
+    let mut agent = Agent::new(hyper.clone(), Dims::SWING, 5).unwrap();
     agent
         .episode(&mut env, |e| Ok(e.reset(Start::Seed(1))?))
         .unwrap();

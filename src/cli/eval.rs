@@ -1,7 +1,7 @@
 //! `shellflip eval`: one controller's Table 2 row over seeded episodes.
 
 use crate::control::mpc::MpcConfig;
-use crate::env::{Push, Task};
+use crate::env::{ActionMode, Push, Task};
 use crate::error::{Error, Result};
 use crate::eval::{default_threads, Batch, EvalPlan, WorstSearch};
 use crate::log::EvalLog;
@@ -32,6 +32,11 @@ pub struct Args {
     /// rough ground, stones, stairs and slopes; `docs/task.md`).
     #[arg(long, value_parser = super::flags::task_parser(), default_value_t = Task::Nominal)]
     pub task: Task,
+    /// What an action commands: `swing` (the paper's one number, all hips
+    /// together) or `joints` (eight servo targets; a controller of one number
+    /// then commands every hip with it, knees straight; `docs/task.md`).
+    #[arg(long, value_parser = super::flags::action_parser(), default_value_t = ActionMode::Swing)]
+    pub action: ActionMode,
     /// The randomized task (implied) with the ranges of this JSON file (keys
     /// of `Randomization`, `docs/task.md`; a missing key keeps its default).
     #[arg(long, value_name = "FILE.json")]
@@ -162,6 +167,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let (terrain, map) = terrain_of(&args)?;
     let (task, mut cfg) = crate::eval::task_env(args.task, randomization, terrain);
+    cfg.action = args.action;
     let model = match &map {
         // The terrain task's falls, body and sensing on the user's ground,
         // the same in every episode: nothing is drawn into it.
@@ -374,6 +380,15 @@ fn check(args: &Args) -> Result<()> {
     }
     if let Some(n) = args.threads {
         crate::rundir::check_threads(n, "threads")?;
+    }
+    if let (Some(dir), ActionMode::Swing) = (&args.policy, args.action) {
+        // A policy of the eight motors needs the joints mode's observation.
+        if dir.is_dir() && crate::train::read_config(dir)?.schedule.action == ActionMode::Joints {
+            return Err(Error::new(format!(
+                "the policy in {} drives the eight motors (trained with --action joints): evaluate it with --action joints",
+                dir.display()
+            )));
+        }
     }
     // The worst-case search's one validation, its fields named as the flags.
     WorstSearch {

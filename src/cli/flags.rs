@@ -36,14 +36,6 @@ fn help(doc: &str) -> String {
     text
 }
 
-/// The tasks, as `--task` offers them.
-pub fn task_values() -> Vec<PossibleValue> {
-    crate::env::Task::ALL
-        .iter()
-        .map(|t| PossibleValue::new(t.name()))
-        .collect()
-}
-
 impl<T: Settings + Heading> clap::Args for Flags<T> {
     fn augment_args(cmd: Command) -> Command {
         let mut cmd = cmd.next_help_heading(T::HEADING);
@@ -65,7 +57,9 @@ impl<T: Settings + Heading> clap::Args for Flags<T> {
                     .default_missing_value("true")
                     .action(ArgAction::Set)
                     .value_parser(PossibleValuesParser::new(["true", "false"])),
-                Kind::Choice => arg.value_parser(PossibleValuesParser::new(task_values())),
+                Kind::Choice => arg.value_parser(PossibleValuesParser::new(
+                    s.choices.iter().map(|&c| PossibleValue::new(c)),
+                )),
             };
             cmd = cmd.arg(arg);
         }
@@ -110,6 +104,13 @@ pub fn task_parser() -> impl clap::builder::TypedValueParser<Value = crate::env:
     use crate::env::Task;
     clap::builder::PossibleValuesParser::new(Task::ALL.map(Task::name))
         .map(|name| Task::from_name(&name).unwrap_or_default())
+}
+
+/// `--action`'s parser: the library's action modes ([`crate::env::ActionMode::ALL`]).
+pub fn action_parser() -> impl clap::builder::TypedValueParser<Value = crate::env::ActionMode> {
+    use crate::env::ActionMode;
+    clap::builder::PossibleValuesParser::new(ActionMode::ALL.map(ActionMode::name))
+        .map(|name| ActionMode::from_name(&name).unwrap_or_default())
 }
 
 /// The flag that sets the library's field `setting`, as clap derives a

@@ -3,7 +3,7 @@
 //! One trait serves the classical baselines, the scripted swing and the trained
 //! DDPG policy, so [`crate::rollout`] runs them all the same way.
 
-use crate::env::{Env, Observation};
+use crate::env::{swing_in_joints, Env, Observation, JOINTS};
 
 pub mod energy;
 pub mod finisher;
@@ -29,6 +29,16 @@ pub trait Controller {
     fn act_in(&mut self, env: &Env<'_>, obs: &Observation, dt: f64) -> f64 {
         let _ = env;
         self.act(obs, dt)
+    }
+    /// The joints action mode's action: eight servo targets in [−1, 1] (hips
+    /// fl, fr, hl, hr, then knees). [`crate::rollout`] calls this instead of
+    /// `act_in` when the environment is in the joints mode. By default the 1-D
+    /// action in joint space — every hip at `act_in`'s action, knees straight
+    /// ([`swing_in_joints`]), which commands exactly the 1-D mode's servo
+    /// targets —, so every controller runs in either mode; a policy trained
+    /// in the joints mode drives each motor itself.
+    fn act_joints(&mut self, env: &Env<'_>, obs: &Observation, dt: f64) -> [f64; JOINTS] {
+        swing_in_joints(self.act_in(env, obs, dt))
     }
 }
 

@@ -82,7 +82,7 @@ mod tests {
     #[test]
     fn matches_tch_nn_adam_on_identical_gradients() {
         let mut rng = Rng::new(5);
-        let net = Net::new(Role::Actor, &[6, 5], &mut rng);
+        let net = Net::new(Role::Actor, crate::ddpg::Dims::SWING, &[6, 5], &mut rng);
         let lr = 1e-2;
         let mut ours = Adam::new(&net, lr);
         let vs = nn::VarStore::new(tch::Device::Cpu);

@@ -2,14 +2,15 @@
 //! loss → actor loss → soft target update).
 
 use super::adam::Adam;
-use super::features::{features, FEAT_DIM};
+use super::features::{features, joint_features};
 use super::hyper::Hyper;
+use super::layout::Dims;
 use super::net::{Net, Role};
 use super::noise::OuNoise;
 use super::policy::Policy;
 use super::replay::{record_step, End, Minibatch, Replay, Window};
 use super::tensors::Tensors;
-use crate::env::{Env, Observation};
+use crate::env::{ActionMode, Env, Observation};
 use crate::error::{Error, ErrorKind, Result};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
@@ -60,6 +61,8 @@ pub struct SecondCritic {
 /// The DDPG learner: networks, targets, optimizers, replay, noise, RNG.
 pub struct Agent {
     pub hyper: Hyper,
+    /// The networks' sizes (the action mode's).
+    pub dims: Dims,
     pub actor: Net,
     pub critic: Net,
     target_actor: Net,
@@ -92,6 +95,10 @@ pub struct Scalars {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     critic2_adam_t: Option<i64>,
     replay_next: usize,
+    /// The networks' sizes; left out in the 1-D mode, so a checkpoint
+    /// written before the joints mode loads as 1-D.
+    #[serde(default, skip_serializing_if = "Dims::is_swing")]
+    pub dims: Dims,
 }
 
 /// The name the run's policy has among an agent's saved tensors: the best
@@ -105,15 +112,15 @@ pub fn policy_prefix(src: &Tensors) -> &'static str {
 }
 
 impl Agent {
-    /// A fresh agent; all randomness (initial weights, noise, minibatches,
-    /// exploring starts) comes from `seed`.
-    pub fn new(hyper: Hyper, seed: u64) -> Result<Agent> {
+    /// A fresh agent whose networks have sizes `dims`; all randomness
+    /// (initial weights, noise, minibatches, exploring starts) comes from `seed`.
+    pub fn new(hyper: Hyper, dims: Dims, seed: u64) -> Result<Agent> {
         hyper.validate()?;
         let mut init = Rng::derive(seed, 1);
-        let actor = Net::new(Role::Actor, &hyper.actor_hidden, &mut init);
-        let critic = Net::new(Role::Critic, &hyper.critic_hidden, &mut init);
+        let actor = Net::new(Role::Actor, dims, &hyper.actor_hidden, &mut init);
+        let critic = Net::new(Role::Critic, dims, &hyper.critic_hidden, &mut init);
         let critic2 = hyper.twin_critics.then(|| {
-            let net = Net::new(Role::Critic, &hyper.critic_hidden, &mut init);
+            let net = Net::new(Role::Critic, dims, &hyper.critic_hidden, &mut init);
             SecondCritic {
                 target: net.detached_copy(),
                 opt: Adam::new(&net, hyper.critic_lr),
@@ -127,11 +134,12 @@ impl Agent {
             target_critic: critic.detached_copy(),
             actor_opt: Adam::new(&actor, hyper.actor_lr),
             critic_opt: Adam::new(&critic, hyper.critic_lr),
-            replay: Replay::new(hyper.buffer_size),
+            replay: Replay::new(hyper.buffer_size, dims),
             rng: Rng::derive(seed, 2),
-            noise: OuNoise::default(),
-            batch: Minibatch::new(hyper.batch_size),
+            noise: OuNoise::new(dims.actions),
+            batch: Minibatch::new(hyper.batch_size, dims),
             policy,
+            dims,
             actor,
             critic,
             hyper,
@@ -151,6 +159,7 @@ impl Agent {
         let best = self.best.take();
         *self = Agent::new(
             self.hyper.clone(),
+            self.dims,
             restart_seed(run_seed, counters.restarts),
         )?;
         self.counters = counters;
@@ -183,11 +192,12 @@ impl Agent {
             hyper: self.hyper.clone(),
             counters: self.counters,
             rng: self.rng.clone(),
-            noise: self.noise,
+            noise: self.noise.clone(),
             actor_adam_t,
             critic_adam_t,
             critic2_adam_t,
             replay_next,
+            dims: self.dims,
         })
     }
 
@@ -195,13 +205,19 @@ impl Agent {
     /// network and optimizer comes from the saved numbers; nothing is drawn at
     /// random first.
     pub fn load_from(src: &Tensors, state: Scalars) -> Result<Agent> {
-        let hyper = state.hyper;
+        let (hyper, dims) = (state.hyper, state.dims);
+        if state.noise.actions() != dims.actions {
+            return Err(Error::of_kind(
+                ErrorKind::CorruptCheckpoint,
+                "corrupt (exploration noise of another action size)",
+            ));
+        }
         let net = |prefix: &str, role: Role| {
             let hidden = match role {
                 Role::Actor => &hyper.actor_hidden,
                 Role::Critic => &hyper.critic_hidden,
             };
-            Net::load_from(src, prefix, role, hidden)
+            Net::load_from(src, prefix, role, dims, hidden)
         };
         let actor = net("actor", Role::Actor)?;
         let critic = net("critic", Role::Critic)?;
@@ -233,11 +249,12 @@ impl Agent {
             actor_opt: Adam::load_from(src, "actor_adam", &actor, hyper.actor_lr, actor_t)?,
             critic_opt: Adam::load_from(src, "critic_adam", &critic, hyper.critic_lr, critic_t)?,
             critic2,
-            replay: Replay::load_from(src, &hyper, state.replay_next)?,
+            replay: Replay::load_from(src, &hyper, dims, state.replay_next)?,
             rng: state.rng,
             noise: state.noise,
             policy: Policy::from_actor(&actor, hyper.bn_eps)?,
-            batch: Minibatch::new(hyper.batch_size),
+            batch: Minibatch::new(hyper.batch_size, dims),
+            dims,
             best,
             counters: state.counters,
             actor,
@@ -270,19 +287,37 @@ impl Agent {
     /// Algorithm 1 for one episode on `env` from reset seed `seed`: act with
     /// noise, store (s, a, r, s′, terminal) — as n-step transitions, each once
     /// its n steps or the episode are over —, update every `update_every`
-    /// steps once the warm-up is over. `reset` starts the episode.
+    /// steps once the warm-up is over. `reset` starts the episode. `env`'s
+    /// action mode must be the one the agent's sizes are of.
     pub fn episode(
         &mut self,
         env: &mut Env<'_>,
         reset: impl FnOnce(&mut Env<'_>) -> Result<Observation>,
     ) -> Result<EpisodeStats> {
         let h = self.hyper.clone();
+        let mode = env.action_mode();
+        if Dims::of(mode) != self.dims {
+            return Err(Error::new(format!(
+                "an agent of {} features and {} actions cannot act in the {} action mode",
+                self.dims.features,
+                self.dims.actions,
+                mode.name()
+            )));
+        }
+        let see = |env: &Env<'_>, obs: &Observation| -> Vec<f32> {
+            match mode {
+                ActionMode::Swing => features(obs).to_vec(),
+                ActionMode::Joints => joint_features(obs, &env.proprio()).to_vec(),
+            }
+        };
         let dt = env.dt();
         let mut stats = EpisodeStats::default();
         let (mut closs, mut aloss, mut n_upd, mut n_act) = (0.0, 0.0, 0usize, 0usize);
         let mut window = Window::with_capacity(h.n_step as usize);
         let mut obs = reset(env)?;
-        let mut s = features(&obs);
+        let mut s = see(env, &obs);
+        let mut noise = vec![0.0; self.dims.actions];
+        let mut a = vec![0.0; self.dims.actions];
         self.noise.reset();
         loop {
             let warm = self.counters.env_steps - self.counters.attempt_start < h.warmup_steps;
@@ -291,15 +326,24 @@ impl Agent {
             } else {
                 h.noise_std
             };
-            let noise = h.noise_scale(std, obs.phi)
-                * self.noise.sample(&mut self.rng, 1.0, h.noise_tau_s, dt);
-            let a = if warm {
-                noise
+            let scale = h.noise_scale(std, obs.phi);
+            self.noise
+                .sample_into(&mut self.rng, 1.0, h.noise_tau_s, dt, scale, &mut noise);
+            if warm {
+                a.copy_from_slice(&noise);
             } else {
-                self.policy.act_features(&s) + noise
+                self.policy.act_into(&s, &mut a);
+                for (x, n) in a.iter_mut().zip(&noise) {
+                    *x += n;
+                }
             }
-            .clamp(-1.0, 1.0);
-            let step = env.step(a)?;
+            for x in &mut a {
+                *x = x.clamp(-1.0, 1.0);
+            }
+            let step = match mode {
+                ActionMode::Swing => env.step(a[0])?,
+                ActionMode::Joints => env.step_joints(&a)?,
+            };
             self.counters.env_steps += 1;
             stats.length += 1;
             if step.info.unstable {
@@ -309,7 +353,7 @@ impl Agent {
                 stats.unstable = true;
                 break;
             }
-            let s2 = features(&step.obs);
+            let s2 = see(env, &step.obs);
             let end = if step.terminated {
                 End::Terminated
             } else if step.truncated {
@@ -317,7 +361,7 @@ impl Agent {
             } else {
                 End::Running
             };
-            let this = (s, a as f32, step.reward);
+            let this = (s, a.iter().map(|&x| x as f32).collect(), step.reward);
             record_step(&mut self.replay, &mut window, &h, Some(this), &s2, end);
             stats.ret += step.reward;
             if !warm
@@ -369,10 +413,11 @@ impl Agent {
             }
         }
         let b = &self.batch;
-        let s = Tensor::f_from_slice(&b.rows.obs)?.view([n, FEAT_DIM as i64]);
-        let a = Tensor::f_from_slice(&b.rows.act)?.view([n, 1]);
+        let (f, na) = (self.dims.features as i64, self.dims.actions as i64);
+        let s = Tensor::f_from_slice(&b.rows.obs)?.view([n, f]);
+        let a = Tensor::f_from_slice(&b.rows.act)?.view([n, na]);
         let r = Tensor::f_from_slice(&b.rows.rew)?.view([n, 1]);
-        let s2 = Tensor::f_from_slice(&b.rows.next_obs)?.view([n, FEAT_DIM as i64]);
+        let s2 = Tensor::f_from_slice(&b.rows.next_obs)?.view([n, f]);
         let boot = Tensor::f_from_slice(&b.boot)?.view([n, 1]);
 
         // 1. Critic(s): regress Q(s, a) on the n-step target
@@ -381,7 +426,7 @@ impl Agent {
         let y = tch::no_grad(|| -> Result<Tensor> {
             let mut a2 = self.target_actor.forward(&s2, None, false, h);
             if h.target_noise > 0.0 {
-                let eps = Tensor::f_from_slice(&b.target_noise)?.view([n, 1]);
+                let eps = Tensor::f_from_slice(&b.target_noise)?.view([n, na]);
                 a2 = (a2 + eps).clamp(-1.0, 1.0);
             }
             let mut q2 = self.target_critic.forward(&s2, Some(&a2), false, h);

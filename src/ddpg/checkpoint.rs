@@ -61,7 +61,7 @@ impl Policy {
             ),
             ));
         }
-        let actor = ck.policy_actor(&hyper.actor_hidden, path)?;
+        let actor = ck.policy_actor(path)?;
         Policy::from_actor(&actor, hyper.bn_eps)
     }
 
@@ -70,7 +70,7 @@ impl Policy {
     pub fn load(path: &Path) -> Result<Policy> {
         let ck = Checkpoint::read(path)?;
         let hyper = &ck.header.state.hyper;
-        let actor = ck.policy_actor(&hyper.actor_hidden, path)?;
+        let actor = ck.policy_actor(path)?;
         Policy::from_actor(&actor, hyper.bn_eps)
     }
 }
@@ -190,14 +190,16 @@ impl Checkpoint {
         Ok(Checkpoint { header, tensors })
     }
 
-    /// The run's policy (see [`policy_prefix`]) as a network of hidden
-    /// widths `hidden`.
-    fn policy_actor(&self, hidden: &[usize], path: &Path) -> Result<Net> {
+    /// The run's policy (see [`policy_prefix`]) as a network of the
+    /// checkpoint's sizes and hidden widths.
+    fn policy_actor(&self, path: &Path) -> Result<Net> {
+        let state = &self.header.state;
         Net::load_from(
             &self.tensors,
             policy_prefix(&self.tensors),
             Role::Actor,
-            hidden,
+            state.dims,
+            &state.hyper.actor_hidden,
         )
         .context(format!("checkpoint {}", path.display()))
     }
@@ -208,7 +210,7 @@ impl Checkpoint {
 pub fn actor_tensors(path: &Path) -> Result<Vec<(String, Tensor)>> {
     let ck = Checkpoint::read(path)?;
     let hyper = &ck.header.state.hyper;
-    let actor = ck.policy_actor(&hyper.actor_hidden, path)?;
+    let actor = ck.policy_actor(path)?;
     let mut out = actor.named();
     out.push(("bn.eps".into(), Tensor::from_slice(&[hyper.bn_eps as f32])));
     Ok(out)

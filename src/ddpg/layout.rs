@@ -3,12 +3,57 @@
 //! ([`super::Policy`]) and the checkpoint all read, computed from the shape
 //! alone.
 
-use super::features::FEAT_DIM;
+use super::features::{FEAT_DIM, JOINT_FEAT_DIM};
+use crate::env::ActionMode;
+use serde::{Deserialize, Serialize};
+
+/// The sizes of a run's networks: features in, actions out (the action
+/// mode's: 8 features and 1 action in the 1-D mode, 42 and 8 in the joints mode).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Dims {
+    pub features: usize,
+    pub actions: usize,
+}
+
+impl Dims {
+    /// The 1-D mode's sizes (every checkpoint written before the joints mode).
+    pub const SWING: Dims = Dims {
+        features: FEAT_DIM,
+        actions: 1,
+    };
+
+    /// The sizes of action mode `mode`.
+    pub fn of(mode: ActionMode) -> Dims {
+        match mode {
+            ActionMode::Swing => Dims::SWING,
+            ActionMode::Joints => Dims {
+                features: JOINT_FEAT_DIM,
+                actions: mode.dim(),
+            },
+        }
+    }
+
+    /// The action mode of these sizes, if one has them.
+    pub fn mode(self) -> Option<ActionMode> {
+        ActionMode::ALL.into_iter().find(|&m| Dims::of(m) == self)
+    }
+
+    /// The 1-D mode's sizes (left out of a checkpoint's header).
+    pub fn is_swing(&self) -> bool {
+        *self == Dims::SWING
+    }
+}
+
+impl Default for Dims {
+    fn default() -> Self {
+        Dims::SWING
+    }
+}
 
 /// Which of the two networks a layout is of.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Role {
-    /// μ(s): features → batch norm → ReLU layers → tanh, one action in [−1, 1].
+    /// μ(s): features → batch norm → ReLU layers → tanh, one number in [−1, 1] per action.
     Actor,
     /// Q(s, a): features → batch norm, then the action appended → ReLU layers → linear.
     Critic,
@@ -25,12 +70,13 @@ pub struct Dense {
 }
 
 /// A network's parameter vector: the batch norm's weight (at 0) and bias (at
-/// [`FEAT_DIM`]), then each dense layer in order, the last one the output
-/// (one unit). The running statistics (mean, then variance, [`FEAT_DIM`] each)
-/// are a second vector.
+/// `dims.features`), then each dense layer in order, the last one the output
+/// (one unit per action for the actor, one for the critic). The running
+/// statistics (mean, then variance, `dims.features` each) are a second vector.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Layout {
     pub role: Role,
+    pub dims: Dims,
     pub layers: Vec<Dense>,
     /// Length of the parameter vector.
     pub len: usize,
@@ -43,15 +89,22 @@ pub const STATS: [&str; 2] = ["bn.running_mean", "bn.running_var"];
 impl Layout {
     /// Offset of the batch norm's weight.
     pub const BN_WEIGHT: usize = 0;
-    /// Offset of the batch norm's bias.
-    pub const BN_BIAS: usize = FEAT_DIM;
 
-    /// The layout of a `role` network with hidden layers of widths `hidden`.
-    pub fn new(role: Role, hidden: &[usize]) -> Layout {
-        let mut len = 2 * FEAT_DIM;
-        let mut inputs = FEAT_DIM + usize::from(role == Role::Critic);
+    /// Offset of the batch norm's bias.
+    pub fn bn_bias(&self) -> usize {
+        self.dims.features
+    }
+
+    /// The layout of a `role` network of sizes `dims` with hidden layers of widths `hidden`.
+    pub fn new(role: Role, dims: Dims, hidden: &[usize]) -> Layout {
+        let f = dims.features;
+        let mut len = 2 * f;
+        let (mut inputs, out) = match role {
+            Role::Actor => (f, dims.actions),
+            Role::Critic => (f + dims.actions, 1),
+        };
         let mut layers = Vec::with_capacity(hidden.len() + 1);
-        for outputs in hidden.iter().copied().chain([1]) {
+        for outputs in hidden.iter().copied().chain([out]) {
             let weight = len;
             let bias = weight + outputs * inputs;
             len = bias + outputs;
@@ -63,16 +116,21 @@ impl Layout {
             });
             inputs = outputs;
         }
-        Layout { role, layers, len }
+        Layout {
+            role,
+            dims,
+            layers,
+            len,
+        }
     }
 
     /// Every trainable tensor as (name, shape, offset), in storage order:
     /// `bn.weight`, `bn.bias`, `l0.weight`, `l0.bias`, `l1.weight`, …
     pub fn tensors(&self) -> Vec<(String, Vec<i64>, usize)> {
-        let f = FEAT_DIM as i64;
+        let f = self.dims.features as i64;
         let mut out = vec![
             ("bn.weight".to_string(), vec![f], Self::BN_WEIGHT),
-            ("bn.bias".to_string(), vec![f], Self::BN_BIAS),
+            ("bn.bias".to_string(), vec![f], self.bn_bias()),
         ];
         for (i, d) in self.layers.iter().enumerate() {
             let (o, n) = (d.outputs as i64, d.inputs as i64);
@@ -89,7 +147,7 @@ impl Layout {
             .map(|d| d.inputs.max(d.outputs))
             .max()
             .unwrap_or(0)
-            .max(FEAT_DIM)
+            .max(self.dims.features)
     }
 }
 
@@ -99,9 +157,17 @@ mod tests {
 
     #[test]
     fn layers_follow_each_other_without_gaps() {
-        let l = Layout::new(Role::Critic, &[4, 3]);
+        let l = Layout::new(Role::Critic, Dims::SWING, &[4, 3]);
         let shapes: Vec<(usize, usize)> = l.layers.iter().map(|d| (d.outputs, d.inputs)).collect();
         assert_eq!(shapes, [(4, FEAT_DIM + 1), (3, 4), (1, 3)]);
+        let j = Dims::of(ActionMode::Joints);
+        let actor = Layout::new(Role::Actor, j, &[4]);
+        let shapes: Vec<(usize, usize)> =
+            actor.layers.iter().map(|d| (d.outputs, d.inputs)).collect();
+        assert_eq!(shapes, [(4, JOINT_FEAT_DIM), (8, 4)]);
+        let critic = Layout::new(Role::Critic, j, &[4]);
+        assert_eq!(critic.layers[0].inputs, JOINT_FEAT_DIM + 8);
+        assert_eq!(j.mode(), Some(ActionMode::Joints));
         let mut at = 2 * FEAT_DIM;
         for d in &l.layers {
             assert_eq!((d.weight, d.bias), (at, at + d.outputs * d.inputs));

@@ -33,9 +33,9 @@ pub mod tensors;
 
 pub use agent::{restart_seed, Agent, Counters, EpisodeStats, SecondCritic};
 pub use checkpoint::actor_tensors;
-pub use features::{features, FEATURES, FEAT_DIM};
+pub use features::{feature_names, features, joint_features, FEATURES, FEAT_DIM, JOINT_FEAT_DIM};
 pub use hyper::Hyper;
-pub use layout::{Layout, Role};
+pub use layout::{Dims, Layout, Role};
 pub use net::Net;
 pub use noise::OuNoise;
 pub use policy::{Ddpg, Policy};

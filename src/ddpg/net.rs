@@ -1,9 +1,8 @@
 //! The two networks as flat tensors: the actor μ(s) and the critic Q(s, a).
 
-use super::features::FEAT_DIM;
 use super::hyper::Hyper;
 pub use super::layout::Role;
-use super::layout::{Layout, STATS};
+use super::layout::{Dims, Layout, STATS};
 use super::tensors::Tensors;
 use crate::error::{Error, ErrorKind, Result};
 use crate::rng::Rng;
@@ -32,11 +31,12 @@ impl Net {
     /// A freshly initialized network: PyTorch's default uniform ±1/√fan_in for
     /// the hidden layers, ±3·10⁻³ for the output layer (Lillicrap et al.),
     /// batch norm as identity, all drawn from `rng`.
-    pub fn new(role: Role, hidden: &[usize], rng: &mut Rng) -> Net {
-        let layout = Layout::new(role, hidden);
+    pub fn new(role: Role, dims: Dims, hidden: &[usize], rng: &mut Rng) -> Net {
+        let layout = Layout::new(role, dims, hidden);
+        let f = dims.features;
         let mut values = Vec::with_capacity(layout.len);
-        values.extend([1.0f32; FEAT_DIM]);
-        values.extend([0.0f32; FEAT_DIM]);
+        values.extend(std::iter::repeat_n(1.0f32, f));
+        values.extend(std::iter::repeat_n(0.0f32, f));
         let last = layout.layers.len() - 1;
         for (i, d) in layout.layers.iter().enumerate() {
             let bound = if i == last {
@@ -48,7 +48,7 @@ impl Net {
             let n = d.outputs * d.inputs + d.outputs;
             values.extend((0..n).map(|_| rng.range(-bound, bound) as f32));
         }
-        let stats: Vec<f32> = [vec![0.0; FEAT_DIM], vec![1.0; FEAT_DIM]].concat();
+        let stats: Vec<f32> = [vec![0.0; f], vec![1.0; f]].concat();
         Net::of(
             role,
             Tensor::from_slice(&values),
@@ -83,17 +83,25 @@ impl Net {
     }
 
     /// Network `prefix` of `src` (saved by [`Net::save_into`]), checked
-    /// against the shapes a `role` network with hidden widths `hidden` has.
-    pub fn load_from(src: &Tensors, prefix: &str, role: Role, hidden: &[usize]) -> Result<Net> {
-        let layout = Layout::new(role, hidden);
+    /// against the shapes a `role` network of sizes `dims` with hidden widths
+    /// `hidden` has.
+    pub fn load_from(
+        src: &Tensors,
+        prefix: &str,
+        role: Role,
+        dims: Dims,
+        hidden: &[usize],
+    ) -> Result<Net> {
+        let layout = Layout::new(role, dims, hidden);
+        let f = dims.features;
         let tensors = layout.tensors();
         let mut params = Vec::with_capacity(layout.len);
         for (name, shape, _) in &tensors {
             params.extend_from_slice(src.data(&format!("{prefix}.{name}"), shape)?);
         }
-        let mut stats = Vec::with_capacity(2 * FEAT_DIM);
+        let mut stats = Vec::with_capacity(2 * f);
         for name in STATS {
-            stats.extend_from_slice(src.data(&format!("{prefix}.{name}"), &[FEAT_DIM as i64])?);
+            stats.extend_from_slice(src.data(&format!("{prefix}.{name}"), &[f as i64])?);
         }
         let expected = tensors.len() + STATS.len();
         let found = src.count_under(prefix);
@@ -165,7 +173,7 @@ impl Net {
     /// Every tensor by name (views; the running statistics after `bn.bias`),
     /// for checkpoints and export.
     pub fn named(&self) -> Vec<(String, Tensor)> {
-        let f = FEAT_DIM as i64;
+        let f = self.layout.dims.features as i64;
         let mut out: Vec<(String, Tensor)> = self
             .layout
             .tensors()
@@ -178,8 +186,8 @@ impl Net {
         out
     }
 
-    /// The network's output for a batch of features `s` [n, FEAT_DIM] (and
-    /// actions `a` [n, 1] for the critic). `train` uses the batch's statistics
+    /// The network's output for a batch of features `s` [n, features] (and
+    /// actions `a` [n, actions] for the critic). `train` uses the batch's statistics
     /// and updates the running ones; otherwise the running ones are used, so
     /// each row's output depends on that row alone.
     pub fn forward(&self, s: &Tensor, a: Option<&Tensor>, train: bool, hyper: &Hyper) -> Tensor {
@@ -198,7 +206,7 @@ impl Net {
         train: bool,
         hyper: &Hyper,
     ) -> Tensor {
-        let f = FEAT_DIM as i64;
+        let f = self.layout.dims.features as i64;
         let (mean, var) = (self.stats.narrow(0, 0, f), self.stats.narrow(0, f, f));
         let mut h = s.batch_norm(
             Some(&self.parts[0]),

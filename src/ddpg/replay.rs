@@ -1,7 +1,7 @@
 //! The replay buffer and the n-step transitions that go into it.
 
-use super::features::FEAT_DIM;
 use super::hyper::Hyper;
+use super::layout::Dims;
 use super::tensors::Tensors;
 use crate::error::{Error, ErrorKind, Result};
 use crate::rng::Rng;
@@ -12,6 +12,7 @@ use crate::rng::Rng;
 /// steps and s_{t+m} the state to bootstrap from (m = 1: one-step DDPG).
 pub struct Replay {
     capacity: usize,
+    dims: Dims,
     len: usize,
     next: usize,
     rows: Columns,
@@ -22,33 +23,33 @@ pub struct Replay {
 }
 
 impl Replay {
-    pub fn new(capacity: usize) -> Replay {
+    /// An empty buffer of `capacity` transitions of sizes `dims`.
+    pub fn new(capacity: usize, dims: Dims) -> Replay {
         Replay {
             capacity,
+            dims,
             len: 0,
             next: 0,
-            rows: Columns::new(capacity),
+            rows: Columns::new(capacity, dims),
             done: vec![0.0; capacity],
             discount: vec![0.0; capacity],
         }
     }
 
-    /// Adds the stored transitions to `out` (`replay.obs`, `replay.act`,
-    /// `replay.rew`, `replay.next_obs`, `replay.done`, and `replay.discount`
-    /// unless every discount is γ, with one-step returns `h`); returns the
-    /// ring's cursor, the one number that is not a tensor.
+    /// Adds the stored transitions to `out` (`replay.obs`, `replay.act`
+    /// — shape `[n]` with one action, `[n, actions]` with more —, `replay.rew`,
+    /// `replay.next_obs`, `replay.done`, and `replay.discount` unless every
+    /// discount is γ, with one-step returns `h`); returns the ring's cursor,
+    /// the one number that is not a tensor.
     pub fn save_into(&self, h: &Hyper, out: &mut Tensors) -> usize {
-        let (n, d) = (self.len as i64, FEAT_DIM as i64);
+        let (f, na) = (self.dims.features, self.dims.actions);
+        let (n, d) = (self.len as i64, f as i64);
         let rows = |v: &[f32], w: usize| v[..self.len * w].to_vec();
         let c = &self.rows;
-        out.push("replay.obs".into(), vec![n, d], rows(&c.obs, FEAT_DIM));
-        out.push("replay.act".into(), vec![n], rows(&c.act, 1));
+        out.push("replay.obs".into(), vec![n, d], rows(&c.obs, f));
+        out.push("replay.act".into(), act_shape(n, na), rows(&c.act, na));
         out.push("replay.rew".into(), vec![n], rows(&c.rew, 1));
-        out.push(
-            "replay.next_obs".into(),
-            vec![n, d],
-            rows(&c.next_obs, FEAT_DIM),
-        );
+        out.push("replay.next_obs".into(), vec![n, d], rows(&c.next_obs, f));
         out.push("replay.done".into(), vec![n], rows(&self.done, 1));
         if h.n_step > 1 {
             // With one-step returns every discount is γ: not stored.
@@ -57,10 +58,10 @@ impl Replay {
         self.next
     }
 
-    /// The buffer of hyperparameters `h` saved by [`Replay::save_into`], its
-    /// cursor at `next`.
-    pub fn load_from(src: &Tensors, h: &Hyper, next: usize) -> Result<Replay> {
-        let mut rp = Replay::new(h.buffer_size);
+    /// The buffer of hyperparameters `h` and sizes `dims` saved by
+    /// [`Replay::save_into`], its cursor at `next`.
+    pub fn load_from(src: &Tensors, h: &Hyper, dims: Dims, next: usize) -> Result<Replay> {
+        let mut rp = Replay::new(h.buffer_size, dims);
         let n = src.shape("replay.act")?.first().copied().unwrap_or(-1);
         if n < 0 || n as usize > rp.capacity || next >= rp.capacity {
             return Err(Error::of_kind(
@@ -70,14 +71,14 @@ impl Replay {
         }
         rp.len = n as usize;
         rp.next = next;
-        let d = FEAT_DIM as i64;
+        let d = dims.features as i64;
         let fill = |name: &str, shape: &[i64], dst: &mut Vec<f32>| -> Result<()> {
             let data = src.data(name, shape)?;
             dst[..data.len()].copy_from_slice(data);
             Ok(())
         };
         fill("replay.obs", &[n, d], &mut rp.rows.obs)?;
-        fill("replay.act", &[n], &mut rp.rows.act)?;
+        fill("replay.act", &act_shape(n, dims.actions), &mut rp.rows.act)?;
         fill("replay.rew", &[n], &mut rp.rows.rew)?;
         fill("replay.next_obs", &[n, d], &mut rp.rows.next_obs)?;
         fill("replay.done", &[n], &mut rp.done)?;
@@ -101,15 +102,7 @@ impl Replay {
     /// Stores one transition, overwriting the oldest when full: return `r`
     /// of the steps from `s`, then `s2` and `done` where they ended, `discount`
     /// = γᵐ for m steps.
-    pub fn push(
-        &mut self,
-        s: &[f32; FEAT_DIM],
-        a: f32,
-        r: f32,
-        s2: &[f32; FEAT_DIM],
-        done: bool,
-        discount: f32,
-    ) {
+    pub fn push(&mut self, s: &[f32], a: &[f32], r: f32, s2: &[f32], done: bool, discount: f32) {
         let i = self.next;
         self.rows.set(i, s, a, r, s2);
         self.done[i] = f32::from(u8::from(done));
@@ -131,18 +124,25 @@ impl Replay {
 /// The steps of the current episode whose n-step transitions still wait for
 /// later rewards: (s, a, r) of at most [`Hyper::n_step`] steps, oldest first.
 /// Always empty between episodes (so never in a checkpoint).
-pub type Window = std::collections::VecDeque<([f32; FEAT_DIM], f32, f64)>;
+pub type Window = std::collections::VecDeque<Transition>;
+
+/// One step as the window holds it: the features, the action(s), the reward.
+pub type Transition = (Vec<f32>, Vec<f32>, f64);
+
+/// The shape of `replay.act` for `n` transitions of `actions` actions: [n]
+/// for one (as every checkpoint of the 1-D mode has it), else [n, actions].
+fn act_shape(n: i64, actions: usize) -> Vec<i64> {
+    if actions == 1 {
+        vec![n]
+    } else {
+        vec![n, actions as i64]
+    }
+}
 
 /// Moves the oldest step of `window` into `replay` as an n-step transition
 /// over every step in the window: return Σ γᵏ·r_k, bootstrapped (unless
 /// `done`) from `s_end`, the state after the window's last step, with γᵐ.
-fn store_oldest(
-    replay: &mut Replay,
-    window: &mut Window,
-    gamma: f64,
-    s_end: &[f32; FEAT_DIM],
-    done: bool,
-) {
+fn store_oldest(replay: &mut Replay, window: &mut Window, gamma: f64, s_end: &[f32], done: bool) {
     let m = window.len();
     // Horner from the last reward back, so a one-step window stores r itself.
     let ret = window
@@ -151,7 +151,7 @@ fn store_oldest(
         .skip(1)
         .fold(window[m - 1].2, |acc, step| step.2 + gamma * acc);
     if let Some((s, a, _)) = window.pop_front() {
-        replay.push(&s, a, ret as f32, s_end, done, gamma.powi(m as i32) as f32);
+        replay.push(&s, &a, ret as f32, s_end, done, gamma.powi(m as i32) as f32);
     }
 }
 
@@ -176,8 +176,8 @@ pub fn record_step(
     replay: &mut Replay,
     window: &mut Window,
     h: &Hyper,
-    step: Option<([f32; FEAT_DIM], f32, f64)>,
-    s2: &[f32; FEAT_DIM],
+    step: Option<Transition>,
+    s2: &[f32],
     end: End,
 ) {
     window.extend(step);
@@ -194,6 +194,7 @@ pub fn record_step(
 /// states, actions, returns and the states they end in, as the replay buffer
 /// keeps them and a minibatch hands them to the update.
 pub(super) struct Columns {
+    dims: Dims,
     pub(super) obs: Vec<f32>,
     pub(super) act: Vec<f32>,
     pub(super) rew: Vec<f32>,
@@ -201,29 +202,32 @@ pub(super) struct Columns {
 }
 
 impl Columns {
-    /// `n` rows of zeros.
-    fn new(n: usize) -> Columns {
+    /// `n` rows of zeros, of sizes `dims`.
+    fn new(n: usize, dims: Dims) -> Columns {
         Columns {
-            obs: vec![0.0; n * FEAT_DIM],
-            act: vec![0.0; n],
+            dims,
+            obs: vec![0.0; n * dims.features],
+            act: vec![0.0; n * dims.actions],
             rew: vec![0.0; n],
-            next_obs: vec![0.0; n * FEAT_DIM],
+            next_obs: vec![0.0; n * dims.features],
         }
     }
 
     /// Row `i` becomes (`s`, `a`, `r`, `s2`).
-    fn set(&mut self, i: usize, s: &[f32], a: f32, r: f32, s2: &[f32]) {
-        self.obs[i * FEAT_DIM..(i + 1) * FEAT_DIM].copy_from_slice(s);
-        self.next_obs[i * FEAT_DIM..(i + 1) * FEAT_DIM].copy_from_slice(s2);
-        self.act[i] = a;
+    fn set(&mut self, i: usize, s: &[f32], a: &[f32], r: f32, s2: &[f32]) {
+        let (f, na) = (self.dims.features, self.dims.actions);
+        self.obs[i * f..(i + 1) * f].copy_from_slice(s);
+        self.next_obs[i * f..(i + 1) * f].copy_from_slice(s2);
+        self.act[i * na..(i + 1) * na].copy_from_slice(a);
         self.rew[i] = r;
     }
 
     /// Row `k` becomes row `i` of `src`.
     fn copy_row(&mut self, k: usize, src: &Columns, i: usize) {
-        let states = i * FEAT_DIM..(i + 1) * FEAT_DIM;
+        let (f, na) = (self.dims.features, self.dims.actions);
+        let states = i * f..(i + 1) * f;
         let (s, s2) = (&src.obs[states.clone()], &src.next_obs[states]);
-        self.set(k, s, src.act[i], src.rew[i], s2);
+        self.set(k, s, &src.act[i * na..(i + 1) * na], src.rew[i], s2);
     }
 }
 
@@ -232,16 +236,17 @@ pub(super) struct Minibatch {
     pub(super) rows: Columns,
     /// γᵐ·(1 − done): the weight of Q′ at the transition's end in the target.
     pub(super) boot: Vec<f32>,
-    /// The clipped target-policy noise of each row (TD3's smoothing).
+    /// The clipped target-policy noise of each row and action (TD3's smoothing).
     pub(super) target_noise: Vec<f32>,
 }
 
 impl Minibatch {
-    pub(super) fn new(n: usize) -> Minibatch {
+    /// A minibatch of `n` rows of sizes `dims`.
+    pub(super) fn new(n: usize, dims: Dims) -> Minibatch {
         Minibatch {
-            rows: Columns::new(n),
+            rows: Columns::new(n, dims),
             boot: vec![0.0; n],
-            target_noise: vec![0.0; n],
+            target_noise: vec![0.0; n * dims.actions],
         }
     }
 }
@@ -249,10 +254,11 @@ impl Minibatch {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ddpg::features::FEAT_DIM;
 
     /// State k of the hand-made episodes: every feature k.
-    fn state(k: usize) -> [f32; FEAT_DIM] {
-        [k as f32; FEAT_DIM]
+    fn state(k: usize) -> Vec<f32> {
+        vec![k as f32; FEAT_DIM]
     }
 
     /// Plays rewards 1, 2, 4, … (step k from state k to k + 1, action k/10)
@@ -270,7 +276,7 @@ mod tests {
             gamma: 0.5,
             ..Hyper::default()
         };
-        let mut replay = Replay::new(16);
+        let mut replay = Replay::new(16, Dims::SWING);
         let mut window = Window::new();
         for k in 0..steps {
             let last = k + 1 == steps;
@@ -279,7 +285,7 @@ mod tests {
                 _ => End::Running,
             };
             let r = f64::from(1u32 << k);
-            let step = (state(k), k as f32 / 10.0, r);
+            let step = (state(k), vec![k as f32 / 10.0], r);
             record_step(
                 &mut replay,
                 &mut window,
@@ -300,11 +306,11 @@ mod tests {
             );
         }
         assert!(window.is_empty(), "an episode's end leaves nothing pending");
-        let mut batch = Minibatch::new(1);
+        let mut batch = Minibatch::new(1, Dims::SWING);
         (0..replay.len())
             .map(|i| {
                 // What the update sees of transition i: a one-row minibatch.
-                let mut one = Replay::new(1);
+                let mut one = Replay::new(1, Dims::SWING);
                 let mut s = [0.0; FEAT_DIM];
                 s.copy_from_slice(&replay.rows.obs[i * FEAT_DIM..(i + 1) * FEAT_DIM]);
                 let mut s2 = [0.0; FEAT_DIM];
@@ -312,7 +318,7 @@ mod tests {
                 let done = replay.done[i] == 1.0;
                 one.push(
                     &s,
-                    replay.rows.act[i],
+                    &[replay.rows.act[i]],
                     replay.rows.rew[i],
                     &s2,
                     done,
@@ -412,15 +418,16 @@ mod tests {
 #[cfg(test)]
 mod wrap_around {
     use super::*;
+    use crate::ddpg::features::FEAT_DIM;
 
     #[test]
     fn a_full_buffer_overwrites_its_oldest_transitions() {
-        let mut replay = Replay::new(3);
+        let mut replay = Replay::new(3, Dims::SWING);
         for k in 0..5 {
             let f = k as f32;
             replay.push(
                 &[f; FEAT_DIM],
-                f,
+                &[f],
                 10.0 * f,
                 &[f + 1.0; FEAT_DIM],
                 k == 4,
@@ -428,7 +435,7 @@ mod wrap_around {
             );
         }
         assert_eq!((replay.len(), replay.next), (3, 2));
-        let mut batch = Minibatch::new(200);
+        let mut batch = Minibatch::new(200, Dims::SWING);
         replay.sample(&mut Rng::new(1), &mut batch);
         let mut seen = [false; 5];
         for i in 0..200 {

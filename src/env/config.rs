@@ -1,6 +1,7 @@
 //! What defines an episode besides the model and the seed: [`EnvConfig`] and
 //! its parts, each with its defaults and its one validation.
 
+use super::action::ActionMode;
 use super::error::invalid;
 use super::randomized::Randomization;
 use super::recovered::RecoveryCriterion;
@@ -28,6 +29,10 @@ pub struct EnvConfig {
     /// and write as before.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub terrain: Option<Terrain>,
+    /// What an action commands: the paper's one number (`swing`, the
+    /// default, left out of JSON) or the eight servo targets (`joints`).
+    #[serde(default, skip_serializing_if = "ActionMode::is_swing")]
+    pub action: ActionMode,
 }
 
 impl Default for EnvConfig {
@@ -41,6 +46,7 @@ impl Default for EnvConfig {
             recovery: RecoveryCriterion::default(),
             randomization: None,
             terrain: None,
+            action: ActionMode::Swing,
         }
     }
 }

@@ -1,8 +1,10 @@
 //! [`Env`]: one episode's state on a shared model, and what callers may read
 //! of it. Resetting is in `reset.rs`, stepping in `step.rs`.
 
+use super::action::{ActionMode, JOINTS};
 use super::config::{EnvConfig, Push};
 use super::observation::Observation;
+use super::proprio::Proprio;
 use super::randomized::Episode;
 use super::terrain::Ground;
 use crate::error::Result;
@@ -32,12 +34,21 @@ pub struct Env<'m> {
     pub(super) ground: Option<Ground>,
     /// The observation noise of this episode (randomized task).
     pub(super) noise: Rng,
+    /// The joints mode's own sensing noise (a stream of its own, so the
+    /// paper's fields see the same noise in either mode).
+    pub(super) proprio_noise: Rng,
     /// The observation as the controller sees it: `obs` plus sensor noise.
     pub(super) seen: Observation,
     /// The action chosen last step, applied this step when the episode acts late.
     pub(super) pending: f64,
     /// The action chosen last step (0 before the first), for the action-rate penalty.
     pub(super) last_action: f64,
+    /// The joints mode's sensing, true (`true_proprio`) and as the controller sees it (`seen_proprio`).
+    pub(super) true_proprio: Proprio,
+    pub(super) seen_proprio: Proprio,
+    /// The joints mode's `pending` and `last_action`.
+    pub(super) pending_joints: [f64; JOINTS],
+    pub(super) last_joints: [f64; JOINTS],
 }
 
 impl<'m> Env<'m> {
@@ -65,9 +76,14 @@ impl<'m> Env<'m> {
             episode: None,
             ground: None,
             noise: Rng::new(0),
+            proprio_noise: Rng::new(0),
             seen: Observation::default(),
             pending: 0.0,
             last_action: 0.0,
+            true_proprio: Proprio::default(),
+            seen_proprio: Proprio::default(),
+            pending_joints: [0.0; JOINTS],
+            last_joints: [0.0; JOINTS],
         })
     }
 
@@ -120,6 +136,17 @@ impl<'m> Env<'m> {
         self.obs
     }
 
+    /// What an action commands in this environment.
+    pub fn action_mode(&self) -> ActionMode {
+        self.cfg.action
+    }
+
+    /// The joints mode's sensing of the latest step, as the controller sees it
+    /// (with the randomized task's sensor noise; read in either mode).
+    pub fn proprio(&self) -> Proprio {
+        self.seen_proprio
+    }
+
     /// The randomized task's draw for the current episode (`None` on the nominal task).
     pub fn episode(&self) -> Option<&Episode> {
         self.episode.as_ref()
@@ -130,16 +157,37 @@ impl<'m> Env<'m> {
         self.ground.as_ref()
     }
 
-    /// What the controller sees of `obs`: the randomized task adds Gaussian
-    /// noise to the roll and to the gyro's roll rate.
+    /// What the controller sees of `obs` (returned) and of the true
+    /// `proprio` (kept as `seen_proprio`): the randomized task adds Gaussian
+    /// noise to the roll and to the gyro's roll rate; in the joints mode the
+    /// gyro's x reads that same noisy roll rate, its y and z get fresh noise
+    /// of the same σ, and the gravity direction is turned about the body's
+    /// long axis by the roll's noise. Joint encoders, foot contacts and the
+    /// last action are read exactly. The fresh noise comes from a stream of
+    /// its own, so the paper's fields get the same noise in either mode.
     pub(super) fn sense(&mut self, obs: Observation) -> Observation {
-        match (self.episode, self.cfg.randomization) {
-            (Some(_), Some(r)) => Observation {
-                phi: obs.phi + r.roll_noise_rad * self.noise.normal(),
-                phi_dot: obs.phi_dot + r.gyro_noise_rad_s * self.noise.normal(),
-                ..obs
-            },
+        let mut seen = self.true_proprio;
+        let out = match (self.episode, self.cfg.randomization) {
+            (Some(_), Some(r)) => {
+                let roll_err = r.roll_noise_rad * self.noise.normal();
+                let rate_err = r.gyro_noise_rad_s * self.noise.normal();
+                if self.cfg.action == ActionMode::Joints {
+                    seen.gyro[0] += rate_err;
+                    seen.gyro[1] += r.gyro_noise_rad_s * self.proprio_noise.normal();
+                    seen.gyro[2] += r.gyro_noise_rad_s * self.proprio_noise.normal();
+                    let (c, s) = (roll_err.cos(), roll_err.sin());
+                    let [gx, gy, gz] = seen.gravity;
+                    seen.gravity = [gx, c * gy - s * gz, s * gy + c * gz];
+                }
+                Observation {
+                    phi: obs.phi + roll_err,
+                    phi_dot: obs.phi_dot + rate_err,
+                    ..obs
+                }
+            }
             _ => obs,
-        }
+        };
+        self.seen_proprio = seen;
+        out
     }
 }

@@ -11,6 +11,8 @@ pub enum EnvError {
     NonFiniteAction(f64),
     /// `step` after the episode ended, or before `reset`.
     EpisodeOver,
+    /// An action of `got` numbers for an environment whose action mode takes `expected`.
+    ActionSize { got: usize, expected: usize },
     /// MuJoCo failed inside the step; the episode is over (call `reset`).
     Sim(SimError),
 }
@@ -22,6 +24,11 @@ impl fmt::Display for EnvError {
             EnvError::EpisodeOver => {
                 write!(f, "step called on an episode that is over; call reset")
             }
+            EnvError::ActionSize { got, expected } => write!(
+                f,
+                "action must hold {expected} number{} in this action mode, got {got}",
+                if *expected == 1 { "" } else { "s" }
+            ),
             EnvError::Sim(e) => write!(f, "{e}"),
         }
     }
@@ -41,7 +48,9 @@ impl From<EnvError> for Error {
     /// simulator's kind. The `EnvError` stays the error's source.
     fn from(e: EnvError) -> Self {
         let kind = match &e {
-            EnvError::NonFiniteAction(_) | EnvError::EpisodeOver => ErrorKind::Action,
+            EnvError::NonFiniteAction(_) | EnvError::EpisodeOver | EnvError::ActionSize { .. } => {
+                ErrorKind::Action
+            }
             EnvError::Sim(s) => Error::from(s.clone()).kind(),
         };
         Error::with_source(kind, e)

@@ -12,15 +12,19 @@
 //! - `reset.rs`: the one way into an episode, [`Env::reset`] from a [`Start`];
 //! - `step.rs`: [`Env::step`] in its phases (latency, actuation, physics,
 //!   observation, "recovered", reward);
+//! - `action.rs`: the action modes ([`ActionMode`]) and the joint-space servo mapping;
 //! - `observation.rs`: the paper's state read from MuJoCo;
+//! - `proprio.rs`: the joints mode's added sensing ([`Proprio`]);
 //! - `reward.rs`: the reward's named, weighted terms;
 //! - `recovered.rs`: the "recovered" criterion;
 //! - `error.rs`: why a step was refused.
 
+pub mod action;
 mod config;
 mod environment;
 mod error;
 mod observation;
+mod proprio;
 pub mod randomized;
 mod recovered;
 mod reset;
@@ -29,14 +33,16 @@ mod step;
 mod task;
 pub mod terrain;
 
+pub use action::{joint_target, swing_in_joints, ActionMode, JOINTS, JOINT_NAMES};
 pub use config::{EnvConfig, Push, ResetNoise, MAX_PUSH_N, MAX_SUBSTEPS};
 pub use environment::Env;
 pub use error::EnvError;
 pub use observation::{
     leg_mount_angle, measure, wrap_pi, Observation, OBS_DIM, OBS_FIELDS, OBS_UNITS,
 };
+pub use proprio::{measure_proprio, proprio_fields, proprio_units, Proprio, PROPRIO_DIM};
 pub use randomized::{Episode, Randomization};
-pub use recovered::RecoveryCriterion;
+pub use recovered::{RecoveryCriterion, FOOT_TOUCH_N};
 pub use reset::{Snapshot, Start};
 pub use reward::RewardWeights;
 pub use step::{Step, StepInfo};

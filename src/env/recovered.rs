@@ -81,12 +81,19 @@ fn ground_level(robot: &Robot, d: &Data<'_>) -> f64 {
     }
 }
 
+/// A foot touches the ground when its touch sensor reads more than this (N).
+pub const FOOT_TOUCH_N: f64 = 1e-3;
+
 /// Whether the instantaneous recovered conditions of `c` hold in `d`, and the
 /// number of feet touching the ground.
 pub fn holds_now(c: &RecoveryCriterion, robot: &Robot, d: &Data<'_>) -> (bool, usize) {
     let r = robot;
     let sens = d.sensordata();
-    let feet = r.foot_touch.iter().filter(|&&a| sens[a] > 1e-3).count();
+    let feet = r
+        .foot_touch
+        .iter()
+        .filter(|&&a| sens[a] > FOOT_TOUCH_N)
+        .count();
     let mat = d.body_mat(r.shell);
     let up_z = mat[8];
     let height = d.body_pos(r.shell)[2] - ground_level(robot, d);

@@ -1,8 +1,10 @@
 //! Starting an episode: one way in, [`Env::reset`], from a [`Start`] that
 //! says where the episode begins and on which model.
 
+use super::action::JOINTS;
 use super::environment::Env;
 use super::observation::{measure, Observation};
+use super::proprio::measure_proprio;
 use super::randomized::{self, Episode, Randomization};
 use super::terrain::{self, Ground};
 use crate::rng::Rng;
@@ -148,9 +150,14 @@ impl<'m> Env<'m> {
         self.episode = other.episode;
         self.ground = other.ground.clone();
         self.noise = other.noise.clone();
+        self.proprio_noise = other.proprio_noise.clone();
         self.seen = other.seen;
         self.pending = other.pending;
         self.last_action = other.last_action;
+        self.true_proprio = other.true_proprio;
+        self.seen_proprio = other.seen_proprio;
+        self.pending_joints = other.pending_joints;
+        self.last_joints = other.last_joints;
         Ok(())
     }
 
@@ -182,6 +189,7 @@ impl<'m> Env<'m> {
         self.episode = Some(ep);
         self.ground = ground;
         self.noise = Rng::derive(seed, randomized::RANDOMIZED_STREAM + 1);
+        self.proprio_noise = Rng::derive(seed, randomized::RANDOMIZED_STREAM + 2);
         Ok(ep)
     }
 
@@ -262,7 +270,10 @@ impl<'m> Env<'m> {
         self.warnings = self.data.warning_count();
         self.pending = 0.0;
         self.last_action = 0.0;
+        self.pending_joints = [0.0; JOINTS];
+        self.last_joints = [0.0; JOINTS];
         self.obs = measure(self.robot, &self.data)?;
+        self.true_proprio = measure_proprio(self.robot, &self.data, self.last_joints);
         self.seen = self.sense(self.obs);
         Ok(self.seen)
     }

@@ -3,9 +3,11 @@
 //! substeps (push, instability, effort accounting), then observes, judges
 //! "recovered" and the episode's end, and computes the reward.
 
+use super::action::{actuate_joints, swing_in_joints, ActionMode, JOINTS};
 use super::environment::Env;
 use super::error::EnvError;
 use super::observation::{measure, Observation};
+use super::proprio::measure_proprio;
 use super::recovered::holds_now;
 use super::reward::{reward, Transition};
 
@@ -55,11 +57,16 @@ impl<'m> Env<'m> {
     ///
     /// `a` sets all four hip servo targets to `a·hip_target_max`; the servos'
     /// torque is capped at 40 N × leg length (see `docs/model.md`). Knees hold straight.
+    /// In the joints mode this is [`Env::step_joints`] of
+    /// [`super::swing_in_joints`]`(a)`, which commands the same targets.
     /// A MuJoCo error inside the step ends the episode: it is returned, and
     /// every later `step` is refused with [`EnvError::EpisodeOver`] until a reset.
     pub fn step(&mut self, a: f64) -> Result<Step, EnvError> {
         if !a.is_finite() {
             return Err(EnvError::NonFiniteAction(a));
+        }
+        if self.cfg.action == ActionMode::Joints {
+            return self.step_joints(&swing_in_joints(a));
         }
         if self.over {
             return Err(EnvError::EpisodeOver);
@@ -67,6 +74,55 @@ impl<'m> Env<'m> {
         let a = a.clamp(-1.0, 1.0);
         let applied = self.delay(a);
         self.actuate(applied);
+        let change = (a - std::mem::replace(&mut self.last_action, a)).abs();
+        self.last_joints = swing_in_joints(a);
+        self.advance(change)
+    }
+
+    /// Applies the joints mode's action for one control period: eight servo
+    /// targets in [−1, 1] (each clipped), hips fl, fr, hl, hr then knees,
+    /// each mapped onto its motor's range ([`super::joint_target`]), through
+    /// the same servos and torque caps as [`Env::step`]. Refused in the 1-D
+    /// mode ([`EnvError::ActionSize`]).
+    pub fn step_joints(&mut self, a: &[f64]) -> Result<Step, EnvError> {
+        let expected = self.cfg.action.dim();
+        if a.len() != expected {
+            return Err(EnvError::ActionSize {
+                got: a.len(),
+                expected,
+            });
+        }
+        if let Some(&bad) = a.iter().find(|v| !v.is_finite()) {
+            return Err(EnvError::NonFiniteAction(bad));
+        }
+        if self.over {
+            return Err(EnvError::EpisodeOver);
+        }
+        let mut act = [0.0; JOINTS];
+        for (o, &v) in act.iter_mut().zip(a) {
+            *o = v.clamp(-1.0, 1.0);
+        }
+        let applied = match self.episode {
+            Some(ep) if ep.latency => std::mem::replace(&mut self.pending_joints, act),
+            _ => act,
+        };
+        actuate_joints(self.data.ctrl_mut(), self.robot, &applied);
+        // The largest change of any motor: |Δa| of the 1-D mode when the hips move together.
+        let change = act
+            .iter()
+            .zip(&self.last_joints)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        self.last_joints = act;
+        self.last_action = act[..4].iter().sum::<f64>() / 4.0;
+        self.advance(change)
+    }
+
+    /// The rest of a step once the servo targets are set: the physics, then
+    /// the observation, "recovered", the episode's end and the reward
+    /// (`change`: the action's change since the last step, for the
+    /// action-rate penalty).
+    fn advance(&mut self, change: f64) -> Result<Step, EnvError> {
         let physics = self.simulate()?;
         if physics.unstable {
             // Keep the last good observation: no NaN leaves the environment.
@@ -83,8 +139,8 @@ impl<'m> Env<'m> {
         let mut obs = measure(self.robot, &self.data)?;
         obs.x_dot = (obs.x - prev.x) / self.dt();
         self.obs = obs;
+        self.true_proprio = measure_proprio(self.robot, &self.data, self.last_joints);
         let (terminated, truncated, feet_down) = self.judge(physics.t);
-        let change = (a - std::mem::replace(&mut self.last_action, a)).abs();
         let reward = reward(
             &self.cfg.reward,
             &Transition {

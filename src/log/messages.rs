@@ -1,7 +1,7 @@
 //! The JSON messages of the log, as serde types shared by the writer and the reader.
 
 use crate::env::terrain::Ground;
-use crate::env::{Observation, Push};
+use crate::env::{Observation, Push, JOINTS};
 use crate::rollout::{Event, Sample};
 use serde::ser::{SerializeStruct, Serializer};
 use serde::{Deserialize, Deserializer, Serialize};
@@ -47,6 +47,10 @@ pub struct StateMsg {
     /// Largest |hip torque| during the step (N·m); NaN in older logs.
     #[serde(deserialize_with = "nan_if_null", default = "nan")]
     pub peak_hip_torque: f64,
+    /// The joints mode's eight servo targets in [−1, 1] (hips fl, fr, hl,
+    /// hr, then knees); absent in the 1-D mode, whose `action` is its one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joints: Option<[f64; JOINTS]>,
     pub episode: usize,
 }
 
@@ -68,6 +72,7 @@ impl StateMsg {
             reward: s.reward,
             actuator_energy: s.actuator_energy_j,
             peak_hip_torque: s.peak_hip_torque_nm,
+            joints: s.joints,
             episode,
         }
     }
@@ -85,6 +90,7 @@ impl StateMsg {
                 contact_force: self.contact_force,
             },
             action: self.action,
+            joints: self.joints,
             reward: self.reward,
             actuator_energy_j: self.actuator_energy,
             peak_hip_torque_nm: self.peak_hip_torque,

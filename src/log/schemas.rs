@@ -108,11 +108,18 @@ fn state() -> Value {
         props.insert((*name).into(), nullable(d));
     }
     props.insert("episode".into(), integer("Episode index in its batch"));
-    object(
+    let mut schema = object(
         Schema::State.name(),
         "One control step of an episode (null: a non-finite value)",
         Value::Object(props),
-    )
+    );
+    // Written in the joints action mode only, so not required.
+    schema["properties"]["joints"] = json!({
+        "type": "array",
+        "items": {"type": "number"},
+        "description": "The joints action mode's eight servo targets in [-1, 1]: hips fl, fr, hl, hr, then knees fl, fr, hl, hr (absent in the 1-D mode)",
+    });
+    schema
 }
 
 /// The kinds of `/{c}/event`, in the order an episode can have them.

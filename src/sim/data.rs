@@ -218,6 +218,8 @@ impl<'m> Data<'m> {
         actuator_force, actuator_force, |m: &Model| m.nu();
         /// Velocity of each actuator's transmission (joint speed for a hinge, nu).
         actuator_velocity, actuator_velocity, |m: &Model| m.nu();
+        /// Actuator controls (nu): the servo targets of the last step.
+        ctrl, ctrl, |m: &Model| m.nu();
     }
 
     data_slices_mut! {

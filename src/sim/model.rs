@@ -437,6 +437,12 @@ impl Model {
         let r = self.raw();
         self.limited_range(r.actuator_ctrllimited, r.actuator_ctrlrange, self.nu(), act)
     }
+    /// Range `[lo, hi]` of joint `joint` (±inf when not limited).
+    pub fn jnt_range(&self, joint: usize) -> [f64; 2] {
+        let r = self.raw();
+        let n = self.count(ObjType::Joint);
+        self.limited_range(r.jnt_limited, r.jnt_range, n, joint)
+    }
     /// Force range `[lo, hi]` of actuator `act` (±inf when not limited).
     pub fn actuator_forcerange(&self, act: usize) -> [f64; 2] {
         let r = self.raw();

@@ -4,7 +4,7 @@
 //! it written to the run's `config.json`.
 
 use crate::ddpg::Hyper;
-use crate::env::{EnvConfig, ResetNoise, Task};
+use crate::env::{ActionMode, EnvConfig, ResetNoise, Task};
 use crate::error::{Error, Result};
 use crate::rundir::{check_threads, MAX_EPISODES};
 use serde::{Deserialize, Serialize};
@@ -68,6 +68,11 @@ crate::settings! {
         /// without the rule, exactly as if it had not stopped.
         #[serde(default, skip_serializing_if = "crate::settings::is_zero")]
         pub stop_when_done: usize = 0,
+        /// What the policy commands: `swing` (the paper's one number, all hips
+        /// together) or `joints` (a servo target for each of the eight motors;
+        /// `docs/task.md`).
+        #[serde(default, skip_serializing_if = "ActionMode::is_swing")]
+        pub action: ActionMode = ActionMode::Swing,
     }
 }
 
@@ -80,6 +85,28 @@ impl crate::settings::Value for Task {
     }
     fn show(&self) -> String {
         self.name().to_string()
+    }
+    fn choices() -> Vec<&'static str> {
+        Task::ALL.map(Task::name).to_vec()
+    }
+}
+
+/// An action mode as a setting: its name.
+impl crate::settings::Value for ActionMode {
+    const KIND: crate::settings::Kind = crate::settings::Kind::Choice;
+    fn parse(text: &str) -> std::result::Result<Self, String> {
+        ActionMode::from_name(text).ok_or_else(|| {
+            format!(
+                "unknown action mode `{text}` (one of: {})",
+                ActionMode::ALL.map(ActionMode::name).join(", ")
+            )
+        })
+    }
+    fn show(&self) -> String {
+        self.name().to_string()
+    }
+    fn choices() -> Vec<&'static str> {
+        ActionMode::ALL.map(ActionMode::name).to_vec()
     }
 }
 
@@ -213,6 +240,7 @@ impl Config {
     ) -> Config {
         let mut env = schedule.task.config();
         env.reward.action_rate = schedule.action_rate_penalty;
+        env.action = schedule.action;
         let env_wide = EnvConfig {
             reset_noise: ResetNoise {
                 roll: schedule.wide_roll,

@@ -11,7 +11,7 @@
 //! A run stops only at episode boundaries, so a checkpoint never holds half
 //! an episode and resuming replays nothing.
 
-use crate::ddpg::{Agent, Hyper};
+use crate::ddpg::{Agent, Dims, Hyper};
 use crate::error::{Context, Error, Result};
 use crate::log::Live;
 use crate::metrics::Table2;
@@ -145,7 +145,7 @@ pub fn start(
     let run = RunDir::create(dir)?;
     write_config(&run, &config)?;
     tch::set_num_threads(threads as i32);
-    let agent = Agent::new(hyper, seed)?;
+    let agent = Agent::new(hyper, Dims::of(config.env.action), seed)?;
     run_loop(
         &model,
         &robot,
@@ -218,7 +218,11 @@ pub fn resume_with(
     tch::set_num_threads(config.threads as i32);
     let (agent, progress, old_log) = match state {
         State::Configured => (
-            Agent::new(config.hyper.clone(), config.seed)?,
+            Agent::new(
+                config.hyper.clone(),
+                Dims::of(config.env.action),
+                config.seed,
+            )?,
             Progress::default(),
             None,
         ),
