@@ -70,7 +70,8 @@ class Episode:
     seed: int
     #: The push of this episode (``force_n``, ``start_s``, ``duration_s``) or None.
     push: dict | None
-    #: Per control step, one array per name in :data:`STATE_FIELDS`.
+    #: Per control step, one array per name in :data:`STATE_FIELDS` (and, in a log of
+    #: the joints action mode, ``joints``: the eight servo targets, an (n, 8) array).
     states: dict[str, np.ndarray]
     #: The episode's events in the order logged.
     events: list[dict]
@@ -185,6 +186,9 @@ class _EpisodeBuilder:
         states = {k: np.array([r[k] for r in self.rows], dtype=float) for k in STATE_FIELDS}
         for k in EFFORT_FIELDS:
             states[k] = np.array([r.get(k) for r in self.rows], dtype=float)
+        if self.rows and "joints" in self.rows[0]:
+            # The joints action mode's eight servo targets per step: an (n, 8) array.
+            states["joints"] = np.array([r["joints"] for r in self.rows], dtype=float)
         return Episode(
             index=self.index,
             seed=int(self.start["seed"]),

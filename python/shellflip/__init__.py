@@ -24,10 +24,13 @@ from __future__ import annotations
 import gymnasium
 
 from shellflip._core import (
+    ACTION_MODES,
     ACTOR_FEATURES,
+    JOINT_NAMES,
     OBS_DIM,
     OBS_FIELDS,
     PAPER_TABLE2,
+    PROPRIO_FIELDS,
     ROLL_HYSTERESIS,
     STANDARD_PUSH,
     ShellflipError,
@@ -38,10 +41,13 @@ from shellflip.env import TASKS, RecoveryEnv
 from shellflip.log import McapLog, evaluate
 
 __all__ = [
+    "ACTION_MODES",
     "ACTOR_FEATURES",
+    "JOINT_NAMES",
     "OBS_DIM",
     "OBS_FIELDS",
     "PAPER_TABLE2",
+    "PROPRIO_FIELDS",
     "ROLL_HYSTERESIS",
     "STANDARD_PUSH",
     "TASKS",

@@ -16,6 +16,18 @@ from shellflip import _core
 #: The observation's entries in order: the paper's state S plus the contact force.
 OBS_FIELDS = _core.OBS_FIELDS
 
+#: The joints mode's added observation entries, after :data:`OBS_FIELDS`: joint
+#: angles and velocities, gravity in the body frame, the gyro, foot contacts,
+#: the previous action (``docs/task.md``).
+PROPRIO_FIELDS = _core.PROPRIO_FIELDS
+
+#: Action modes: ``swing`` (the paper's one number, every hip together, knees
+#: straight) and ``joints`` (eight servo targets, :data:`JOINT_NAMES` order).
+ACTION_MODES = _core.ACTION_MODES
+
+#: The joints mode's motors, in action order.
+JOINT_NAMES = _core.JOINT_NAMES
+
 #: Task variants: ``recover`` (lying inverted, no push unless ``push`` is given),
 #: ``push`` (the same with the standard push, 10 N for 0.2 s from 1.0 s,
 #: the one behind Table 2's push adjustment time) and ``randomized`` (random
@@ -72,9 +84,12 @@ class RecoveryEnv(gymnasium.Env):
         push: the push of every episode (see :func:`_push`); overrides the task's.
         config: overrides of the env config (``docs/python.md``), e.g.
             ``{"time_limit_s": 10, "reward": {"recovery_bonus": 50}}``.
+        action: an action mode from :data:`ACTION_MODES`.
 
-    Observation: float64 ``(7,)`` in :data:`OBS_FIELDS` order. Action: float64
-    ``(1,)`` in [-1, 1], all four hip servo targets. ``terminated``: recovered;
+    Observation: float64 ``(7,)`` in :data:`OBS_FIELDS` order (``(41,)`` with
+    ``action="joints"``: then :data:`PROPRIO_FIELDS`). Action: float64 ``(1,)``
+    in [-1, 1], all four hip servo targets (``(8,)`` with ``action="joints"``:
+    one servo target per motor, :data:`JOINT_NAMES` order). ``terminated``: recovered;
     ``truncated``: time limit or unstable physics. ``info`` holds ``t``,
     ``recovered``, ``recovered_since``, ``unstable``, ``pushing``,
     ``feet_down`` and the state by name.
@@ -89,13 +104,20 @@ class RecoveryEnv(gymnasium.Env):
         task: str = "recover",
         push: Any = None,
         config: dict | None = None,
+        action: str = "swing",
         render_mode: str | None = None,
     ):
         if task not in TASKS:
             raise _core.ShellflipError(f"unknown task '{task}' (one of {', '.join(TASKS)})")
+        if action not in ACTION_MODES:
+            raise _core.ShellflipError(
+                f"unknown action mode {action!r} (one of {', '.join(ACTION_MODES)})"
+            )
         if render_mode is not None:
             raise _core.ShellflipError(f"render_mode {render_mode!r} is not supported (none is)")
         cfg = dict(config or {})
+        if action != "swing":
+            cfg["action"] = action
         if push is not None:
             cfg["push"] = _push(push)
         elif task == "push":
@@ -115,8 +137,11 @@ class RecoveryEnv(gymnasium.Env):
         self.mjcf = str(mjcf)
         self.task = task
         self._core = _core.Env(self.mjcf, text)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(_core.OBS_DIM,), dtype=np.float64)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float64)
+        self.action = action
+        self.observation_space = spaces.Box(
+            -np.inf, np.inf, shape=(self._core.obs_dim,), dtype=np.float64
+        )
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(self._core.action_dim,), dtype=np.float64)
         self.render_mode = None
 
     @property

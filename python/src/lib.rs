@@ -15,7 +15,10 @@ use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use serde_json::Value;
-use shellflip::env::{Env, EnvConfig, Observation, Push, Start, Step, OBS_DIM, OBS_FIELDS};
+use shellflip::env::{
+    proprio_fields, ActionMode, Env, EnvConfig, Observation, Push, Start, Step, JOINTS,
+    JOINT_NAMES, OBS_DIM, OBS_FIELDS, PROPRIO_DIM,
+};
 use shellflip::error::Error;
 use shellflip::log::{EvalLog, RunInfo};
 use shellflip::metrics::table2;
@@ -70,8 +73,10 @@ fn config_from_json(overrides: &str) -> Result<EnvConfig, Error> {
     let user: Value = serde_json::from_str(overrides)
         .map_err(|e| Error::new(format!("env config is not valid JSON: {e}")))?;
     let mut base = serde_json::to_value(EnvConfig::default())?;
-    // The terrain ranges, left out of the default's JSON, may be given too.
+    // The terrain ranges and the action mode, left out of the default's
+    // JSON, may be given too.
     base["terrain"] = Value::Null;
+    base["action"] = Value::from(ActionMode::Swing.name());
     merge(&mut base, &user, "")?;
     let cfg: EnvConfig =
         serde_json::from_value(base).map_err(|e| Error::new(format!("bad env config: {e}")))?;
@@ -103,9 +108,25 @@ fn merge(base: &mut Value, user: &Value, path: &str) -> Result<(), Error> {
     Ok(())
 }
 
-/// The observation as a float64 array in the networks' order.
-fn obs_array<'py>(py: Python<'py>, obs: &Observation) -> Bound<'py, PyArray1<f64>> {
-    PyArray1::from_slice(py, &obs.to_array())
+/// The observation `obs` of `env` as a float64 array: `OBS_FIELDS`, and in
+/// the joints mode then the robot's sensing (`PROPRIO_FIELDS`).
+fn obs_array<'py>(py: Python<'py>, env: &Env<'_>, obs: &Observation) -> Bound<'py, PyArray1<f64>> {
+    match env.action_mode() {
+        ActionMode::Swing => PyArray1::from_slice(py, &obs.to_array()),
+        ActionMode::Joints => {
+            let mut all = obs.to_array().to_vec();
+            all.extend(env.proprio().to_array());
+            PyArray1::from_vec(py, all)
+        }
+    }
+}
+
+/// Length of the observation of action mode `mode`.
+fn obs_dim_of(mode: ActionMode) -> usize {
+    match mode {
+        ActionMode::Swing => OBS_DIM,
+        ActionMode::Joints => OBS_DIM + PROPRIO_DIM,
+    }
 }
 
 /// The paper's state by name (and the contact force), into `info`.
@@ -120,19 +141,29 @@ fn put_state(info: &Bound<'_, PyDict>, obs: &Observation) -> PyResult<()> {
     Ok(())
 }
 
-/// The action as one float: a Python number or a one-element array.
-fn action_value(action: &Bound<'_, PyAny>) -> PyResult<f64> {
-    if let Ok(a) = action.extract::<f64>() {
-        return Ok(a);
-    }
-    if let Ok(values) = action.extract::<Vec<f64>>() {
-        return match values[..] {
-            [a] => Ok(a),
-            _ => Err(ShellflipError::new_err(format!(
+/// The action as `n` floats (1 in the 1-D mode, 8 in the joints mode): a
+/// Python number (for one), a sequence or an array of `n` numbers.
+fn action_values(action: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<f64>> {
+    let exactly = |values: Vec<f64>| {
+        if values.len() == n {
+            Ok(values)
+        } else if n == 1 {
+            Err(ShellflipError::new_err(format!(
                 "action must hold exactly one number, got {}",
                 values.len()
-            ))),
-        };
+            )))
+        } else {
+            Err(ShellflipError::new_err(format!(
+                "action must hold exactly {n} numbers in the joints mode, got {}",
+                values.len()
+            )))
+        }
+    };
+    if let Ok(a) = action.extract::<f64>() {
+        return exactly(vec![a]);
+    }
+    if let Ok(values) = action.extract::<Vec<f64>>() {
+        return exactly(values);
     }
     let values: Vec<f64> = action
         .call_method0("__array__")
@@ -140,15 +171,13 @@ fn action_value(action: &Bound<'_, PyAny>) -> PyResult<f64> {
         .and_then(|a| a.call_method0("tolist"))
         .and_then(|a| a.extract())
         .map_err(|_| {
-            ShellflipError::new_err("action must be a number or an array of one number")
+            ShellflipError::new_err(if n == 1 {
+                "action must be a number or an array of one number".to_string()
+            } else {
+                format!("action must be an array of {n} numbers")
+            })
         })?;
-    match values[..] {
-        [a] => Ok(a),
-        _ => Err(ShellflipError::new_err(format!(
-            "action must hold exactly one number, got {}",
-            values.len()
-        ))),
-    }
+    exactly(values)
 }
 
 /// One recovery environment: the Rust `Env` on its own model.
@@ -200,9 +229,10 @@ impl PyEnv {
         obs: &Observation,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
         let info = PyDict::new(py);
-        info.set_item("t", self.sim().borrow_dependent().data().time())?;
+        let env = self.sim().borrow_dependent();
+        info.set_item("t", env.data().time())?;
         put_state(&info, obs)?;
-        Ok((obs_array(py, obs), info))
+        Ok((obs_array(py, env, obs), info))
     }
 }
 
@@ -312,22 +342,33 @@ impl PyEnv {
         bool,
         Bound<'py, PyDict>,
     )> {
-        let a = action_value(action)?;
         let mut this = exclusive(slf)?;
         let this = &mut *this;
         let sim = this
             .sim
             .get_mut()
             .unwrap_or_else(|poisoned| poisoned.into_inner());
+        let mode = sim.borrow_dependent().action_mode();
+        let a = action_values(action, mode.dim())?;
         let recorder = &mut this.recorder;
         let ended = &mut this.ended;
         let step: Step = py
             .detach(|| {
                 sim.with_dependent_mut(|_, env| {
                     let before = env.observation();
-                    let step = env.step(a)?;
+                    let step = match mode {
+                        ActionMode::Swing => env.step(a[0])?,
+                        ActionMode::Joints => env.step_joints(&a)?,
+                    };
                     if let Some(rec) = recorder.as_mut() {
-                        *ended = rec.record(env, before, a, &step);
+                        *ended = match mode {
+                            ActionMode::Swing => rec.record(env, before, a[0], &step),
+                            ActionMode::Joints => {
+                                let mut joints = [0.0; JOINTS];
+                                joints.copy_from_slice(&a);
+                                rec.record_joints(env, before, &joints, &step)
+                            }
+                        };
                     }
                     Ok::<Step, shellflip::env::EnvError>(step)
                 })
@@ -343,7 +384,7 @@ impl PyEnv {
         info.set_item("feet_down", i.feet_down)?;
         put_state(&info, &step.obs)?;
         Ok((
-            obs_array(py, &step.obs),
+            obs_array(py, sim.borrow_dependent(), &step.obs),
             step.reward,
             step.terminated,
             step.truncated,
@@ -357,10 +398,17 @@ impl PyEnv {
         Ok(exclusive(slf)?.sim().borrow_dependent().dt())
     }
 
-    /// Length of the observation.
+    /// Length of the observation (7; 41 in the joints mode).
     #[getter]
-    fn obs_dim(&self) -> usize {
-        OBS_DIM
+    fn obs_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let mode = exclusive(slf)?.sim().borrow_dependent().action_mode();
+        Ok(obs_dim_of(mode))
+    }
+
+    /// Length of the action (1; 8 in the joints mode).
+    #[getter]
+    fn action_dim(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        Ok(exclusive(slf)?.sim().borrow_dependent().action_mode().dim())
     }
 
     /// The env config in force (push included), as JSON.
@@ -534,6 +582,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // Definitions the Python side shares with the Rust side, from their one
     // source here (the scripts and the env import them from `shellflip`).
     m.add("OBS_FIELDS", PyTuple::new(m.py(), OBS_FIELDS)?)?;
+    m.add("PROPRIO_FIELDS", PyTuple::new(m.py(), proprio_fields())?)?;
+    m.add("JOINT_NAMES", PyTuple::new(m.py(), JOINT_NAMES)?)?;
+    m.add(
+        "ACTION_MODES",
+        PyTuple::new(m.py(), ActionMode::ALL.map(ActionMode::name))?,
+    )?;
     m.add(
         "ACTOR_FEATURES",
         PyTuple::new(m.py(), shellflip::ddpg::FEATURES)?,

@@ -297,3 +297,29 @@ def test_randomized_task_passes_the_checker_and_replays_a_rust_log(shellflip, tm
     # The nominal task's first observation differs: the draw is the task's.
     nominal, _ = make().reset(seed=run_.episodes[0].seed)
     assert nominal.tobytes() != make(task="randomized").reset(seed=run_.episodes[0].seed)[0].tobytes()
+
+
+def test_joints_mode_passes_the_checker_with_its_spaces():
+    """``action="joints"``: eight servo targets in, the 41-number observation out
+    (the paper's seven, then the robot's own sensing), and Gymnasium's checker passes."""
+    env = make(action="joints").unwrapped
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env, skip_render_check=True)
+    assert len(caught) == 2, sorted(str(w.message) for w in caught)
+    assert env.action_space.shape == (8,) and env.action_space.low.tolist() == [-1.0] * 8
+    assert env.observation_space.shape == (41,) == (7 + len(sf.PROPRIO_FIELDS),)
+    assert env.config["action"] == "joints"
+    obs, info = env.reset(seed=3)
+    assert obs.shape == (41,) and [info[k] for k in OBS_FIELDS] == obs[:7].tolist()
+    action = np.array([0.2, 0.2, 0.2, 0.2, 0.5, 0.5, 0.5, 0.5])
+    obs, *_ = env.step(action)
+    fields = list(sf.PROPRIO_FIELDS)
+    last = obs[7 + fields.index("last_hip_fl"):7 + fields.index("last_knee_hr") + 1]
+    assert last.tolist() == action.tolist()
+    gravity = obs[7 + fields.index("gravity_x"):7 + fields.index("gravity_z") + 1]
+    assert np.linalg.norm(gravity) == pytest.approx(1.0)
+    with pytest.raises(sf.ShellflipError, match="exactly 8 numbers"):
+        env.step(np.array([0.5]))
+    with pytest.raises(sf.ShellflipError, match="unknown action mode"):
+        make(action="torque")
