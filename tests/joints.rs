@@ -266,3 +266,56 @@ fn a_bad_action_mode_is_a_one_line_error() {
         assert!(err.contains("joints"), "{err}");
     }
 }
+
+#[test]
+fn a_joints_mode_log_records_the_eight_targets_and_compares() {
+    let dir = std::env::temp_dir().join(format!("shellflip-joints-log-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let bin = env!("CARGO_BIN_EXE_shellflip");
+    let (one, eight) = (dir.join("swing.mcap"), dir.join("joints.mcap"));
+    for (log, action) in [(&one, "swing"), (&eight, "joints")] {
+        let out = Command::new(bin)
+            .args(["eval", MJCF, "--controller", "bangbang", "--episodes", "2"])
+            .args(["--threads", "1", "--action", action, "--log"])
+            .arg(log)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let a = shellflip::log::reader::read_run(&one).unwrap();
+    let b = shellflip::log::reader::read_run(&eight).unwrap();
+    assert_eq!(a.traces.len(), 2);
+    for (x, y) in a.traces.iter().zip(&b.traces) {
+        assert_eq!(x.recovered_since(), y.recovered_since());
+        for (s, t) in x.samples.iter().zip(&y.samples) {
+            assert_eq!(s.joints, None);
+            assert_eq!(t.joints, Some(swing_in_joints(s.action)));
+            assert_eq!(s.action, t.action);
+        }
+    }
+    // `compare` reads both: the same row, whichever mode drove the hips.
+    let out = Command::new(bin)
+        .arg("compare")
+        .args([&one, &eight])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8_lossy(&out.stdout);
+    let rate = table
+        .lines()
+        .find(|l| l.contains("action rate"))
+        .unwrap_or_else(|| panic!("{table}"));
+    let cells: Vec<&str> = rate.split_whitespace().rev().take(2).collect();
+    assert!(cells[0].parse::<f64>().is_ok_and(|r| r > 0.0), "{rate}");
+    assert_eq!(cells[0], cells[1], "{rate}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -6,7 +6,7 @@ use super::features::{features, joint_features};
 use super::hyper::Hyper;
 use super::layout::Dims;
 use super::net::{Net, Role};
-use super::noise::OuNoise;
+use super::noise::{processes, OuNoise};
 use super::policy::Policy;
 use super::replay::{record_step, End, Minibatch, Replay, Window};
 use super::tensors::Tensors;
@@ -136,7 +136,7 @@ impl Agent {
             critic_opt: Adam::new(&critic, hyper.critic_lr),
             replay: Replay::new(hyper.buffer_size, dims),
             rng: Rng::derive(seed, 2),
-            noise: OuNoise::new(dims.actions),
+            noise: OuNoise::new(processes(dims.actions)),
             batch: Minibatch::new(hyper.batch_size, dims),
             policy,
             dims,
@@ -206,7 +206,7 @@ impl Agent {
     /// random first.
     pub fn load_from(src: &Tensors, state: Scalars) -> Result<Agent> {
         let (hyper, dims) = (state.hyper, state.dims);
-        if state.noise.actions() != dims.actions {
+        if state.noise.actions() != processes(dims.actions) {
             return Err(Error::of_kind(
                 ErrorKind::CorruptCheckpoint,
                 "corrupt (exploration noise of another action size)",
@@ -316,6 +316,7 @@ impl Agent {
         let mut window = Window::with_capacity(h.n_step as usize);
         let mut obs = reset(env)?;
         let mut s = see(env, &obs);
+        let mut raw = vec![0.0; processes(self.dims.actions)];
         let mut noise = vec![0.0; self.dims.actions];
         let mut a = vec![0.0; self.dims.actions];
         self.noise.reset();
@@ -328,7 +329,11 @@ impl Agent {
             };
             let scale = h.noise_scale(std, obs.phi);
             self.noise
-                .sample_into(&mut self.rng, 1.0, h.noise_tau_s, dt, scale, &mut noise);
+                .sample_into(&mut self.rng, 1.0, h.noise_tau_s, dt, scale, &mut raw);
+            match mode {
+                ActionMode::Swing => noise.copy_from_slice(&raw),
+                ActionMode::Joints => h.joint_noise(&raw, &mut noise),
+            }
             if warm {
                 a.copy_from_slice(&noise);
             } else {

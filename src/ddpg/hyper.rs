@@ -75,7 +75,30 @@ crate::settings! {
         /// with the actor (TD3's delayed policy updates; 1: every update).
         #[serde(default = "one")]
         pub policy_delay: u64 = 1,
+        /// The joints action mode's exploration: the share of each hip's noise
+        /// variance that one process common to the four hips makes (0: each
+        /// hip explores alone; 1: the four together, as the 1-D mode's one action).
+        #[serde(default, skip_serializing_if = "is_zero")]
+        pub hip_noise_shared: f64 = 0.0,
+        /// The joints action mode's exploration: the knees' noise as a fraction of the hips'.
+        #[serde(default = "unit", skip_serializing_if = "is_unit")]
+        pub knee_noise_scale: f64 = 1.0,
     }
+}
+
+/// Whether `v` is 0 (a joints-mode setting at its default, left out of JSON).
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+/// Whether `v` is 1 (a joints-mode setting at its default, left out of JSON).
+fn is_unit(v: &f64) -> bool {
+    *v == 1.0
+}
+
+/// Default of [`Hyper::knee_noise_scale`] in files written before it existed.
+fn unit() -> f64 {
+    1.0
 }
 
 /// [`Hyper::n_step`] and [`Hyper::policy_delay`] of files written before they
@@ -189,6 +212,18 @@ impl Hyper {
         ]);
         if let Some(name) = negative {
             return bad(&[name], &format!("`{name}` must be finite and at least 0"));
+        }
+        if !(0.0..=1.0).contains(&self.hip_noise_shared) {
+            return bad(
+                &["hip_noise_shared"],
+                "`hip_noise_shared` must be in [0, 1]",
+            );
+        }
+        if !(0.0..=10.0).contains(&self.knee_noise_scale) {
+            return bad(
+                &["knee_noise_scale"],
+                "`knee_noise_scale` must be in [0, 10]",
+            );
         }
         Ok(())
     }
