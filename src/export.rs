@@ -117,6 +117,7 @@ pub fn write_onnx(dir: &Path, onnx: &Path) -> Result<OnnxExport> {
         sin_phi: at(&names, "sin_phi").unwrap_or(usize::MAX),
         cos_phi: at(&names, "cos_phi").unwrap_or(usize::MAX),
         copies: names.iter().map(|f| at(&fields, f)).collect(),
+        actions: mode.dim(),
     };
     let json = |v: serde_json::Value| v.to_string();
     let action = match mode {

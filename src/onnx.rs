@@ -188,6 +188,8 @@ pub struct Features {
     pub cos_phi: usize,
     /// For each feature, the observation entry it is (or `None`).
     pub copies: Vec<Option<usize>>,
+    /// Numbers in the action the graph outputs (1 in the 1-D mode, 8 in the joints mode).
+    pub actions: usize,
 }
 
 /// The ONNX model of `actor` reading observations as `features` says, with
@@ -200,7 +202,7 @@ pub fn actor_model(
     metadata: &[(String, String)],
 ) -> Result<Vec<u8>> {
     let feat_dim = features.copies.len();
-    check(actor, feat_dim)?;
+    check(actor, feat_dim, features.actions)?;
     let mut init = Vec::new();
     // features = observation · select + [sin φ, cos φ] · trig
     let mut select = vec![0f32; features.obs_dim * feat_dim];
@@ -311,7 +313,7 @@ fn fold_batch_norm(layer: &Dense, scale: &[f32], shift: &[f32]) -> (Vec<f32>, Ve
 }
 
 /// A one-line error unless the layers chain from `feat_dim` inputs to one output.
-fn check(actor: &Actor, feat_dim: usize) -> Result<()> {
+fn check(actor: &Actor, feat_dim: usize, actions: usize) -> Result<()> {
     let bad = |what: String| Err(Error::new(format!("the actor cannot be exported: {what}")));
     if actor.bn_scale.len() != feat_dim || actor.bn_shift.len() != feat_dim {
         return bad(format!(
@@ -326,9 +328,9 @@ fn check(actor: &Actor, feat_dim: usize) -> Result<()> {
         }
         inputs = l.outputs();
     }
-    if actor.layers.is_empty() || inputs != 1 {
+    if actor.layers.is_empty() || inputs != actions {
         return bad(format!(
-            "the last layer gives {inputs} outputs, the action is 1"
+            "the last layer gives {inputs} outputs, the action is {actions}"
         ));
     }
     Ok(())
@@ -421,6 +423,7 @@ mod tests {
             sin_phi: 1,
             cos_phi: 2,
             copies: vec![Some(0), None, None],
+            actions: 1,
         };
         let actor = Actor {
             bn_scale: vec![1.0; 3],

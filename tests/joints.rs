@@ -240,6 +240,38 @@ fn a_joints_mode_run_trains_and_its_checkpoint_round_trips() {
     let err = String::from_utf8_lossy(&refused.stderr);
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(err.contains("--action joints"), "{err}");
+    // It exports: the .npz with the 42 feature names, the ONNX graph with 8 outputs.
+    let npz = dir.with_extension("npz");
+    let onnx = dir.with_extension("onnx");
+    for (flag, file) in [("--npz", &npz), ("--onnx", &onnx)] {
+        let out = Command::new(bin)
+            .arg("export")
+            .arg(&dir)
+            .arg(flag)
+            .arg(file)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let said = Command::new(bin)
+        .arg("export")
+        .arg(&dir)
+        .arg("--onnx")
+        .arg(dir.with_extension("2.onnx"))
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&said.stdout);
+    assert!(
+        said.contains(&format!("actor {JOINT_FEAT_DIM} → 32 → 32 → 8")),
+        "{said}"
+    );
+    for f in [npz, onnx, dir.with_extension("2.onnx")] {
+        let _ = std::fs::remove_file(f);
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
