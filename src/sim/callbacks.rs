@@ -6,7 +6,7 @@
 //! count them), and errors unwind (with `resume_unwind`, so no panic message
 //! is printed) to [`guard`], which turns them back into a [`SimError`].
 //! The same once, our height field contacts take the (height field, mesh)
-//! entry of MuJoCo's collision table ([`super::collide`]).
+//! entry of MuJoCo's collision table ([`super::contact_table`]).
 
 use super::error::SimError;
 use super::ffi;
@@ -38,7 +38,7 @@ pub(crate) fn install() {
         unsafe {
             ffi::mju_user_error = Some(on_error);
             ffi::mju_user_warning = Some(on_warning);
-            super::collide::install();
+            super::contact_table::install();
         }
     });
 }

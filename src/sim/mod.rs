@@ -5,6 +5,7 @@
 
 mod callbacks;
 mod collide;
+mod contact_table;
 mod data;
 mod error;
 mod ffi;
