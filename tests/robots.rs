@@ -188,18 +188,16 @@ fn success(mjcf: &str, controller: &str) -> f64 {
     v["success_rate"].as_f64().unwrap()
 }
 
-/// docs/robot.md's table for the second robot: PID, energy, swing and
-/// bangbang recover ≥ 95 % of 20 seeded episodes with the derived constants;
-/// LQR reaches 90 % (it can stall rocking about a tilted rest, docs/robot.md),
-/// short of the 95 % target.
+/// docs/robot.md's table for the second robot: every classical controller
+/// recovers ≥ 95 % of 20 seeded episodes with the constants derived from the
+/// model (LQR through its guard against a stuck filter: without it two of
+/// the 20 stall rocking about a tilted rest, docs/robot.md).
 #[test]
 fn every_classical_controller_recovers_the_second_robot() {
-    for c in ["pid", "energy", "swing", "bangbang"] {
+    for c in ["pid", "lqr", "energy", "swing", "bangbang"] {
         let s = success(SMALL, c);
         assert!(s >= 0.95, "{c}: {s}");
     }
-    let lqr = success(SMALL, "lqr");
-    assert!(lqr >= 0.85, "lqr: {lqr}");
 }
 
 /// Like robot.xml, the second robot needs resonance: a constant full action

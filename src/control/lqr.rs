@@ -17,8 +17,10 @@
 //! can stall on a tilted equilibrium after a push). The measured roll rate
 //! carries the legs' reaction (it chatters at ≈ 3 Hz), so `x̂` comes from a
 //! steady-state Kalman filter on the same model that measures φ only — its
-//! gain from the same Riccati solver on the dual system (LQG). Then the
-//! shared kick/fold/push-up tail.
+//! gain from the same Riccati solver on the dual system (LQG), guarded: an
+//! action of one sign for a whole rocking period hands the episode over to
+//! the differenced measured roll (`Lqr::act`). Then the shared
+//! kick/fold/push-up tail.
 
 use super::finisher::{Finisher, FinisherGains};
 use super::tuning::Tuning;
@@ -183,6 +185,18 @@ pub struct Lqr {
     l: Vector2<f64>,
     /// Prediction of [φ, φ̇] for this step, and whether it is initialised.
     x_pred: Option<Vector2<f64>>,
+    /// How long (s) the pumping law's action has kept one sign, and which
+    /// (+1, −1; 0 for a zero action).
+    one_sign_for: f64,
+    one_sign: f64,
+    /// The filter was found stuck this episode: the episode pumps on the
+    /// differenced measured roll from then on (`Lqr::act`).
+    filter_stuck: bool,
+    /// The roll measured at the previous control step (rad), and its rate of
+    /// change low-passed with a time constant of a twentieth of the rocking
+    /// period (rad/s).
+    last_phi: f64,
+    roll_rate: f64,
     finisher: Finisher,
 }
 
@@ -210,6 +224,11 @@ impl Lqr {
             k: RowVector2::from_fn(|_, j| k[(0, j)]),
             l: Vector2::new(l[(0, 0)], l[(1, 0)]),
             x_pred: None,
+            one_sign_for: 0.0,
+            one_sign: 0.0,
+            filter_stuck: false,
+            last_phi: 0.0,
+            roll_rate: 0.0,
             finisher: Finisher::new(gains.finisher),
         })
     }
@@ -228,20 +247,60 @@ impl Controller for Lqr {
     fn reset(&mut self) {
         self.finisher.reset();
         self.x_pred = None;
+        self.one_sign_for = 0.0;
+        self.one_sign = 0.0;
+        self.filter_stuck = false;
+        self.last_phi = 0.0;
+        self.roll_rate = 0.0;
     }
 
+    /// The pumping law on the filtered state, with a guard against a stuck
+    /// filter: pumping at the resonance switches the action's sign every
+    /// half rocking period, so an action of one sign for a whole period
+    /// means the rate estimate no longer follows the rocking (the linear
+    /// model cannot explain a tilted rest that saturated servos hold, and the
+    /// filter settles on a biased rate that keeps them saturated). From then
+    /// on the episode pumps on [φ, Δφ/dt], the measured roll and its change
+    /// over the control step (the gyro's rate carries the legs' reaction and
+    /// would make the action chatter).
     fn act(&mut self, obs: &Observation, dt: f64) -> f64 {
+        let measured = Vector2::new(obs.phi, obs.phi_dot);
+        let g = self.gains;
+        if self.x_pred.is_none() {
+            self.last_phi = obs.phi;
+        }
+        let smoothing = dt / (dt + std::f64::consts::TAU / g.omega / 20.0);
+        self.roll_rate += smoothing * ((obs.phi - self.last_phi) / dt - self.roll_rate);
+        self.last_phi = obs.phi;
+        let differenced = Vector2::new(obs.phi, self.roll_rate);
         // Filter: correct the prediction with the measured φ.
         let x = match self.x_pred {
+            Some(_) if self.filter_stuck => differenced,
             Some(pred) => pred + self.l * (obs.phi - pred[0]),
-            None => Vector2::new(obs.phi, obs.phi_dot),
+            None => measured,
         };
-        let g = &self.gains;
-        let a = self.finisher.act(obs, dt).unwrap_or_else(|| {
-            let amplitude = x[0].hypot(x[1] / g.omega).max(1e-3);
-            let x_ref = Vector2::new(x[0], x[1] * ((amplitude + g.margin) / amplitude));
-            (-(self.k * (x - x_ref))[0]).clamp(-g.max_effort, g.max_effort)
-        });
+        let a = match self.finisher.act(obs, dt) {
+            Some(a) => {
+                self.one_sign_for = 0.0;
+                a
+            }
+            None => {
+                let amplitude = x[0].hypot(x[1] / g.omega).max(1e-3);
+                let x_ref = Vector2::new(x[0], x[1] * ((amplitude + g.margin) / amplitude));
+                let a = (-(self.k * (x - x_ref))[0]).clamp(-g.max_effort, g.max_effort);
+                let sign = if a != 0.0 { a.signum() } else { 0.0 };
+                if sign != 0.0 && sign == self.one_sign {
+                    self.one_sign_for += dt;
+                } else {
+                    self.one_sign_for = 0.0;
+                }
+                self.one_sign = sign;
+                if self.one_sign_for >= std::f64::consts::TAU / g.omega {
+                    self.filter_stuck = true;
+                }
+                a
+            }
+        };
         self.x_pred = Some(self.model.a * x + self.model.b * a);
         a
     }
@@ -284,6 +343,41 @@ mod tests {
             .map(|e| e.norm())
             .fold(0.0, f64::max);
         assert!(rho < 1.0, "spectral radius {rho}");
+    }
+
+    /// Held at a tilted rest the filter's rate estimate can settle on a bias
+    /// that keeps the action at one sign; after a whole rocking period of
+    /// that, the controller pumps on the rate of the measured roll instead:
+    /// a still roll then asks for no action, and a roll moving either way
+    /// gets actions of opposite signs.
+    #[test]
+    fn an_action_held_at_one_sign_for_a_period_hands_over_to_the_measured_roll() {
+        let model =
+            Model::from_xml_file(concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/robot.xml")).unwrap();
+        let robot = Robot::new(&model).unwrap();
+        let rocking = linearize_rocking(&model, &robot, 10).unwrap();
+        let gains = LqrGains::tuned(&crate::control::tuning::REFERENCE);
+        let mut lqr = Lqr::new(gains, &rocking).unwrap();
+        let dt = 0.02;
+        let obs = |phi: f64| Observation {
+            phi,
+            ..Observation::default()
+        };
+        let steps = (std::f64::consts::TAU / gains.omega / dt).ceil() as usize;
+        let held: Vec<f64> = (0..2 * steps).map(|_| lqr.act(&obs(0.2), dt)).collect();
+        // The filter drifts into saturation on a still roll, and stays there.
+        let stuck = &held[steps / 2..steps];
+        assert!(
+            stuck
+                .iter()
+                .all(|a| a.abs() == gains.max_effort && *a == stuck[0]),
+            "{held:?}"
+        );
+        assert_eq!(*held.last().unwrap(), 0.0, "{held:?}");
+        let rising = lqr.act(&obs(0.21), dt);
+        let _ = lqr.act(&obs(0.21), dt);
+        let falling = lqr.act(&obs(0.20), dt);
+        assert!(rising * falling < 0.0, "{rising} {falling}");
     }
 
     #[test]
