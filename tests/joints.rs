@@ -9,20 +9,25 @@ use shellflip::ddpg::{Agent, Dims, Hyper, Policy, JOINT_FEAT_DIM};
 use shellflip::env::{
     swing_in_joints, ActionMode, Env, EnvConfig, EnvError, Start, Task, JOINTS, PROPRIO_DIM,
 };
-use shellflip::robot::Robot;
 use shellflip::rollout::run_episode;
-use shellflip::sim::Model;
 use shellflip::train::{checkpoint_path, start, Options, Outcome, Schedule};
+use std::ffi::OsStr;
 use std::path::Path;
-use std::process::Command;
 use std::sync::atomic::AtomicBool;
 
-const MJCF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/robot.xml");
+mod common;
+use common::{load, shellflip, MJCF};
 
-fn load() -> (Model, Robot) {
-    let model = Model::from_xml_file(MJCF).unwrap();
-    let robot = Robot::new(&model).unwrap();
-    (model, robot)
+/// Runs the binary with `args`, asserts it succeeded, returns its stdout.
+fn succeeds(args: &[&OsStr]) -> String {
+    let (code, stdout, stderr) = shellflip(args);
+    assert_eq!(code, 0, "{args:?}: {stderr}");
+    stdout
+}
+
+/// `s` as a binary's argument.
+fn os(s: &str) -> &OsStr {
+    OsStr::new(s)
 }
 
 fn joints(cfg: EnvConfig) -> EnvConfig {
@@ -212,64 +217,42 @@ fn a_joints_mode_run_trains_and_its_checkpoint_round_trips() {
     let config = std::fs::read_to_string(dir.join("config.json")).unwrap();
     assert!(config.contains("\"action\":\"joints\"") || config.contains("\"action\": \"joints\""));
     // It evaluates in the joints mode, and the 1-D mode refuses it in one line.
-    let bin = env!("CARGO_BIN_EXE_shellflip");
-    let run = |action: &str| {
-        Command::new(bin)
-            .args(["eval", MJCF, "--controller", "ddpg", "--policy"])
-            .arg(&dir)
-            .args([
-                "--episodes",
-                "1",
-                "--threads",
-                "1",
-                "--json",
-                "--action",
-                action,
-            ])
-            .output()
-            .unwrap()
+    let eval = |action: &'static str| {
+        let mut args = vec![os("eval"), os(MJCF), os("--controller"), os("ddpg")];
+        args.extend([os("--policy"), dir.as_os_str(), os("--episodes"), os("1")]);
+        args.extend([
+            os("--threads"),
+            os("1"),
+            os("--json"),
+            os("--action"),
+            os(action),
+        ]);
+        shellflip(&args)
     };
-    let ok = run("joints");
-    assert!(
-        ok.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ok.stderr)
-    );
-    let refused = run("swing");
-    assert_eq!(refused.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&refused.stderr);
+    let (code, _, err) = eval("joints");
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = eval("swing");
+    assert_eq!(code, 2);
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(err.contains("--action joints"), "{err}");
     // It exports: the .npz with the 42 feature names, the ONNX graph with 8 outputs.
     let npz = dir.with_extension("npz");
     let onnx = dir.with_extension("onnx");
+    let onnx2 = dir.with_extension("2.onnx");
     for (flag, file) in [("--npz", &npz), ("--onnx", &onnx)] {
-        let out = Command::new(bin)
-            .arg("export")
-            .arg(&dir)
-            .arg(flag)
-            .arg(file)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        succeeds(&[os("export"), dir.as_os_str(), os(flag), file.as_os_str()]);
     }
-    let said = Command::new(bin)
-        .arg("export")
-        .arg(&dir)
-        .arg("--onnx")
-        .arg(dir.with_extension("2.onnx"))
-        .output()
-        .unwrap();
-    let said = String::from_utf8_lossy(&said.stdout);
+    let said = succeeds(&[
+        os("export"),
+        dir.as_os_str(),
+        os("--onnx"),
+        onnx2.as_os_str(),
+    ]);
     assert!(
         said.contains(&format!("actor {JOINT_FEAT_DIM} → 32 → 32 → 8")),
         "{said}"
     );
-    for f in [npz, onnx, dir.with_extension("2.onnx")] {
+    for f in [npz, onnx, onnx2] {
         let _ = std::fs::remove_file(f);
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -277,7 +260,6 @@ fn a_joints_mode_run_trains_and_its_checkpoint_round_trips() {
 
 #[test]
 fn a_bad_action_mode_is_a_one_line_error() {
-    let bin = env!("CARGO_BIN_EXE_shellflip");
     for args in [
         vec!["eval", MJCF, "--action", "torque"],
         vec![
@@ -289,9 +271,9 @@ fn a_bad_action_mode_is_a_one_line_error() {
             "/nonexistent/x",
         ],
     ] {
-        let out = Command::new(bin).args(&args).output().unwrap();
-        assert_eq!(out.status.code(), Some(2), "{args:?}");
-        let err = String::from_utf8_lossy(&out.stderr);
+        let args: Vec<&OsStr> = args.into_iter().map(os).collect();
+        let (code, _, err) = shellflip(&args);
+        assert_eq!(code, 2, "{args:?}");
         assert_eq!(err.trim().lines().count(), 1, "{err}");
         assert!(!err.contains("panicked"), "{err}");
         assert!(err.contains("torque"), "{err}");
@@ -304,20 +286,12 @@ fn a_joints_mode_log_records_the_eight_targets_and_compares() {
     let dir = std::env::temp_dir().join(format!("shellflip-joints-log-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let bin = env!("CARGO_BIN_EXE_shellflip");
     let (one, eight) = (dir.join("swing.mcap"), dir.join("joints.mcap"));
     for (log, action) in [(&one, "swing"), (&eight, "joints")] {
-        let out = Command::new(bin)
-            .args(["eval", MJCF, "--controller", "bangbang", "--episodes", "2"])
-            .args(["--threads", "1", "--action", action, "--log"])
-            .arg(log)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let mut args = vec![os("eval"), os(MJCF), os("--controller"), os("bangbang")];
+        args.extend([os("--episodes"), os("2"), os("--threads"), os("1")]);
+        args.extend([os("--action"), os(action), os("--log"), log.as_os_str()]);
+        succeeds(&args);
     }
     let a = shellflip::log::reader::read_run(&one).unwrap();
     let b = shellflip::log::reader::read_run(&eight).unwrap();
@@ -331,17 +305,7 @@ fn a_joints_mode_log_records_the_eight_targets_and_compares() {
         }
     }
     // `compare` reads both: the same row, whichever mode drove the hips.
-    let out = Command::new(bin)
-        .arg("compare")
-        .args([&one, &eight])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let table = String::from_utf8_lossy(&out.stdout);
+    let table = succeeds(&[os("compare"), one.as_os_str(), eight.as_os_str()]);
     let rate = table
         .lines()
         .find(|l| l.contains("action rate"))
