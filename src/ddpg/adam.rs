@@ -51,7 +51,7 @@ impl Adam {
     }
 
     /// One Adam step on `net` with the gradient `g` of its trainable numbers
-    /// (flat, as [`Net::gradients`] gives it).
+    /// (flat, in its layout, as [`Net::param_gradients`] gives it).
     pub fn step(&mut self, net: &Net, g: &Tensor) {
         self.t += 1;
         let bc1 = 1.0 - ADAM_BETA1.powi(self.t as i32);

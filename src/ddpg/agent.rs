@@ -2,6 +2,7 @@
 //! loss → actor loss → soft target update).
 
 use super::adam::Adam;
+use super::backprop::{mean_square_backward, neg_mean_backward, penalty_backward};
 use super::features::{features, joint_features};
 use super::hyper::Hyper;
 use super::layout::Dims;
@@ -440,21 +441,26 @@ impl Agent {
             }
             Ok(&r + boot * q2)
         })?;
-        let mse = |q: &Net| {
-            (q.forward(&s, Some(&a), true, h) - &y)
-                .square()
-                .mean(Kind::Float)
+        // Back through each critic by hand (`backprop`: autograd's own
+        // formulas, bit for bit), from d mean((Q − y)²) / dQ.
+        let regress = |q: &Net| -> Result<(Tensor, Tensor)> {
+            let tape = q.taped(&s, Some(&a), true, true, h);
+            let d = tch::no_grad(|| &tape.out - &y);
+            let loss = tch::no_grad(|| d.square().mean(Kind::Float));
+            Ok((loss, q.param_gradients(&tape, mean_square_backward(&d))?))
         };
-        let mut critic_loss = mse(&self.critic);
-        let mut critics = vec![&self.critic];
-        if let Some(c2) = &self.critic2 {
-            critic_loss = &critic_loss + mse(&c2.net);
-            critics.push(&c2.net);
-        }
-        let grads = Net::gradients(&critic_loss, &critics)?;
-        self.critic_opt.step(&self.critic, &grads[0]);
-        if let Some(c2) = &mut self.critic2 {
-            c2.opt.step(&c2.net, &grads[1]);
+        let (mut critic_loss, grads) = regress(&self.critic)?;
+        let second = match &self.critic2 {
+            Some(c2) => {
+                let (loss, g) = regress(&c2.net)?;
+                critic_loss = tch::no_grad(|| &critic_loss + loss);
+                Some(g)
+            }
+            None => None,
+        };
+        self.critic_opt.step(&self.critic, &grads);
+        if let (Some(c2), Some(g)) = (&mut self.critic2, second) {
+            c2.opt.step(&c2.net, &g);
         }
         let critic_loss = critic_loss.f_double_value(&[])?;
         let delayed = !self.counters.updates.is_multiple_of(h.policy_delay);
@@ -467,22 +473,23 @@ impl Agent {
         //    settle first): ascend Q(s, μ(s)) through a fixed critic (no gradient to
         //    its weights; batch norm on its running statistics), plus the
         //    optional penalty on μ's pre-tanh output.
-        self.critic.set_trainable(false);
-        let pre = self.actor.last_linear(&s, None, true, h);
-        let q_loss = -self
+        let tape = self.actor.taped(&s, None, true, true, h);
+        let act = tch::no_grad(|| tape.out.tanh());
+        let critic = self.critic.taped(&s, Some(&act), false, false, h);
+        let da = self
             .critic
-            .forward(&s, Some(&pre.tanh()), false, h)
-            .mean(Kind::Float);
+            .action_gradient(&critic, neg_mean_backward(&critic.out));
+        let mut grad_pre = Tensor::tanh_backward(&da, &act);
+        let mut actor_loss = tch::no_grad(|| -critic.out.mean(Kind::Float));
         // Off (0), the penalty would add exact zeros to the loss and its gradient.
-        let actor_loss = if h.pre_tanh_penalty != 0.0 {
-            q_loss + pre.square().mean(Kind::Float) * h.pre_tanh_penalty
-        } else {
-            q_loss
-        };
-        let grads = Net::gradients(&actor_loss, &[&self.actor]);
-        // The critic learns again whether or not the backward pass failed.
-        self.critic.set_trainable(true);
-        self.actor_opt.step(&self.actor, &grads?[0]);
+        if h.pre_tanh_penalty != 0.0 {
+            grad_pre += penalty_backward(&tape.out, h.pre_tanh_penalty);
+            actor_loss = tch::no_grad(|| {
+                actor_loss + tape.out.square().mean(Kind::Float) * h.pre_tanh_penalty
+            });
+        }
+        let grads = self.actor.param_gradients(&tape, grad_pre)?;
+        self.actor_opt.step(&self.actor, &grads);
 
         // 3. Targets trail the online networks (with the actor's cadence).
         self.target_actor.soft_update(&self.actor, h.tau);

@@ -3,7 +3,7 @@
 //!
 //! One file per part, in reading order: the hyperparameters ([`hyper`]), the
 //! input [`features`](mod@features), the [`layout`] of a network's numbers, the two
-//! networks ([`net`]), [`adam`], the [`replay`]
+//! networks ([`net`]) and their backward passes written out ([`backprop`]), [`adam`], the [`replay`]
 //! buffer, the exploration [`noise`], the trained actor as plain numbers
 //! ([`policy`]), the learner ([`agent`]: one training episode, Algorithm 1, and
 //! one update, critic loss → actor loss → soft target update, the page to
@@ -21,6 +21,7 @@
 
 pub mod adam;
 pub mod agent;
+pub mod backprop;
 pub mod checkpoint;
 pub mod features;
 pub mod hyper;

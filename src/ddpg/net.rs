@@ -14,8 +14,8 @@ use tch::Tensor;
 /// second tensor. The forward pass reads the numbers through `parts`, one
 /// autograd leaf per weight and bias sharing the flat tensor's storage, made
 /// once: no view of the flat tensor is made per forward pass, and a gradient
-/// is one per part, concatenated ([`Net::gradients`]), instead of a
-/// full-length zero-padded one per part summed up.
+/// is one per part, concatenated ([`Net::param_gradients`], its backward
+/// pass written out in `backprop`).
 pub struct Net {
     pub role: Role,
     params: Tensor,
@@ -138,7 +138,9 @@ impl Net {
 
     /// The gradient of the scalar `loss` with respect to the trainable
     /// numbers of each of `nets`, each flat in its `params`' layout: one
-    /// backward pass through `loss`'s graph (which it frees).
+    /// backward pass through `loss`'s graph (which it frees). The reference
+    /// the written-out backward passes (`backprop`) are held to.
+    #[cfg(test)]
     pub fn gradients(loss: &Tensor, nets: &[&Net]) -> Result<Vec<Tensor>> {
         let inputs: Vec<&Tensor> = nets.iter().flat_map(|n| &n.parts).collect();
         let mut grads = Tensor::f_run_backward(&[loss], &inputs, false, false)?.into_iter();
@@ -156,6 +158,7 @@ impl Net {
 
     /// Whether gradients flow to the trainable numbers (off: the network is a
     /// fixed function, as the critic is in the actor's update).
+    #[cfg(test)]
     pub fn set_trainable(&self, on: bool) {
         for p in &self.parts {
             let _ = p.set_requires_grad(on);
@@ -206,9 +209,26 @@ impl Net {
         train: bool,
         hyper: &Hyper,
     ) -> Tensor {
+        let mut h = self.batch_norm(s, train, hyper);
+        if let (Role::Critic, Some(a)) = (self.role, a) {
+            h = Tensor::cat(&[&h, a], 1);
+        }
+        let last = self.layout.layers.len() - 1;
+        for l in 0..=last {
+            let (w, b) = self.layer(l);
+            h = h.linear(w, Some(b));
+            if l < last {
+                h = h.relu();
+            }
+        }
+        h
+    }
+
+    /// The batch norm of the features `s` (`train` as in [`Net::forward`]).
+    pub(super) fn batch_norm(&self, s: &Tensor, train: bool, hyper: &Hyper) -> Tensor {
         let f = self.layout.dims.features as i64;
         let (mean, var) = (self.stats.narrow(0, 0, f), self.stats.narrow(0, f, f));
-        let mut h = s.batch_norm(
+        s.batch_norm(
             Some(&self.parts[0]),
             Some(&self.parts[1]),
             Some(&mean),
@@ -217,18 +237,17 @@ impl Net {
             hyper.bn_momentum,
             hyper.bn_eps,
             false,
-        );
-        if let (Role::Critic, Some(a)) = (self.role, a) {
-            h = Tensor::cat(&[&h, a], 1);
-        }
-        let last = self.layout.layers.len() - 1;
-        for l in 0..self.layout.layers.len() {
-            h = h.linear(&self.parts[2 + 2 * l], Some(&self.parts[3 + 2 * l]));
-            if l < last {
-                h = h.relu();
-            }
-        }
-        h
+        )
+    }
+
+    /// Dense layer `l`'s weight [out, in] and bias [out].
+    pub(super) fn layer(&self, l: usize) -> (&Tensor, &Tensor) {
+        (&self.parts[2 + 2 * l], &self.parts[3 + 2 * l])
+    }
+
+    /// Part `i` of the trainable numbers (0: bn.weight, 1: bn.bias).
+    pub(super) fn part(&self, i: usize) -> &Tensor {
+        &self.parts[i]
     }
 
     /// A copy with its own storage and no gradient (for the target networks).
