@@ -20,9 +20,10 @@ import argparse
 import json
 import re
 import subprocess
-import sys
 import time
 from pathlib import Path
+
+from shellflip_mcap import LogError, run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 BATCH = 256
@@ -46,10 +47,13 @@ def sb3_rate(mjcf: Path, steps: int) -> float:
     from stable_baselines3 import DDPG
     from stable_baselines3.common.noise import NormalActionNoise
 
-    import shellflip  # noqa: F401  (registers shellflip/Recovery-v0)
+    import shellflip  # registers shellflip/Recovery-v0
 
     torch.set_num_threads(1)
-    env = gym.make("shellflip/Recovery-v0", mjcf=str(mjcf))
+    try:
+        env = gym.make("shellflip/Recovery-v0", mjcf=str(mjcf))
+    except shellflip.ShellflipError as e:
+        raise LogError(str(e)) from None
     model = DDPG(
         "MlpPolicy", env, learning_rate=3e-4, buffer_size=200_000, learning_starts=BATCH,
         batch_size=BATCH, tau=0.005, gamma=0.995, train_freq=(2, "step"), gradient_steps=1,
@@ -69,21 +73,21 @@ def shellflip_rate(binary: Path, mjcf: Path, steps: int) -> float:
            "--train-steps", str(steps), "--live-steps", "100", "--live-reps", "1"]
     out = subprocess.run(cmd, capture_output=True, text=True)
     if out.returncode != 0:
-        raise ValueError(f"shellflip bench failed: {out.stderr.strip().splitlines()[-1:]}")
+        raise LogError(f"shellflip bench failed: {out.stderr.strip().splitlines()[-1:]}")
     m = re.search(r"^training: (\d+) env steps/s with DDPG updates", out.stdout, re.M)
     if m is None:
-        raise ValueError("shellflip bench printed no training line")
+        raise LogError("shellflip bench printed no training line")
     return float(m.group(1))
 
 
 def main(argv=None) -> int:
     args = parse_args(argv)
     if args.steps < 1 or args.reps < 1:
-        raise ValueError("--steps and --reps must be at least 1")
+        raise LogError("--steps and --reps must be at least 1")
     if not args.mjcf.is_file():
-        raise ValueError(f"cannot load {args.mjcf}: no such file")
+        raise LogError(f"cannot load {args.mjcf}: no such file")
     if not args.binary.is_file():
-        raise ValueError(f"no shellflip binary at {args.binary} (cargo build --release)")
+        raise LogError(f"no shellflip binary at {args.binary} (cargo build --release)")
     ours, theirs = [], []
     for rep in range(args.reps):
         theirs.append(sb3_rate(args.mjcf, args.steps))
@@ -102,8 +106,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except (ValueError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        sys.exit(2)
+    run_cli(main)

@@ -34,3 +34,9 @@ def test_bad_input_is_one_line(tmp_path):
     out = subprocess.run([sys.executable, str(SCRIPTS / "bench_sb3.py"), str(tmp_path / "no.xml")],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and out.stderr.startswith("error: cannot load"), out.stderr
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><geom/></mujoco>")
+    out = subprocess.run([sys.executable, str(SCRIPTS / "bench_sb3.py"), str(bad)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.count("\n") == 1 and out.stderr.startswith("error: "), out.stderr
