@@ -27,6 +27,13 @@ pub struct Args {
     /// extends the run.
     #[arg(long, conflicts_with = "out")]
     pub resume: Option<PathBuf>,
+    /// Start the run's networks from the finished run in RUNDIR
+    /// (fine-tuning): its policy (best validated actor) as actor and target
+    /// actor, its critic and target critic; the optimizers start afresh, the
+    /// replay empty, with the usual warm-up. The networks' sizes and action
+    /// mode must be RUNDIR's; RUNDIR is only read. Recorded in config.json.
+    #[arg(long, value_name = "RUNDIR")]
+    pub init_from: Option<PathBuf>,
     /// Torch threads for the network updates (default 1: the networks are
     /// small and a second OpenMP thread only contends with the physics; see
     /// docs/ddpg.md). Same seed and thread count give the same run.
@@ -65,6 +72,7 @@ pub fn given_flags(m: &clap::ArgMatches, a: &Args) -> Vec<(String, serde_json::V
                 "seed" => serde_json::json!(a.seed),
                 "threads" => serde_json::json!(a.threads),
                 "final_episodes" => serde_json::json!(a.final_episodes),
+                "init_from" => serde_json::json!(a.init_from),
                 other => hyper.get(other).or_else(|| schedule.get(other))?.clone(),
             };
             let typed = m.value_source(id) == Some(clap::parser::ValueSource::CommandLine);
@@ -89,6 +97,18 @@ pub fn apply_resume_flags(
             "seed" => serde_json::json!(config.seed),
             "threads" => serde_json::json!(config.threads),
             "final_episodes" => serde_json::json!(config.final_episodes),
+            "init_from" => {
+                let given = value.as_str().and_then(|p| std::fs::canonicalize(p).ok());
+                let recorded = config.init_from.as_ref().map(|w| &w.run);
+                if given.as_ref() != recorded {
+                    let was = recorded.map_or("none".into(), |r| r.display().to_string());
+                    return Err(Error::new(format!(
+                        "{flag} {} contradicts the run's config.json (`init_from`: {was}): a resumed run keeps its start",
+                        value.as_str().unwrap_or_default()
+                    )));
+                }
+                continue;
+            }
             // Off (0), it is left out of config.json; still a setting to compare.
             "stop_when_done" => serde_json::json!(config.schedule.stop_when_done),
             "steps" => {
@@ -178,11 +198,11 @@ pub fn run(args: Args) -> Result<()> {
                 .unwrap_or_else(crate::rundir::default_run_dir);
             let threads = args.threads.unwrap_or(1);
             let (hyper, schedule) = (args.hyper.0.clone(), args.schedule.0.clone());
-            (
-                dir.clone(),
-                crate::train::start(&args.mjcf, &dir, args.seed, threads, hyper, schedule, &opts)
-                    .map_err(|e| with_hint(e, &dir))?,
-            )
+            let init_from = args.init_from.as_deref();
+            let outcome = crate::train::start_from(
+                &args.mjcf, &dir, init_from, args.seed, threads, hyper, schedule, &opts,
+            );
+            (dir.clone(), outcome.map_err(|e| with_hint(e, &dir))?)
         }
     };
     match outcome {

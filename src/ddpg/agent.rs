@@ -148,6 +148,43 @@ impl Agent {
         })
     }
 
+    /// A warm-started agent (fine-tuning, `train --init-from`): [`Agent::new`]
+    /// with the networks of another run's saved tensors `src` in place of the
+    /// drawn ones. The actor and the target actor are both network
+    /// `actor_prefix` of `src` (the source's policy), the critics and their
+    /// targets are its own; the optimizers' moments start at zero, the replay
+    /// empty and the counters at 0, so the run warms up as any other. The
+    /// caller has checked that `src` holds networks of `dims` and `hyper`'s widths.
+    pub fn warm_start(
+        hyper: Hyper,
+        dims: Dims,
+        seed: u64,
+        src: &Tensors,
+        actor_prefix: &str,
+    ) -> Result<Agent> {
+        let mut agent = Agent::new(hyper, dims, seed)?;
+        let h = &agent.hyper;
+        let net = |prefix: &str, role: Role| {
+            let hidden = match role {
+                Role::Actor => &h.actor_hidden,
+                Role::Critic => &h.critic_hidden,
+            };
+            Net::load_from(src, prefix, role, dims, hidden)
+        };
+        let actor = net(actor_prefix, Role::Actor)?;
+        let critic = net("critic", Role::Critic)?;
+        agent.target_actor = actor.detached_copy();
+        agent.target_critic = net("target_critic", Role::Critic)?.detached_copy();
+        if let Some(c2) = &mut agent.critic2 {
+            c2.net = net("critic2", Role::Critic)?;
+            c2.target = net("target_critic2", Role::Critic)?.detached_copy();
+        }
+        agent.policy = Policy::from_actor(&actor, h.bn_eps)?;
+        agent.actor = actor;
+        agent.critic = critic;
+        Ok(agent)
+    }
+
     /// Starts the run afresh (see `train::Schedule::restart_after`): a new agent from
     /// the seed that [`restart_seed`] derives from `run_seed` and the
     /// restart's number, keeping only the counters (the step budget is

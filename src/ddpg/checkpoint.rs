@@ -2,7 +2,7 @@
 
 use super::agent::{policy_prefix, Agent, Scalars};
 use super::hyper::Hyper;
-use super::layout::Role;
+use super::layout::{Dims, Role};
 use super::net::Net;
 use super::policy::Policy;
 use super::tensors::Tensors;
@@ -45,6 +45,74 @@ impl Agent {
         let agent = Agent::load_from(&ck.tensors, ck.header.state).context(what())?;
         Ok((agent, ck.header.extra))
     }
+
+    /// A new agent warm-started from the checkpoint at `path`, another run's
+    /// ([`Agent::warm_start`]: its policy as actor and target actor — the
+    /// best validated actor if it kept one, else its last —, its critics and
+    /// their targets; fresh optimizers, empty replay). The learner `hyper`
+    /// may differ from the source's in anything but the networks: their
+    /// sizes `dims` (the action mode's), hidden widths and number of critics
+    /// must be the checkpoint's, or it is refused
+    /// ([`ErrorKind::CheckpointMismatch`]). The file is only read.
+    pub fn init_from(
+        path: &Path,
+        hyper: Hyper,
+        dims: Dims,
+        seed: u64,
+    ) -> Result<(Agent, WarmSource)> {
+        let bytes = Checkpoint::bytes(path)?;
+        let ck = Checkpoint::parse(path, &bytes)?;
+        let theirs = &ck.header.state;
+        let shape = |h: &Hyper, d: Dims| {
+            let widths = |w: &[usize]| w.iter().map(usize::to_string).collect::<Vec<_>>().join(",");
+            let critics = if h.twin_critics {
+                "twin critics"
+            } else {
+                "critic"
+            };
+            format!(
+                "actor {}, {critics} {}, features {}, actions {}",
+                widths(&h.actor_hidden),
+                widths(&h.critic_hidden),
+                d.features,
+                d.actions
+            )
+        };
+        let (mine, source) = (shape(&hyper, dims), shape(&theirs.hyper, theirs.dims));
+        if mine != source {
+            return Err(Error::of_kind(
+                ErrorKind::CheckpointMismatch,
+                format!(
+                    "checkpoint {}: its networks ({source}) are not this run's ({mine}); a warm start needs the same sizes and action mode",
+                    path.display()
+                ),
+            ));
+        }
+        let actor = policy_prefix(&ck.tensors);
+        let agent = Agent::warm_start(hyper, dims, seed, &ck.tensors, actor)
+            .context(format!("checkpoint {}", path.display()))?;
+        let source = WarmSource {
+            checkpoint_sha256: Sha256::digest(&bytes)
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect(),
+            env_steps: theirs.counters.env_steps,
+            actor: actor.to_string(),
+        };
+        Ok((agent, source))
+    }
+}
+
+/// The checkpoint a warm start began from ([`Agent::init_from`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WarmSource {
+    /// SHA-256 of the whole checkpoint file (as `sha256sum` prints it).
+    pub checkpoint_sha256: String,
+    /// Env steps the source run had trained when it was written.
+    pub env_steps: u64,
+    /// The source's actor taken: `best_actor` (its best validated one) or
+    /// `actor` (its last, when it validated none).
+    pub actor: String,
 }
 
 impl Policy {
@@ -131,13 +199,22 @@ impl Checkpoint {
     }
 
     fn read(path: &Path) -> Result<Checkpoint> {
-        let what = || format!("checkpoint {}", path.display());
-        let bytes = crate::files::read_limited(
+        Checkpoint::parse(path, &Checkpoint::bytes(path)?)
+    }
+
+    /// The bytes of the checkpoint file at `path` (bounded in size).
+    fn bytes(path: &Path) -> Result<Vec<u8>> {
+        crate::files::read_limited(
             path,
             "checkpoint",
             crate::files::MAX_CHECKPOINT_BYTES,
             Some(MAGIC),
-        )?;
+        )
+    }
+
+    /// The checkpoint read from `path` as `bytes`, verified.
+    fn parse(path: &Path, bytes: &[u8]) -> Result<Checkpoint> {
+        let what = || format!("checkpoint {}", path.display());
         let corrupt = |why: &str| {
             Error::of_kind(
                 ErrorKind::CorruptCheckpoint,

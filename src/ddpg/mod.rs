@@ -32,7 +32,7 @@ pub mod replay;
 pub mod tensors;
 
 pub use agent::{restart_seed, Agent, Counters, EpisodeStats, SecondCritic};
-pub use checkpoint::actor_tensors;
+pub use checkpoint::{actor_tensors, WarmSource};
 pub use features::{feature_names, features, joint_features, FEATURES, FEAT_DIM, JOINT_FEAT_DIM};
 pub use hyper::Hyper;
 pub use layout::{Dims, Layout, Role};

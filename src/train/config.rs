@@ -3,7 +3,7 @@
 //! episodes start, when it restarts), the environments, the seeds — all of
 //! it written to the run's `config.json`.
 
-use crate::ddpg::Hyper;
+use crate::ddpg::{Hyper, WarmSource};
 use crate::env::{ActionMode, EnvConfig, ResetNoise, Task};
 use crate::error::{Error, Result};
 use crate::rundir::{check_threads, MAX_EPISODES};
@@ -223,6 +223,21 @@ pub struct Config {
     pub env_wide: EnvConfig,
     pub final_episodes: usize,
     pub final_seed: u64,
+    /// The run whose networks this one started from (`train --init-from`);
+    /// absent: drawn from the seed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init_from: Option<InitFrom>,
+}
+
+/// A warm start's record in config.json: the source run's directory and its
+/// checkpoint as it was read. Resuming a run that has no checkpoint of its
+/// own yet starts from that file again, and refuses it if it has changed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InitFrom {
+    /// The source run's directory (absolute).
+    pub run: PathBuf,
+    #[serde(flatten)]
+    pub checkpoint: WarmSource,
 }
 
 impl Config {
@@ -261,6 +276,7 @@ impl Config {
             env_wide,
             final_episodes,
             final_seed,
+            init_from: None,
         }
     }
 

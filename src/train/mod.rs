@@ -28,7 +28,7 @@ pub mod starts;
 pub mod trainer;
 
 pub use crate::rundir::{checkpoint_path, default_run_dir, utc_stamp, CHECKPOINT};
-pub use config::{read_config, Config, Schedule};
+pub use config::{read_config, Config, InitFrom, Schedule};
 pub use progress::{Restart, Score, Validation, ValidationFile, SOLVED};
 pub use starts::{reference_states, Reference, Start, StartSampler};
 pub use trainer::Trainer;
@@ -119,6 +119,25 @@ pub fn start(
     schedule: Schedule,
     opts: &Options<'_>,
 ) -> Result<Outcome> {
+    start_from(mjcf, dir, None, seed, threads, hyper, schedule, opts)
+}
+
+/// [`start`], with `init_from` the directory of a run whose networks the
+/// new run starts from (fine-tuning; [`Agent::init_from`]: its policy, its
+/// critics, fresh optimizers, an empty replay and the usual warm-up), else
+/// from networks drawn from `seed`. The source is only read, and checked
+/// before `dir` is touched; config.json records it ([`InitFrom`]).
+#[allow(clippy::too_many_arguments)]
+pub fn start_from(
+    mjcf: &Path,
+    dir: &Path,
+    init_from: Option<&Path>,
+    seed: u64,
+    threads: usize,
+    hyper: Hyper,
+    schedule: Schedule,
+    opts: &Options<'_>,
+) -> Result<Outcome> {
     hyper.validate()?;
     schedule.validate(&hyper)?;
     check_threads(threads, "threads")?;
@@ -142,10 +161,19 @@ pub fn start(
     );
     shape_with_learners_discount(&mut config);
     config.validate(model.timestep())?;
+    tch::set_num_threads(threads as i32);
+    let dims = Dims::of(config.env.action);
+    let agent = match init_from {
+        None => Agent::new(hyper, dims, seed)?,
+        Some(source) => {
+            let run = std::fs::canonicalize(source).map_err(|_| no_checkpoint(source))?;
+            let (agent, checkpoint) = warm_agent(&run, &config)?;
+            config.init_from = Some(InitFrom { run, checkpoint });
+            agent
+        }
+    };
     let run = RunDir::create(dir)?;
     write_config(&run, &config)?;
-    tch::set_num_threads(threads as i32);
-    let agent = Agent::new(hyper, Dims::of(config.env.action), seed)?;
     run_loop(
         &model,
         &robot,
@@ -157,6 +185,46 @@ pub fn start(
         None,
         opts,
     )
+}
+
+/// The refusal of a warm start from `source`, a directory without a checkpoint.
+fn no_checkpoint(source: &Path) -> Error {
+    Error::new(format!(
+        "{} holds no checkpoint to start from (no {CHECKPOINT}; a run writes one at its first validation)",
+        source.display()
+    ))
+}
+
+/// The agent of a new run of `config` warm-started from the checkpoint of
+/// the run in `source`, and what it started from.
+fn warm_agent(source: &Path, config: &Config) -> Result<(Agent, crate::ddpg::WarmSource)> {
+    let path = checkpoint_path(source);
+    if !path.is_file() {
+        return Err(no_checkpoint(source));
+    }
+    let dims = Dims::of(config.env.action);
+    Agent::init_from(&path, config.hyper.clone(), dims, config.seed)
+}
+
+/// The agent a run of `config` begins with: drawn from its seed, or
+/// warm-started from the checkpoint config.json records, which must be
+/// the file it was when the run was made.
+fn first_agent(config: &Config) -> Result<Agent> {
+    let Some(init) = &config.init_from else {
+        return Agent::new(
+            config.hyper.clone(),
+            Dims::of(config.env.action),
+            config.seed,
+        );
+    };
+    let (agent, now) = warm_agent(&init.run, config)?;
+    if now.checkpoint_sha256 != init.checkpoint.checkpoint_sha256 {
+        return Err(Error::new(format!(
+            "{} has changed since this run was made from it (sha256 differs from config.json's `init_from`); start a new run",
+            checkpoint_path(&init.run).display()
+        )));
+    }
+    Ok(agent)
 }
 
 /// Sets the discount of the reward's potential-based shaping term (both
@@ -217,15 +285,7 @@ pub fn resume_with(
         .map_err(|e| e.rename_settings(str::to_string).context(shown.display()))?;
     tch::set_num_threads(config.threads as i32);
     let (agent, progress, old_log) = match state {
-        State::Configured => (
-            Agent::new(
-                config.hyper.clone(),
-                Dims::of(config.env.action),
-                config.seed,
-            )?,
-            Progress::default(),
-            None,
-        ),
+        State::Configured => (first_agent(&config)?, Progress::default(), None),
         State::Checkpointed => {
             let (agent, extra) = Agent::load(&run.checkpoint(), &config.hyper)?;
             let progress: Progress =
