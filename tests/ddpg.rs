@@ -8,66 +8,18 @@ use shellflip::error::ErrorKind;
 use shellflip::rng::Rng;
 use shellflip::robot::Robot;
 use shellflip::sim::Model;
-use shellflip::train::{checkpoint_path, resume, start, Options, Outcome, Schedule};
-use std::path::{Path, PathBuf};
+use shellflip::train::{checkpoint_path, resume, start, Outcome, Schedule};
+use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use tch::Tensor;
 
 const MJCF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/robot.xml");
+/// Episodes of every run's final evaluation.
+const FINAL: usize = 4;
 
-/// Small networks: with [`short`], a run of a few seconds.
-fn small() -> Hyper {
-    Hyper {
-        actor_hidden: vec![32, 32],
-        critic_hidden: vec![64, 64],
-        batch_size: 64,
-        warmup_steps: 1_000,
-        ..Hyper::default()
-    }
-}
-
-/// A short schedule of `steps` env steps, validating every 2 000 on 2 episodes.
-fn short(steps: u64) -> Schedule {
-    Schedule {
-        steps,
-        eval_every: 2_000,
-        eval_episodes: 2,
-        ..Schedule::default()
-    }
-}
-
-fn options(stop: &AtomicBool, stop_after_steps: Option<u64>) -> Options<'_> {
-    Options {
-        stop,
-        stop_after_steps,
-        report: None,
-        final_episodes: 4,
-        live: None,
-    }
-}
-
-/// A fresh scratch directory for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("shellflip-ddpg-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
-
-/// Every byte of every file in `dir`, by name.
-fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut files: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| {
-            let e = e.unwrap();
-            (
-                e.file_name().to_string_lossy().into_owned(),
-                std::fs::read(e.path()).unwrap(),
-            )
-        })
-        .collect();
-    files.sort();
-    files
-}
+#[path = "common/runs.rs"]
+mod runs;
+use runs::{options, scratch, short, small, snapshot};
 
 /// Mean return of `policy` (no noise) over a fixed seed set.
 fn mean_return(policy: &Policy, seeds: &[u64]) -> f64 {
@@ -110,7 +62,7 @@ fn weight_bits(agent: &Agent) -> Vec<(String, Vec<u32>)> {
 
 #[test]
 fn short_run_improves_returns_and_writes_a_run_directory() {
-    let dir = scratch("improve");
+    let dir = scratch("ddpg", "improve");
     let stop = AtomicBool::new(false);
     let hyper = small();
     let initial = Agent::new(hyper.clone(), Dims::SWING, 11).unwrap();
@@ -123,7 +75,7 @@ fn short_run_improves_returns_and_writes_a_run_directory() {
         1,
         hyper.clone(),
         short(8_000),
-        &options(&stop, None),
+        &options(FINAL, &stop, None),
     )
     .unwrap();
     let Outcome::Finished(row) = outcome else {
@@ -166,7 +118,7 @@ fn checkpoint_round_trip_is_bit_identical() {
     agent
         .episode(&mut env, |e| Ok(e.reset(Start::Seed(1))?))
         .unwrap();
-    let dir = scratch("roundtrip");
+    let dir = scratch("ddpg", "roundtrip");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("checkpoint.bin");
     agent.save(&path, &serde_json::json!({"k": 1})).unwrap();
@@ -199,8 +151,8 @@ fn checkpoint_round_trip_is_bit_identical() {
 fn resumed_run_ends_with_the_same_weights_from_either_layout() {
     let stop = AtomicBool::new(false);
     let hyper = small();
-    let straight = scratch("straight");
-    let broken = scratch("broken");
+    let straight = scratch("ddpg", "straight");
+    let broken = scratch("ddpg", "broken");
     start(
         Path::new(MJCF),
         &straight,
@@ -208,7 +160,7 @@ fn resumed_run_ends_with_the_same_weights_from_either_layout() {
         1,
         hyper.clone(),
         short(5_000),
-        &options(&stop, None),
+        &options(FINAL, &stop, None),
     )
     .unwrap();
     let first = start(
@@ -218,7 +170,7 @@ fn resumed_run_ends_with_the_same_weights_from_either_layout() {
         1,
         hyper.clone(),
         short(5_000),
-        &options(&stop, Some(2_500)),
+        &options(FINAL, &stop, Some(2_500)),
     )
     .unwrap();
     let Outcome::Interrupted { env_steps } = first else {
@@ -233,7 +185,7 @@ fn resumed_run_ends_with_the_same_weights_from_either_layout() {
     to_the_earlier_layout(&broken);
     let text = std::fs::read_to_string(broken.join("config.json")).unwrap();
     assert!(!text.contains("schedule") && text.contains("eval_every"));
-    let second = resume(Path::new(MJCF), &broken, &options(&stop, None)).unwrap();
+    let second = resume(Path::new(MJCF), &broken, &options(FINAL, &stop, None)).unwrap();
     assert!(matches!(second, Outcome::Finished(_)));
     let (a, b) = (agent_of(&straight, &hyper), agent_of(&broken, &hyper));
     assert_eq!(a.counters, b.counters);
@@ -256,24 +208,24 @@ fn bad_run_directories_fail_in_one_line_and_change_nothing() {
     };
 
     // Missing run directory.
-    let missing = scratch("missing");
-    let err = resume(mjcf, &missing, &options(&stop, None)).unwrap_err();
+    let missing = scratch("ddpg", "missing");
+    let err = resume(mjcf, &missing, &options(FINAL, &stop, None)).unwrap_err();
     one_line(&err);
     assert_eq!(err.kind(), ErrorKind::NoRun, "{err}");
     assert!(!missing.exists());
 
     // A small interrupted run to damage.
-    let good = scratch("good");
+    let good = scratch("ddpg", "good");
     let hyper = small();
     let schedule = Schedule {
         eval_every: 100_000,
         ..short(600)
     };
-    let opts = options(&stop, Some(1));
+    let opts = options(FINAL, &stop, Some(1));
     start(mjcf, &good, 1, 1, hyper.clone(), schedule.clone(), &opts).unwrap();
 
     // Corrupt checkpoint: one flipped byte.
-    let corrupt = scratch("corrupt");
+    let corrupt = scratch("ddpg", "corrupt");
     std::fs::create_dir_all(&corrupt).unwrap();
     for f in ["config.json", "checkpoint.bin"] {
         std::fs::copy(good.join(f), corrupt.join(f)).unwrap();
@@ -283,7 +235,7 @@ fn bad_run_directories_fail_in_one_line_and_change_nothing() {
     bytes[mid] ^= 0x40;
     std::fs::write(corrupt.join("checkpoint.bin"), &bytes).unwrap();
     let before = snapshot(&corrupt);
-    let err = resume(mjcf, &corrupt, &options(&stop, None)).unwrap_err();
+    let err = resume(mjcf, &corrupt, &options(FINAL, &stop, None)).unwrap_err();
     one_line(&err);
     assert_eq!(err.kind(), ErrorKind::CorruptCheckpoint, "{err}");
     assert_eq!(snapshot(&corrupt), before);
@@ -291,31 +243,40 @@ fn bad_run_directories_fail_in_one_line_and_change_nothing() {
     // Truncated checkpoint.
     std::fs::write(corrupt.join("checkpoint.bin"), &bytes[..100]).unwrap();
     let before = snapshot(&corrupt);
-    let err = resume(mjcf, &corrupt, &options(&stop, None)).unwrap_err();
+    let err = resume(mjcf, &corrupt, &options(FINAL, &stop, None)).unwrap_err();
     one_line(&err);
     assert_eq!(err.kind(), ErrorKind::CorruptCheckpoint, "{err}");
     assert_eq!(snapshot(&corrupt), before);
 
     // A checkpoint of another network shape under this run's config.json.
-    let other = scratch("other");
+    let other = scratch("ddpg", "other");
     let wide = Hyper {
         actor_hidden: vec![16],
         ..hyper.clone()
     };
     start(mjcf, &other, 1, 1, wide, schedule.clone(), &opts).unwrap();
-    let shaped = scratch("shaped");
+    let shaped = scratch("ddpg", "shaped");
     std::fs::create_dir_all(&shaped).unwrap();
     std::fs::copy(good.join("config.json"), shaped.join("config.json")).unwrap();
     std::fs::copy(other.join("checkpoint.bin"), shaped.join("checkpoint.bin")).unwrap();
     let before = snapshot(&shaped);
-    let err = resume(mjcf, &shaped, &options(&stop, None)).unwrap_err();
+    let err = resume(mjcf, &shaped, &options(FINAL, &stop, None)).unwrap_err();
     one_line(&err);
     assert_eq!(err.kind(), ErrorKind::CheckpointMismatch, "{err}");
     assert_eq!(snapshot(&shaped), before);
 
     // A new run into a directory that holds one.
     let before = snapshot(&good);
-    let err = start(mjcf, &good, 1, 1, hyper, schedule, &options(&stop, None)).unwrap_err();
+    let err = start(
+        mjcf,
+        &good,
+        1,
+        1,
+        hyper,
+        schedule,
+        &options(FINAL, &stop, None),
+    )
+    .unwrap_err();
     one_line(&err);
     assert_eq!(err.kind(), ErrorKind::RunExists, "{err}");
     assert_eq!(snapshot(&good), before);
@@ -504,9 +465,9 @@ fn a_run_that_finds_nothing_restarts_seeded_and_resumes_exactly() {
         max_restarts: 1,
         ..short(5_000)
     };
-    let straight = scratch("restart-straight");
-    let broken = scratch("restart-broken");
-    let opts = options(&stop, None);
+    let straight = scratch("ddpg", "restart-straight");
+    let broken = scratch("ddpg", "restart-broken");
+    let opts = options(FINAL, &stop, None);
     let mjcf = Path::new(MJCF);
     start(
         mjcf,
@@ -565,7 +526,7 @@ fn a_run_that_finds_nothing_restarts_seeded_and_resumes_exactly() {
         1,
         hyper.clone(),
         schedule.clone(),
-        &options(&stop, Some(1_000)),
+        &options(FINAL, &stop, Some(1_000)),
     )
     .unwrap();
     assert!(matches!(first, Outcome::Interrupted { .. }));
@@ -578,7 +539,7 @@ fn a_run_that_finds_nothing_restarts_seeded_and_resumes_exactly() {
         std::fs::read(broken.join("eval.json")).unwrap()
     );
     // Without restarts the same seed never restarts.
-    let never = scratch("restart-never");
+    let never = scratch("ddpg", "restart-never");
     let off = Schedule {
         restart_after: 0,
         ..schedule.clone()
@@ -589,7 +550,7 @@ fn a_run_that_finds_nothing_restarts_seeded_and_resumes_exactly() {
     assert!(c.counters.updates > learning_steps / hyper.update_every + 1);
     // Later checks ask for a validation success: with 100 % asked, one more
     // restart comes 2 × 1 500 steps into the first attempt, not at 1 500.
-    let strict = scratch("restart-strict");
+    let strict = scratch("ddpg", "restart-strict");
     let want_success = Schedule {
         restart_min_recovered: 0,
         restart_min_success: 1.0,
@@ -629,9 +590,9 @@ fn td3_n_step() -> Hyper {
 fn twin_critic_n_step_run_checkpoints_and_resumes_bit_exactly() {
     let stop = AtomicBool::new(false);
     let hyper = td3_n_step();
-    let straight = scratch("td3-straight");
-    let broken = scratch("td3-broken");
-    let opts = options(&stop, None);
+    let straight = scratch("ddpg", "td3-straight");
+    let broken = scratch("ddpg", "td3-broken");
+    let opts = options(FINAL, &stop, None);
     let mjcf = Path::new(MJCF);
     start(mjcf, &straight, 7, 1, hyper.clone(), short(5_000), &opts).unwrap();
     let first = start(
@@ -641,7 +602,7 @@ fn twin_critic_n_step_run_checkpoints_and_resumes_bit_exactly() {
         1,
         hyper.clone(),
         short(5_000),
-        &options(&stop, Some(2_500)),
+        &options(FINAL, &stop, Some(2_500)),
     )
     .unwrap();
     assert!(matches!(first, Outcome::Interrupted { .. }));
@@ -751,7 +712,7 @@ fn checkpoints_from_before_the_td3_options_still_load() {
     agent
         .episode(&mut env, |e| Ok(e.reset(Start::Seed(1))?))
         .unwrap();
-    let dir = scratch("old-checkpoint");
+    let dir = scratch("ddpg", "old-checkpoint");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("checkpoint.bin");
     agent.save(&path, &serde_json::json!({})).unwrap();
@@ -773,7 +734,7 @@ fn checkpoints_from_before_the_td3_options_still_load() {
 #[test]
 fn the_shaping_discount_is_the_learners_gamma() {
     let stop = AtomicBool::new(false);
-    let dir = scratch("gamma");
+    let dir = scratch("ddpg", "gamma");
     let hyper = Hyper {
         gamma: 0.99,
         ..small()
@@ -782,7 +743,7 @@ fn the_shaping_discount_is_the_learners_gamma() {
         reference_episodes: 1,
         ..short(1_000)
     };
-    let opts = options(&stop, Some(0));
+    let opts = options(FINAL, &stop, Some(0));
     let outcome = start(Path::new(MJCF), &dir, 1, 1, hyper, schedule, &opts).unwrap();
     assert!(matches!(outcome, Outcome::Interrupted { env_steps: 0 }));
     let config: serde_json::Value =
@@ -805,7 +766,7 @@ fn the_shaping_discount_is_the_learners_gamma() {
 fn a_run_stopped_when_done_resumes_to_its_full_length_exactly() {
     let stop = AtomicBool::new(false);
     let hyper = small();
-    let (plain, done) = (scratch("plain"), scratch("done"));
+    let (plain, done) = (scratch("ddpg", "plain"), scratch("ddpg", "done"));
     let mjcf = Path::new(MJCF);
     start(
         mjcf,
@@ -814,7 +775,7 @@ fn a_run_stopped_when_done_resumes_to_its_full_length_exactly() {
         1,
         hyper.clone(),
         short(9_000),
-        &options(&stop, None),
+        &options(FINAL, &stop, None),
     )
     .unwrap();
     let rule = Schedule {
@@ -828,7 +789,7 @@ fn a_run_stopped_when_done_resumes_to_its_full_length_exactly() {
         1,
         hyper.clone(),
         rule,
-        &options(&stop, Some(2_500)),
+        &options(FINAL, &stop, Some(2_500)),
     )
     .unwrap();
     assert!(matches!(first, Outcome::Interrupted { .. }));
@@ -841,7 +802,7 @@ fn a_run_stopped_when_done_resumes_to_its_full_length_exactly() {
         validations[0]["success_rate"] = serde_json::json!(1.0);
         validations[0]["median_s"] = serde_json::json!(1.0);
     });
-    let Outcome::Finished(row) = resume(mjcf, &done, &options(&stop, None)).unwrap() else {
+    let Outcome::Finished(row) = resume(mjcf, &done, &options(FINAL, &stop, None)).unwrap() else {
         panic!("expected the rule to end the run")
     };
     let read_validations = |dir: &Path| -> shellflip::train::ValidationFile {
@@ -868,7 +829,7 @@ fn a_run_stopped_when_done_resumes_to_its_full_length_exactly() {
     assert!(read_validations(&plain).done_at_env_steps.is_none());
 
     // Resumed, it trains on to its 9 000 steps without the rule.
-    let again = resume(mjcf, &done, &options(&stop, None)).unwrap();
+    let again = resume(mjcf, &done, &options(FINAL, &stop, None)).unwrap();
     assert!(matches!(again, Outcome::Finished(_)));
     let (a, b) = (agent_of(&plain, &hyper), agent_of(&done, &hyper));
     assert_eq!(a.counters, b.counters);
@@ -880,7 +841,7 @@ fn a_run_stopped_when_done_resumes_to_its_full_length_exactly() {
     assert_eq!(rollouts(&plain), rollouts(&done));
     assert_eq!(read_validations(&done).done_at_env_steps, Some(at));
     // Now it is finished: nothing more to do.
-    let err = resume(mjcf, &done, &options(&stop, None)).unwrap_err();
+    let err = resume(mjcf, &done, &options(FINAL, &stop, None)).unwrap_err();
     assert!(err.to_string().contains("is finished"), "{err}");
     std::fs::remove_dir_all(&plain).unwrap();
     std::fs::remove_dir_all(&done).unwrap();

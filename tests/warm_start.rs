@@ -7,67 +7,21 @@ use shellflip::ddpg::{actor_tensors, Agent, Hyper, Net};
 use shellflip::env::ActionMode;
 use shellflip::error::ErrorKind;
 use shellflip::train::{
-    checkpoint_path, read_config, resume, start, start_from, Options, Outcome, Schedule,
+    checkpoint_path, read_config, resume, start, start_from, Outcome, Schedule,
 };
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::sync::atomic::AtomicBool;
 use tch::Tensor;
 
 const MJCF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/robot.xml");
+/// Episodes of every run's final evaluation.
+const FINAL: usize = 2;
+
+#[path = "common/runs.rs"]
+mod runs;
+use runs::{options, scratch, short, small, snapshot};
 const BIN: &str = env!("CARGO_BIN_EXE_shellflip");
-
-/// Small networks: a run of a few seconds.
-fn small() -> Hyper {
-    Hyper {
-        actor_hidden: vec![32, 32],
-        critic_hidden: vec![64, 64],
-        batch_size: 64,
-        warmup_steps: 1_000,
-        ..Hyper::default()
-    }
-}
-
-/// A short schedule of `steps` env steps, validating every 2 000 on 2 episodes.
-fn short(steps: u64) -> Schedule {
-    Schedule {
-        steps,
-        eval_every: 2_000,
-        eval_episodes: 2,
-        ..Schedule::default()
-    }
-}
-
-fn options(stop: &AtomicBool, stop_after_steps: Option<u64>) -> Options<'_> {
-    Options {
-        stop,
-        stop_after_steps,
-        report: None,
-        final_episodes: 2,
-        live: None,
-    }
-}
-
-/// A fresh scratch directory for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("shellflip-warm-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
-
-/// Every byte of every file in `dir`, by name.
-fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut files: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| {
-            let e = e.unwrap();
-            let bytes = std::fs::read(e.path()).unwrap();
-            (e.file_name().to_string_lossy().into_owned(), bytes)
-        })
-        .collect();
-    files.sort();
-    files
-}
 
 /// A tensor's numbers as raw bits.
 fn bits(t: &Tensor) -> Vec<u32> {
@@ -95,7 +49,7 @@ fn agent_of(dir: &Path) -> Agent {
 fn a_warm_start_begins_with_the_source_networks_and_repeats_itself() {
     let stop = AtomicBool::new(false);
     let mjcf = Path::new(MJCF);
-    let source = scratch("source");
+    let source = scratch("warm", "source");
     start(
         mjcf,
         &source,
@@ -103,7 +57,7 @@ fn a_warm_start_begins_with_the_source_networks_and_repeats_itself() {
         1,
         small(),
         short(2_500),
-        &options(&stop, None),
+        &options(FINAL, &stop, None),
     )
     .unwrap();
     let before = snapshot(&source);
@@ -122,7 +76,7 @@ fn a_warm_start_begins_with_the_source_networks_and_repeats_itself() {
     );
 
     // Stopped before its first step: the new run's networks are the source's.
-    let warm = scratch("warm");
+    let warm = scratch("warm", "warm");
     let stopped = start_from(
         mjcf,
         &warm,
@@ -131,7 +85,7 @@ fn a_warm_start_begins_with_the_source_networks_and_repeats_itself() {
         1,
         small(),
         short(3_000),
-        &options(&stop, Some(0)),
+        &options(FINAL, &stop, Some(0)),
     )
     .unwrap();
     assert_eq!(stopped, Outcome::Interrupted { env_steps: 0 });
@@ -148,11 +102,11 @@ fn a_warm_start_begins_with_the_source_networks_and_repeats_itself() {
     );
 
     // Resumed to its end, it is the run made in one go from the same seed.
-    let outcome = resume(mjcf, &warm, &options(&stop, None)).unwrap();
+    let outcome = resume(mjcf, &warm, &options(FINAL, &stop, None)).unwrap();
     assert!(matches!(outcome, Outcome::Finished(_)));
-    let again = scratch("again");
+    let again = scratch("warm", "again");
     let args = (small(), short(3_000));
-    let opts = options(&stop, None);
+    let opts = options(FINAL, &stop, None);
     start_from(mjcf, &again, Some(&source), 7, 1, args.0, args.1, &opts).unwrap();
     let (a, b) = (agent_of(&warm), agent_of(&again));
     assert_eq!(net_bits(&a.actor), net_bits(&b.actor));
@@ -162,14 +116,14 @@ fn a_warm_start_begins_with_the_source_networks_and_repeats_itself() {
 
     // A run with no checkpoint of its own yet starts from the recorded file
     // again, and refuses it once it has changed.
-    let fresh = scratch("fresh");
+    let fresh = scratch("warm", "fresh");
     std::fs::create_dir_all(&fresh).unwrap();
     std::fs::copy(warm.join("config.json"), fresh.join("config.json")).unwrap();
-    resume(mjcf, &fresh, &options(&stop, Some(0))).unwrap();
+    resume(mjcf, &fresh, &options(FINAL, &stop, Some(0))).unwrap();
     assert_eq!(net_bits(&agent_of(&fresh).actor), policy);
     std::fs::remove_file(checkpoint_path(&fresh)).unwrap();
     std::fs::copy(checkpoint_path(&warm), checkpoint_path(&source)).unwrap();
-    let err = resume(mjcf, &fresh, &options(&stop, None)).unwrap_err();
+    let err = resume(mjcf, &fresh, &options(FINAL, &stop, None)).unwrap_err();
     assert!(err.to_string().contains("has changed"), "{err}");
     assert!(!checkpoint_path(&fresh).exists());
     for d in [&source, &warm, &again, &fresh] {
@@ -181,10 +135,20 @@ fn a_warm_start_begins_with_the_source_networks_and_repeats_itself() {
 fn a_source_a_warm_start_cannot_use_is_refused_in_one_line() {
     let stop = AtomicBool::new(false);
     let mjcf = Path::new(MJCF);
-    let new = |name: &str| scratch(name);
+    let new = |name: &str| scratch("warm", name);
     let warm_into = |src: &Path, out: &Path| {
         let (h, s) = (small(), short(3_000));
-        start_from(mjcf, out, Some(src), 0, 1, h, s, &options(&stop, None)).unwrap_err()
+        start_from(
+            mjcf,
+            out,
+            Some(src),
+            0,
+            1,
+            h,
+            s,
+            &options(FINAL, &stop, None),
+        )
+        .unwrap_err()
     };
     let refused = |err: shellflip::error::Error, out: &Path, kind: ErrorKind, says: &str| {
         let s = err.to_string();
@@ -208,7 +172,7 @@ fn a_source_a_warm_start_cannot_use_is_refused_in_one_line() {
     }
 
     // Networks of other widths, and of the joints action mode.
-    let once = options(&stop, Some(1));
+    let once = options(FINAL, &stop, Some(1));
     let narrow = new("narrow");
     let hyper = Hyper {
         actor_hidden: vec![16],
