@@ -481,7 +481,7 @@ impl Agent {
         // Back through each critic by hand (`backprop`: autograd's own
         // formulas, bit for bit), from d mean((Q − y)²) / dQ.
         let regress = |q: &Net| -> Result<(Tensor, Tensor)> {
-            let tape = q.taped(&s, Some(&a), true, true, h);
+            let tape = q.taped(&s, Some(&a), true, h);
             let d = tch::no_grad(|| &tape.out - &y);
             let loss = tch::no_grad(|| d.square().mean(Kind::Float));
             Ok((loss, q.param_gradients(&tape, mean_square_backward(&d))?))
@@ -510,9 +510,9 @@ impl Agent {
         //    settle first): ascend Q(s, μ(s)) through a fixed critic (no gradient to
         //    its weights; batch norm on its running statistics), plus the
         //    optional penalty on μ's pre-tanh output.
-        let tape = self.actor.taped(&s, None, true, true, h);
+        let tape = self.actor.taped(&s, None, true, h);
         let act = tch::no_grad(|| tape.out.tanh());
-        let critic = self.critic.taped(&s, Some(&act), false, false, h);
+        let critic = self.critic.taped(&s, Some(&act), false, h);
         let da = self
             .critic
             .action_gradient(&critic, neg_mean_backward(&critic.out));

@@ -17,8 +17,8 @@ use tch::{Kind, Tensor};
 pub struct Tape {
     /// Each dense layer's input, in order. The first is the batch norm's
     /// output (for the critic with the action appended), tracked back to the
-    /// batch norm's parameters when they are trained ([`Net::taped`]'s
-    /// `train_bn`); a later one is the ReLU output of the layer before.
+    /// batch norm's parameters in a training pass ([`Net::taped`]'s `train`);
+    /// a later one is the ReLU output of the layer before.
     inputs: Vec<Tensor>,
     /// The last layer's output (the actor's before its tanh).
     pub out: Tensor,
@@ -26,16 +26,10 @@ pub struct Tape {
 
 impl Net {
     /// [`Net::last_linear`] kept for a backward pass: the same numbers, and
-    /// the same update of the running statistics when `train`. `train_bn`:
-    /// whether [`Net::param_gradients`] will be asked for this pass.
-    pub fn taped(
-        &self,
-        s: &Tensor,
-        a: Option<&Tensor>,
-        train: bool,
-        train_bn: bool,
-        hyper: &Hyper,
-    ) -> Tape {
+    /// the same update of the running statistics when `train`. Only a
+    /// training pass can be asked for [`Net::param_gradients`]; either can
+    /// be asked for [`Net::action_gradient`].
+    pub fn taped(&self, s: &Tensor, a: Option<&Tensor>, train: bool, hyper: &Hyper) -> Tape {
         let first = || {
             let normed = self.batch_norm(s, train, hyper);
             match (self.role, a) {
@@ -43,11 +37,7 @@ impl Net {
                 _ => normed,
             }
         };
-        let mut h = if train_bn {
-            first()
-        } else {
-            tch::no_grad(first)
-        };
+        let mut h = if train { first() } else { tch::no_grad(first) };
         tch::no_grad(|| {
             let last = self.layout.layers.len() - 1;
             let mut inputs = Vec::with_capacity(last + 1);
@@ -91,8 +81,8 @@ impl Net {
     }
 
     /// The gradient of a loss with respect to the trainable numbers, flat in
-    /// their layout, from `grad_out` = d loss / d `tape.out`; `tape` from
-    /// [`Net::taped`] with `train_bn`.
+    /// their layout, from `grad_out` = d loss / d `tape.out`; `tape` from a
+    /// training pass of [`Net::taped`].
     pub fn param_gradients(&self, tape: &Tape, grad_out: Tensor) -> Result<Tensor> {
         let (dense, dx) = self.back_dense(tape, grad_out, true);
         // The batch norm's parameters through autograd: d/dθ of Σ x₀·g is
@@ -208,7 +198,7 @@ mod tests {
                 .square()
                 .mean(Kind::Float);
             let g_ref = Net::gradients(&loss_ref, &[&c_ref]).unwrap().remove(0);
-            let tape = c.taped(&s, Some(&a), true, true, &hyper);
+            let tape = c.taped(&s, Some(&a), true, &hyper);
             let d = tch::no_grad(|| &tape.out - &y);
             let loss = tch::no_grad(|| d.square().mean(Kind::Float));
             let g = c.param_gradients(&tape, mean_square_backward(&d)).unwrap();
@@ -230,9 +220,9 @@ mod tests {
                 loss_ref += pre_ref.square().mean(Kind::Float) * penalty;
             }
             let g_ref = Net::gradients(&loss_ref, &[&m_ref]).unwrap().remove(0);
-            let tape = m.taped(&s, None, true, true, &hyper);
+            let tape = m.taped(&s, None, true, &hyper);
             let act = tch::no_grad(|| tape.out.tanh());
-            let critic = c.taped(&s, Some(&act), false, false, &hyper);
+            let critic = c.taped(&s, Some(&act), false, &hyper);
             let da = c.action_gradient(&critic, neg_mean_backward(&critic.out));
             let mut g_pre = Tensor::tanh_backward(&da, &act);
             if penalty != 0.0 {
