@@ -49,6 +49,7 @@ fn written_ground(m: &Model) -> Vec<f64> {
 /// Whether geom `g` is a part of the terrain (its height field, plane or a spare geom).
 fn is_terrain(model: &Model, g: usize) -> bool {
     Some(model.geom_body(g)) == model.id(ObjType::Body, NAME)
+        || Some(g) == model.id(ObjType::Geom, PLANE)
 }
 
 /// Height of the terrain at (x, y) as the height field of `model` stores
@@ -410,10 +411,14 @@ fn flat_terrain_holds_the_robot_as_the_floor_does() {
         "{} on the terrain, {z} on the floor",
         q[robot.root_qpos + 2]
     );
-    // Nothing touches the disabled floor.
+    // The flat ground is the floor, and the only ground touched.
     assert!(c
         .iter()
-        .all(|t| t.0 != robot.floor_geom && t.1 != robot.floor_geom));
+        .any(|t| t.0 == robot.floor_geom || t.1 == robot.floor_geom));
+    assert!(c.iter().all(|t| {
+        let other = if t.0 == robot.shell_geom { t.1 } else { t.0 };
+        other == robot.floor_geom || !is_terrain(&model, other)
+    }));
 }
 
 /// The roll φ every control step (20 ms) of the robot rocking freely from
@@ -446,11 +451,13 @@ fn free_rocking(model: &Model, robot: &Robot, ground: Option<&Ground>, seconds: 
 #[test]
 fn the_shell_rocks_on_a_flat_height_field_as_on_the_floor() {
     // Rolling over a height field's cells, the shell touches it through our
-    // own contact test (hull vertices below the surface, field vertices in
-    // the hull, four of them kept; src/sim/collide.rs): flat, it must rock
-    // as on the plane, with no drag or catch from the cells it rolls across
-    // (measured: within 3.3 % of the amplitude over 6 s; with every contact
-    // kept, up to 50, 5.3 %, the amplitude decaying faster).
+    // own contact test (hull vertices below the surface, rising field
+    // vertices in the hull, three kept by the rule of MuJoCo's plane;
+    // src/sim/collide.rs): flat, it must rock as on the floor, with no drag
+    // or catch from the cells it rolls across (measured: within 3.4 % of
+    // the amplitude over 6 s; with four kept as far apart as they go and
+    // every field vertex in the hull counted, 15 %, the amplitude decaying
+    // faster).
     let (plain, plain_robot) = load();
     let model = terrain_model();
     let robot = Robot::new(&model).unwrap();
@@ -460,6 +467,17 @@ fn the_shell_rocks_on_a_flat_height_field_as_on_the_floor() {
     };
     let on_floor = free_rocking(&plain, &plain_robot, None, 6.0);
     let on_field = free_rocking(&model, &robot, Some(&flat), 6.0);
+    // The terrain's own flat plane is the floor itself: the same, bit for bit.
+    let on_plane = free_rocking(
+        &model,
+        &robot,
+        Some(&Ground::Slope {
+            slope: 0.0,
+            azimuth: 0.0,
+        }),
+        6.0,
+    );
+    assert_eq!(on_plane, on_floor);
     let amplitude = on_floor.iter().fold(0.0f64, |m, p| m.max(p.abs()));
     assert!(amplitude > 0.3, "it rocks: {amplitude} rad");
     let worst = on_floor

@@ -14,14 +14,18 @@
 //! - a field vertex inside the hull: its depth below the hull face it is
 //!   nearest to leave through, along that face's normal.
 //!
-//! An edge of the hull crossing an edge of the field between their vertices
-//! is not a contact until a vertex of either goes in. On the shell (radius
-//! R = 0.55 m, 10 cm cells) that lets a ridge under it sink at most
-//! R − √(R² − (0.05 m)²) ≈ 2.3 mm before it is caught, about the depth soft
-//! contacts rest at. Of the contacts found, four are kept ([`KEEP`]): the
-//! deepest, then each time the one farthest from those kept. MuJoCo's own
-//! plane keeps at most three of a mesh's vertices; every contact kept (up to
-//! 50) made a flat field stiffer and more damped than the floor.
+//! A field vertex counts only where it rises above the mean of its row and
+//! column neighbours (a crest, a ridge, a peak): where the field is flat, a
+//! slope or a hollow, the hull rests on its own vertices, which the first
+//! test finds. An edge of the hull crossing an edge of the field between
+//! their vertices is not a contact until a vertex of either goes in. On the
+//! shell (radius R = 0.55 m, 10 cm cells) that lets a ridge under it sink at
+//! most R − √(R² − (0.05 m)²) ≈ 2.3 mm before it is caught, about the depth
+//! soft contacts rest at. Of the contacts found, three are kept ([`KEEP`]),
+//! by the rule of MuJoCo's own plane for a mesh: the deepest, then the
+//! deepest of those at least [`APART`] × the hull's radius from it. On a
+//! flat field the shell then rocks as on the floor; keeping four, spread as
+//! far apart as they go, or every contact (up to 50), made it more damped.
 //!
 //! This file is the geometry alone; `super::contact_table` puts it in MuJoCo's
 //! table of collision functions for the (height field, mesh) pair, once per
@@ -57,6 +61,29 @@ impl Field<'_> {
 
     fn at(&self, r: usize, c: usize) -> f64 {
         f64::from(self.heights[r * self.ncol + c]) * self.size[2]
+    }
+
+    /// Whether the vertex at row `r`, column `c` stands above the mean of
+    /// its neighbours along the rows and columns (those the field has).
+    fn rises(&self, r: usize, c: usize) -> bool {
+        let (mut sum, mut n) = (0.0, 0.0);
+        let mut add = |rr: usize, cc: usize| {
+            sum += self.at(rr, cc);
+            n += 1.0;
+        };
+        if r > 0 {
+            add(r - 1, c);
+        }
+        if r + 1 < self.nrow {
+            add(r + 1, c);
+        }
+        if c > 0 {
+            add(r, c - 1);
+        }
+        if c + 1 < self.ncol {
+            add(r, c + 1);
+        }
+        n > 0.0 && self.at(r, c) > sum / n + 1e-9
     }
 
     /// The vertex at row `r`, column `c`.
@@ -146,6 +173,8 @@ pub(crate) struct Hull {
     planes: Vec<([f64; 3], f64)>,
     lo: [f64; 3],
     hi: [f64; 3],
+    /// The largest distance of a vertex from the vertices' mean.
+    radius: f64,
 }
 
 impl Hull {
@@ -184,11 +213,19 @@ impl Hull {
                 )
             },
         );
+        let radius = verts
+            .iter()
+            .map(|&v| {
+                let d = sub(v, centre);
+                dot(d, d).sqrt()
+            })
+            .fold(0.0, f64::max);
         Hull {
             verts,
             planes,
             lo,
             hi,
+            radius,
         }
     }
 
@@ -255,7 +292,7 @@ impl Pose {
 }
 
 /// The contacts of `hull` at `pose` with `field`, in the field's frame:
-/// of every contact closer than `margin`, [`KEEP`] of them ([`spread`]),
+/// of every contact closer than `margin`, [`KEEP`] of them ([`keep`]),
 /// written to `out` (cleared first).
 pub(crate) fn contacts(
     field: &Field<'_>,
@@ -313,7 +350,7 @@ pub(crate) fn contacts(
     for r in range(lo[1], hi[1], field.size[1], dy, field.nrow, 0.0) {
         for c in columns.clone() {
             let p = field.vertex(r, c);
-            if p[2] < lo[2] - margin {
+            if p[2] < lo[2] - margin || !field.rises(r, c) {
                 continue;
             }
             if let Some((n, dist)) = hull.exit(pose.invert(p), margin, &mut hint) {
@@ -328,42 +365,34 @@ pub(crate) fn contacts(
             }
         }
     }
-    spread(out, KEEP);
+    keep(out, APART * hull.radius);
 }
 
-/// Contacts kept per pair: MuJoCo's own plane keeps at most 3 of a mesh's
-/// vertices; more contacts in one patch would make the ground stiffer and
-/// more damped than the floor, each adding its own soft constraint.
-pub(crate) const KEEP: usize = 4;
+/// Contacts kept per pair, as MuJoCo's own plane keeps of a mesh's vertices
+/// (`maxplanemesh`).
+pub(crate) const KEEP: usize = 3;
 
-/// Keeps `keep` of the contacts `out`: the deepest, then each time the one
-/// farthest from those kept (ties: the first found), so that a shell lying on
-/// a patch is held at its ends, and one across bumps on each of them.
-fn spread(out: &mut Vec<Found>, keep: usize) {
-    if out.len() <= keep {
+/// How far from the deepest contact (a fraction of the hull's radius) the
+/// others kept must be, as MuJoCo's own plane has it (`tolplanemesh`): a
+/// shell lying on a patch is held at both ends, not twice at one.
+pub(crate) const APART: f64 = 0.3;
+
+/// Keeps [`KEEP`] of the contacts `out`: the deepest, then the deepest of
+/// those at least `apart` (m) from it (ties: the first found).
+fn keep(out: &mut Vec<Found>, apart: f64) {
+    let Some(deepest) = (0..out.len()).min_by(|&a, &b| out[a].dist.total_cmp(&out[b].dist)) else {
         return;
-    }
-    let deepest = (0..out.len())
-        .min_by(|&a, &b| out[a].dist.total_cmp(&out[b].dist))
-        .expect("more than keep");
-    out.swap(0, deepest);
-    // nearest[i]: squared distance from contact i to the nearest one kept.
-    let d2 = |a: &Found, b: &Found| {
-        let d = sub(a.pos, b.pos);
-        dot(d, d)
     };
-    let mut nearest: Vec<f64> = out.iter().map(|c| d2(c, &out[0])).collect();
-    for k in 1..keep {
-        let far = (k..out.len())
-            .max_by(|&a, &b| nearest[a].total_cmp(&nearest[b]).then(b.cmp(&a)))
-            .expect("more than keep");
-        out.swap(k, far);
-        nearest.swap(k, far);
-        for i in k + 1..out.len() {
-            nearest[i] = nearest[i].min(d2(&out[i], &out[k]));
-        }
-    }
-    out.truncate(keep);
+    let first = out[deepest];
+    let far = |c: &Found| {
+        let d = sub(c.pos, first.pos);
+        dot(d, d) >= apart * apart
+    };
+    let mut rest: Vec<Found> = out.iter().filter(|c| far(c)).copied().collect();
+    rest.sort_by(|a, b| a.dist.total_cmp(&b.dist));
+    out.clear();
+    out.push(first);
+    out.extend(rest.into_iter().take(KEEP - 1));
 }
 
 #[cfg(test)]
@@ -419,12 +448,12 @@ mod tests {
     }
 
     #[test]
-    fn a_cube_sunk_into_flat_ground_is_held_at_its_four_corners() {
+    fn a_cube_sunk_into_flat_ground_is_held_at_its_corners() {
         let mut h = Vec::new();
         let f = field(&mut h, 0.3, &[]);
         // Bottom face at 0.299: 1 mm in; its corners off the field's
-        // vertices, four of which (x, y ∈ {0, 0.1}) lie under it: eight
-        // contacts, of which the four farthest apart stay, its corners.
+        // vertices, four of which (x, y ∈ {0, 0.1}) lie under it, flat, so
+        // not contacts: the four corners, of which three stay.
         let (hull, pose) = cube([0.033, 0.027, 0.399]);
         let mut out = Vec::new();
         contacts(&f, &hull, &pose, 0.0, &mut out);
@@ -488,12 +517,17 @@ mod tests {
     }
 
     #[test]
-    fn of_many_contacts_the_deepest_and_the_farthest_apart_stay() {
+    fn of_many_contacts_the_deepest_and_the_deepest_apart_from_it_stay() {
         // A fine field (81 × 81 over 0.4 m) at 0.3 m under a 0.2 m cube sunk
-        // to 0.2995, one vertex 1 mm higher near its centre: some 1 700
-        // contacts; kept: that vertex, then the corners farthest from it.
+        // to 0.2995, one vertex 1.5 mm higher near its centre and its four
+        // neighbours 1 mm higher, a bump: the bump's top is deepest, its
+        // sides next, but they lie within APART of it (0.3 × the cube's
+        // radius, 0.17 m); kept: the top, then two corners.
         let mut heights = vec![0.3f32; 81 * 81];
-        heights[41 * 81 + 40] = 0.301;
+        heights[41 * 81 + 40] = 0.3015;
+        for k in [40 * 81 + 40, 42 * 81 + 40, 41 * 81 + 39, 41 * 81 + 41] {
+            heights[k] = 0.3005;
+        }
         let f = Field {
             heights: &heights,
             nrow: 81,
@@ -504,7 +538,7 @@ mod tests {
         let mut out = Vec::new();
         contacts(&f, &hull, &pose, 0.0, &mut out);
         assert_eq!(out.len(), KEEP);
-        assert!((out[0].dist + 0.0015).abs() < 1e-6, "{:?}", out[0]);
+        assert!((out[0].dist + 0.002).abs() < 1e-6, "{:?}", out[0]);
         assert!(out[0].pos[0].abs() < 1e-6 && (out[0].pos[1] - 0.005).abs() < 1e-6);
         for c in &out[1..] {
             assert!(c.pos[0].abs() > 0.095 && c.pos[1].abs() > 0.095, "{c:?}");

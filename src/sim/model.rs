@@ -388,6 +388,9 @@ impl Model {
         body_ipos, body_ipos_mut, body_ipos, |m: &Model| 3 * m.nbody();
         /// Friction of each geom: sliding, torsional, rolling (`geom_friction`, ngeom × 3).
         geom_friction, geom_friction_mut, geom_friction, |m: &Model| 3 * m.ngeom();
+        /// Size parameters of each geom (`geom_size`, ngeom × 3; a plane's are
+        /// its half sides as drawn, the plane colliding everywhere).
+        geom_size, geom_size_mut, geom_size, |m: &Model| 3 * m.ngeom();
         /// Damping of each degree of freedom (`dof_damping`, nv).
         dof_damping, dof_damping_mut, dof_damping, |m: &Model| m.nv();
     }

@@ -4,9 +4,15 @@
 /// Name of the geom (and its body) that places the terrain's height field,
 /// and of a generated terrain's height field asset.
 pub const NAME: &str = "terrain";
-/// Name of a generated terrain's plane: the ground of stones, stairs and
-/// slopes (moved and tilted per episode), switched off on rough ground.
-pub const PLANE: &str = "terrain_plane";
+/// Name of a generated terrain's plane, the robot's own `floor` (in the world
+/// body): the ground of stones, stairs and slopes (moved and tilted per
+/// episode), switched off on rough ground. Not a plane of the terrain's
+/// body: MuJoCo 2.2.2 collides a body holding a plane with every other body
+/// twice, once as a plane's body and once through the broad phase, so every
+/// contact of every geom of that body came in two (measured: the shell at
+/// rest on such a plane made 4 contacts, 2 at each point, where the floor
+/// makes 2).
+pub const PLANE: &str = "floor";
 /// Spare geoms of a generated terrain, named [`solid_name`]: each episode
 /// makes the ones it needs into the boxes of its steps and stone blocks and
 /// the ellipsoids of its domes; the rest collide with nothing and are not

@@ -5,8 +5,8 @@
 //!
 //! MuJoCo 2.2.2 cannot add a geom to a compiled model, so the terrain model
 //! is compiled from the robot's own MJCF with a height field asset and geom
-//! put into its text ([`model`]); the robot's `floor` plane stays in the model
-//! but collides with nothing and is not drawn. Each episode writes its heights
+//! put into its text ([`model`]); the robot's `floor` plane is the plane of
+//! stones, stairs and slopes, and is off on rough ground. Each episode writes its heights
 //! into its own model copy ([`Ground::write`], through
 //! [`crate::sim::Data::use_changed_model`]): the shared terrain model, other
 //! episodes and other threads never see them.

@@ -24,6 +24,15 @@ pub fn is_generated(model: &Model) -> bool {
 
 /// Colour of the terrain's geoms.
 const COLOUR: &str = "0.35 0.5 0.25 1";
+
+/// [`COLOUR`] as MuJoCo's rgba.
+fn colour() -> [f32; 4] {
+    let mut rgba = [0.0f32; 4];
+    for (c, v) in rgba.iter_mut().zip(COLOUR.split(' ')) {
+        *c = v.parse().expect("COLOUR is four numbers");
+    }
+    rgba
+}
 /// Height at which a spare geom waits, far below any ground (m).
 const PARKED_Z_M: f64 = -50.0;
 /// The identity rotation (w, x, y, z).
@@ -86,12 +95,13 @@ fn worldbody(xml: &str) -> Option<(usize, usize)> {
 /// (all three named [`NAME`]), at the end of the world body: every body,
 /// joint and geom of the robot keeps its id. The model is compiled as if it
 /// were `mjcf` itself, so the robot's relative asset paths still resolve. The
-/// robot's `floor` geom stays but collides with nothing and is not drawn;
-/// the ground takes its contact bits and friction. A user's map is the
-/// height field alone. A generated terrain's body also holds a plane
-/// ([`PLANE`]) and [`SOLIDS`] spare geoms, and its model collides convex
-/// shapes at several points (`mjENBL_MULTICCD`); it starts flat at z = 0, on
-/// the plane, with the height field and the spare geoms off (each episode's
+/// ground takes the robot's `floor`'s contact bits and friction. A user's map
+/// is the height field alone: the floor collides with nothing there and is
+/// not drawn. A generated terrain's body also holds [`SOLIDS`] spare geoms,
+/// its plane is the robot's floor ([`PLANE`]; why not a plane of its own:
+/// there), and its model collides convex shapes at several points
+/// (`mjENBL_MULTICCD`); it starts flat at z = 0, on the floor, with the height
+/// field and the spare geoms off (each episode's
 /// [`Ground::write`](super::Ground::write) turns on what it uses).
 pub fn model(mjcf: &Path, source: &Source) -> Result<Model> {
     let xml = crate::files::read_text(mjcf, "the model", crate::files::MAX_MJCF_BYTES)?;
@@ -174,19 +184,17 @@ pub fn model_from_text(xml: &str, at: &Path, source: &Source) -> Result<Model> {
         Source::Generated => NAME,
         Source::Map(_) => MAP_NAME,
     };
-    // A generated terrain's plane and spare geoms: compiled off the body's
-    // origin, so that their poses are theirs to change (`set_geom_pose`).
+    // A generated terrain's spare geoms: compiled off the body's origin, so
+    // that their poses are theirs to change (`set_geom_pose`).
     let spares = match source {
-        Source::Generated => std::iter::once(format!(
-            r#"<geom name="{PLANE}" type="plane" size="{HALF_SIDE_M} {HALF_SIDE_M} 0.1" pos="0 0 -1" rgba="{COLOUR}"/>"#
-        ))
-        .chain((0..SOLIDS).map(|i| {
-            format!(
-                r#"<geom name="{}" type="box" size="0.01 0.01 0.01" pos="0 0 {PARKED_Z_M}" rgba="{COLOUR}"/>"#,
-                solid_name(i)
-            )
-        }))
-        .collect(),
+        Source::Generated => (0..SOLIDS)
+            .map(|i| {
+                format!(
+                    r#"<geom name="{}" type="box" size="0.01 0.01 0.01" pos="0 0 {PARKED_Z_M}" rgba="{COLOUR}"/>"#,
+                    solid_name(i)
+                )
+            })
+            .collect(),
         Source::Map(_) => String::new(),
     };
     let text = format!(
@@ -208,7 +216,6 @@ pub fn model_from_text(xml: &str, at: &Path, source: &Source) -> Result<Model> {
     })?;
     let (contype, conaffinity) = (m.geom_contype()[floor], m.geom_conaffinity()[floor]);
     switch(&mut m, geom, (contype, conaffinity));
-    switch(&mut m, floor, (0, 0));
     let friction: [f64; 3] = m.geom_friction()[3 * floor..3 * floor + 3]
         .try_into()
         .unwrap();
@@ -216,12 +223,13 @@ pub fn model_from_text(xml: &str, at: &Path, source: &Source) -> Result<Model> {
     match (source, npy) {
         (Source::Generated, _) => {
             m.hfield_data_mut(hf).fill(stored(0.0));
-            // The flat start: the plane at z = 0 takes the height field's
-            // contact bits; the height field and the spare geoms are off.
+            // The flat start: the floor, at z = 0, is the terrain's plane,
+            // drawn as the terrain and as large; the height field and the
+            // spare geoms are off.
             let plane = m.require(ObjType::Geom, PLANE)?;
             m.set_geom_pose(plane, [0.0; 3], IDENTITY);
-            m.geom_friction_mut()[3 * plane..3 * plane + 3].copy_from_slice(&friction);
-            switch(&mut m, plane, (contype, conaffinity));
+            m.geom_size_mut()[3 * plane..3 * plane + 2].fill(HALF_SIDE_M);
+            m.geom_rgba_mut()[4 * plane..4 * plane + 4].copy_from_slice(&colour());
             switch(&mut m, geom, (0, 0));
             for i in 0..SOLIDS {
                 let solid = m.require(ObjType::Geom, &solid_name(i))?;
@@ -232,6 +240,7 @@ pub fn model_from_text(xml: &str, at: &Path, source: &Source) -> Result<Model> {
             m.enable_multiccd();
         }
         (Source::Map(_), Some((grid, lo, hi))) => {
+            switch(&mut m, floor, (0, 0));
             let (rows, cols) = (grid.rows, grid.cols);
             let data = m.hfield_data_mut(hf);
             // MuJoCo's row 0 is the −y edge, the array's the +y edge.
@@ -246,7 +255,7 @@ pub fn model_from_text(xml: &str, at: &Path, source: &Source) -> Result<Model> {
                 }
             }
         }
-        (Source::Map(_), None) => {}
+        (Source::Map(_), None) => switch(&mut m, floor, (0, 0)),
     }
     Ok(m)
 }
