@@ -220,6 +220,9 @@ pub fn model_from_text(xml: &str, at: &Path, source: &Source) -> Result<Model> {
         .try_into()
         .unwrap();
     m.geom_friction_mut()[3 * geom..3 * geom + 3].copy_from_slice(&friction);
+    if let Source::Map(_) = source {
+        switch(&mut m, floor, (0, 0));
+    }
     match (source, npy) {
         (Source::Generated, _) => {
             m.hfield_data_mut(hf).fill(stored(0.0));
@@ -240,7 +243,6 @@ pub fn model_from_text(xml: &str, at: &Path, source: &Source) -> Result<Model> {
             m.enable_multiccd();
         }
         (Source::Map(_), Some((grid, lo, hi))) => {
-            switch(&mut m, floor, (0, 0));
             let (rows, cols) = (grid.rows, grid.cols);
             let data = m.hfield_data_mut(hf);
             // MuJoCo's row 0 is the −y edge, the array's the +y edge.
@@ -255,7 +257,7 @@ pub fn model_from_text(xml: &str, at: &Path, source: &Source) -> Result<Model> {
                 }
             }
         }
-        (Source::Map(_), None) => switch(&mut m, floor, (0, 0)),
+        (Source::Map(_), None) => {}
     }
     Ok(m)
 }
