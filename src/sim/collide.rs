@@ -388,11 +388,26 @@ fn keep(out: &mut Vec<Found>, apart: f64) {
         let d = sub(c.pos, first.pos);
         dot(d, d) >= apart * apart
     };
-    let mut rest: Vec<Found> = out.iter().filter(|c| far(c)).copied().collect();
-    rest.sort_by(|a, b| a.dist.total_cmp(&b.dist));
-    out.clear();
-    out.push(first);
-    out.extend(rest.into_iter().take(KEEP - 1));
+    // In place (this runs every physics step): the deepest and the far
+    // ones, in the order found; the deepest to the front; then the deepest
+    // of the rest one by one, each moved up without reordering the others.
+    let (mut i, mut at) = (0, 0);
+    out.retain(|c| {
+        let kept = i == deepest || far(c);
+        if i < deepest && kept {
+            at += 1;
+        }
+        i += 1;
+        kept
+    });
+    out[..=at].rotate_right(1);
+    for k in 1..KEEP.min(out.len()) {
+        let best = (k..out.len())
+            .min_by(|&a, &b| out[a].dist.total_cmp(&out[b].dist))
+            .expect("k < len");
+        out[k..=best].rotate_right(1);
+    }
+    out.truncate(KEEP);
 }
 
 #[cfg(test)]
